@@ -1,0 +1,38 @@
+# Set-up is automatic: the first `make run` or `make test` creates .venv, installs the
+# pinned requirements and the package itself (a real install, so the ament index and
+# share/fmfc_ros/config exist as after colcon), and reinstalls when sources change.
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+SOURCES := $(shell find fmfc_ros sim_node config resource -type f -not -path '*/__pycache__/*') \
+           setup.py setup.cfg package.xml
+# DDS stays on this machine unless the caller chose otherwise.
+export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
+export AMENT_PREFIX_PATH := $(abspath $(VENV))$(if $(AMENT_PREFIX_PATH),:$(AMENT_PREFIX_PATH))
+
+.PHONY: run test bench install clean
+run: $(VENV)/.installed
+	$(BIN)/fmfc plant
+
+test: $(VENV)/.installed
+	$(BIN)/python -m pytest $(PYTEST_ARGS)
+
+bench: $(VENV)/.installed
+	$(BIN)/python benchmarks/run_all.py
+
+install: $(VENV)/.installed
+
+$(VENV)/.requirements: requirements.txt constraints.txt
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet -r requirements.txt -c constraints.txt
+	touch $@
+
+$(VENV)/.installed: $(VENV)/.requirements $(SOURCES)
+	rm -rf build *.egg-info
+	$(BIN)/pip install --quiet --no-deps --no-build-isolation --force-reinstall .
+	rm -rf build *.egg-info
+	touch $@
+
+clean:
+	rm -rf $(VENV) build install log *.egg-info

@@ -1,0 +1,37 @@
+"""Installable ament_python package: `pip install .` in a venv, or `colcon build`."""
+from glob import glob
+
+from setuptools import setup
+
+PACKAGE = 'fmfc_ros'
+
+# Every executable of the package; colcon installs them to lib/fmfc_ros for `ros2 run`.
+CONSOLE_SCRIPTS = [
+    'fmfc = fmfc_ros.cli:main',
+]
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=[
+        'fmfc_ros',
+        'fmfc_ros.control',
+        'fmfc_ros.nodes',
+        'sim_node',
+    ],
+    data_files=[
+        ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
+        (f'share/{PACKAGE}', ['package.xml']),
+        (f'share/{PACKAGE}/config', sorted(glob('config/*.yaml'))),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=False,
+    maintainer='fmfc_ros maintainers',
+    maintainer_email='fmfc-ros@example.org',
+    description='Fuzzy model-free quadrotor control in a RotorS-like ROS 2 graph',
+    license='Apache-2.0',
+    python_requires='>=3.10',
+    entry_points={
+        'console_scripts': CONSOLE_SCRIPTS,
+    },
+)

@@ -1,0 +1,124 @@
+"""The simulated quadrotor: state, motors, wind and ground, advanced in fixed steps.
+
+``Quadrotor.advance(command, duration_ns)`` holds a rotor-speed command (zero-order hold,
+as a motor controller does between messages) and integrates the dynamics with RK4 at the
+physics rate (default 1 kHz). Time is kept in integer nanoseconds so that runs are exact
+and deterministic. This class has no ROS in it: ``sim_node.node`` and the in-process
+engine both drive it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fmfc_ros.rotation import rotation_matrix
+from fmfc_ros.samples import NS_PER_S, OdometrySample
+from fmfc_ros.vehicle import VehicleParams, World
+from sim_node.dynamics import STATE_SIZE, advance, plant_constants
+from sim_node.motors import motor_lag
+from sim_node.wind import Wind
+
+
+@dataclass(frozen=True)
+class PlantState:
+    """True state at ``stamp_ns``: position/velocity in the world, rate in the body frame."""
+
+    stamp_ns: int
+    position_m: np.ndarray
+    velocity_world_m_s: np.ndarray
+    orientation_wxyz: np.ndarray
+    body_rate_rad_s: np.ndarray
+    rotor_speed_rad_s: np.ndarray
+    landed: bool
+
+    def velocity_body_m_s(self) -> np.ndarray:
+        r = rotation_matrix(*self.orientation_wxyz)
+        return r.T @ self.velocity_world_m_s
+
+    def ground_truth(self) -> OdometrySample:
+        """The odometry a perfect sensor reports (twist in the body frame)."""
+        return OdometrySample(
+            stamp_ns=self.stamp_ns,
+            position_m=tuple(float(v) for v in self.position_m),
+            orientation_wxyz=tuple(float(v) for v in self.orientation_wxyz),
+            linear_velocity_body_m_s=tuple(float(v) for v in self.velocity_body_m_s()),
+            angular_velocity_body_rad_s=tuple(float(v) for v in self.body_rate_rad_s),
+        )
+
+
+class Quadrotor:
+    """Rigid-body quadrotor with RotorS motors and aerodynamics."""
+
+    def __init__(self, vehicle: VehicleParams, world: World, wind: Wind | None = None,
+                 physics_rate_hz: float = 1000.0,
+                 initial_position_m=(0.0, 0.0, 0.06),
+                 initial_orientation_wxyz=(1.0, 0.0, 0.0, 0.0),
+                 initial_velocity_world_m_s=(0.0, 0.0, 0.0),
+                 initial_body_rate_rad_s=(0.0, 0.0, 0.0),
+                 initial_rotor_speed_rad_s=(0.0, 0.0, 0.0, 0.0),
+                 ground_contact: bool = True) -> None:
+        period_ns = NS_PER_S / physics_rate_hz
+        if physics_rate_hz <= 0 or period_ns != int(period_ns):
+            raise ValueError(f'physics_rate_hz = {physics_rate_hz} must give a whole number of '
+                             'nanoseconds per step (e.g. 500, 1000, 2000, 4000)')
+        self.vehicle = vehicle
+        self.world = world
+        self.wind = wind if wind is not None else Wind()
+        self.physics_period_ns = int(period_ns)
+        self._dt_s = self.physics_period_ns / NS_PER_S
+        self._constants = plant_constants(vehicle, world, ground_contact)
+        self._lag = motor_lag(vehicle, self._dt_s)
+        self._max_speed = vehicle.max_rotor_speed_rad_s
+        q = np.asarray(initial_orientation_wxyz, dtype=np.float64)
+        if not np.isclose(np.linalg.norm(q), 1.0, atol=1e-9):
+            raise ValueError(f'initial_orientation_wxyz {list(q)} is not a unit quaternion')
+        self._x = np.zeros(STATE_SIZE)
+        self._x[0:3] = initial_position_m
+        self._x[3:6] = initial_velocity_world_m_s
+        self._x[6:10] = q
+        self._x[10:13] = initial_body_rate_rad_s
+        self._rotor_speed = np.clip(np.asarray(initial_rotor_speed_rad_s, dtype=np.float64),
+                                    0.0, self._max_speed)
+        contact = self._constants.contact_height_m
+        if ground_contact and self._x[2] < contact - 1e-9:
+            raise ValueError(f'initial altitude {self._x[2]} m is below the contact height '
+                             f'{contact} m (ground + landing gear)')
+        self._landed = bool(ground_contact and self._x[2] <= contact + 1e-9
+                            and not np.any(self._x[3:6]))
+        if self._landed:
+            self._x[2] = contact
+        self.stamp_ns = 0
+        # RK4 stage instants within a step: t, t + dt/2, t + dt.
+        self._stage_offsets_ns = np.array([0.0, 0.5, 1.0]) * self.physics_period_ns
+
+    @property
+    def landed(self) -> bool:
+        return self._landed
+
+    def advance(self, rotor_speed_command_rad_s, duration_ns: int) -> None:
+        """Hold the command for ``duration_ns`` (a whole number of physics steps)."""
+        n_steps, rest = divmod(int(duration_ns), self.physics_period_ns)
+        if rest or n_steps <= 0:
+            raise ValueError(f'duration {duration_ns} ns is not a positive multiple of the physics '
+                             f'period {self.physics_period_ns} ns')
+        command = np.clip(np.asarray(rotor_speed_command_rad_s, dtype=np.float64), 0.0, self._max_speed)
+        if command.shape != (4,) or not np.all(np.isfinite(command)):
+            raise ValueError(f'rotor speed command must be 4 finite values, got {command!r}')
+        starts = self.stamp_ns + self.physics_period_ns * np.arange(n_steps)
+        times_s = (starts[:, None] + self._stage_offsets_ns[None, :]) / NS_PER_S
+        air, force = self.wind.sample(times_s)
+        self._landed = advance(self._x, self._rotor_speed, self._landed, command,
+                               np.ascontiguousarray(air), np.ascontiguousarray(force),
+                               self._dt_s, self._lag, self._constants)
+        self.stamp_ns += n_steps * self.physics_period_ns
+
+    def air_velocity_m_s(self) -> np.ndarray:
+        """Air velocity (world) at the current time."""
+        air, _ = self.wind.sample(np.array([self.stamp_ns / NS_PER_S]))
+        return air[0]
+
+    def state(self) -> PlantState:
+        return PlantState(self.stamp_ns, self._x[0:3].copy(), self._x[3:6].copy(),
+                          self._x[6:10].copy(), self._x[10:13].copy(),
+                          self._rotor_speed.copy(), self._landed)

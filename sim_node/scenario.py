@@ -1,0 +1,84 @@
+"""Scenarios of Sec. 5.2: what differs between the real plant and the controllers' model.
+
+A scenario changes the plant only; the controllers and the mixer keep the nominal
+vehicle of ``config/hummingbird.yaml``. Scenarios are named blocks in
+``config/scenarios.yaml`` (``scenarios.<name>.*``), listed in ``scenarios.names``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+from fmfc_ros.paramfile import ParameterError, config_path, params_for_node
+from fmfc_ros.spec import Spec, read_params
+from fmfc_ros.vehicle import VehicleParams
+from sim_node.wind import Wind, wind_from_params
+
+SCENARIO_SPECS = (
+    Spec('description', 'str', 'one line saying what the scenario tests', default=''),
+    Spec('payload_kg', 'float', 'mass carried in addition to the vehicle, at its centre of gravity',
+         'kg', low=0.0, high=100.0, default=0.0),
+    Spec('thrust_coefficient_scale', 'float', 'true C_f over the nominal C_f', '',
+         low=0.0, low_open=True, high=100.0, default=1.0),
+    Spec('moment_constant_scale', 'float', 'true C_m over the nominal C_m', '',
+         low=0.0, low_open=True, high=100.0, default=1.0),
+    Spec('inertia_scale', 'float[]', 'true Jx, Jy, Jz over the nominal ones', '',
+         low=0.0, low_open=True, high=100.0, length=3, default=[1.0, 1.0, 1.0]),
+)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    description: str
+    payload_kg: float
+    thrust_coefficient_scale: float
+    moment_constant_scale: float
+    inertia_scale: tuple[float, float, float]
+    wind: Wind
+
+    def plant_vehicle(self, nominal: VehicleParams) -> VehicleParams:
+        """The true vehicle of this scenario, from the controllers' nominal one."""
+        return nominal.scaled(
+            mass_kg=nominal.mass_kg + self.payload_kg,
+            thrust_coefficient_n_s2=nominal.thrust_coefficient_n_s2 * self.thrust_coefficient_scale,
+            moment_constant_m=nominal.moment_constant_m * self.moment_constant_scale,
+            inertia_kg_m2=tuple(j * s for j, s in zip(nominal.inertia_kg_m2, self.inertia_scale)),
+        )
+
+    def describe(self) -> dict[str, Any]:
+        return {'name': self.name, 'description': self.description,
+                'payload_kg': self.payload_kg,
+                'thrust_coefficient_scale': self.thrust_coefficient_scale,
+                'moment_constant_scale': self.moment_constant_scale,
+                'inertia_scale': list(self.inertia_scale), 'wind': self.wind.describe()}
+
+
+def scenario_names(params: Mapping[str, Any], where: str) -> tuple[str, ...]:
+    if 'scenarios.names' not in params:
+        raise ParameterError(f'{where}: missing parameter scenarios.names (the list of scenarios)')
+    return Spec('scenarios.names', 'str[]', 'scenarios defined in this file').check(
+        params['scenarios.names'], where)
+
+
+def scenario_from_params(name: str, params: Mapping[str, Any], where: str) -> Scenario:
+    """Scenario ``name`` from flat parameters holding ``scenarios.names`` and ``scenarios.<name>.*``."""
+    names = scenario_names(params, where)
+    if name not in names:
+        raise ParameterError(f'{where}: unknown scenario {name!r}; valid: {", ".join(names)}')
+    prefix = f'scenarios.{name}.'
+    block = {k: v for k, v in params.items() if k.startswith(prefix) and not k.startswith(prefix + 'wind.')}
+    values = read_params(SCENARIO_SPECS, block, where, prefix)
+    wind = wind_from_params(params, where, prefix + 'wind.')
+    return Scenario(name=name, wind=wind, **values)
+
+
+def load_scenario(name: str, files: Sequence[str | Path] | None = None,
+                  node_fqn: str = '/sim_node') -> Scenario:
+    files = list(files) if files else [config_path('scenarios.yaml')]
+    where = ', '.join(str(f) for f in files)
+    return scenario_from_params(name, params_for_node(files, node_fqn), where)
+
+
+__all__ = ['SCENARIO_SPECS', 'Scenario', 'scenario_names', 'scenario_from_params', 'load_scenario']

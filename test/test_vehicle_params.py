@@ -1,0 +1,120 @@
+"""Vehicle, world and scenario parameter files: valid ones load, invalid ones fail clearly."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from fmfc_ros.paramfile import ParameterError, config_path, load_param_file, params_for_node
+from fmfc_ros.vehicle import load_vehicle, load_world
+from sim_node.scenario import load_scenario
+from sim_node.wind import AirVelocityWind
+
+
+def _write_vehicle(tmp_path: Path, **changes) -> Path:
+    doc = yaml.safe_load(config_path('hummingbird.yaml').read_text())
+    vehicle = doc['/**']['ros__parameters']['vehicle']
+    for key, value in changes.items():
+        if value is _DELETE:
+            del vehicle[key]
+        else:
+            vehicle[key] = value
+    path = tmp_path / 'vehicle.yaml'
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+_DELETE = object()
+
+
+def test_packaged_vehicle_is_the_papers_hummingbird():
+    v = load_vehicle()
+    assert v.mass_kg == 0.716
+    assert v.inertia_kg_m2 == (0.007, 0.007, 0.012)
+    assert v.arm_length_m == 0.17
+    assert v.thrust_coefficient_n_s2 == 8.54858e-6
+    assert v.moment_constant_m == 0.016
+    assert (v.motor_time_constant_up_s, v.motor_time_constant_down_s) == (0.0125, 0.025)
+    assert v.max_rotor_speed_rad_s == 838.0
+    assert load_world().gravity_m_s2 == 9.81
+
+
+@pytest.mark.parametrize('key, value, fragment', [
+    ('mass_kg', -1.0, "'vehicle.mass_kg' = -1.0 is out of range; accepted: a float in (0, 100] [kg]"),
+    ('mass_kg', 0.0, "'vehicle.mass_kg' = 0.0 is out of range"),
+    ('inertia_kg_m2', [0.007, 0.0, 0.012], "'vehicle.inertia_kg_m2' = [0.007, 0.0, 0.012] is out of range"),
+    ('inertia_kg_m2', [0.007, 0.007], "'vehicle.inertia_kg_m2' = [0.007, 0.007] has 2 entries; accepted: a list of 3 floats"),
+    ('mass_kg', float('nan'), "'vehicle.mass_kg' = nan is not finite"),
+    ('arm_length_m', 'long', "'vehicle.arm_length_m' = 'long' is not a number"),
+    ('max_rotor_speed_rad_s', True, 'is not a number'),
+    ('rotor_directions', [1, 1, -1, 1], 'must turn two rotors each way'),
+    ('rotor_directions', [1, 0, -1, -1], 'must hold only -1 and +1'),
+    ('mass_kg', _DELETE, "missing parameter 'vehicle.mass_kg'; expected a float in (0, 100] [kg]"),
+    ('mas_kg', 0.7, 'unknown parameter(s) vehicle.mas_kg'),
+])
+def test_invalid_vehicle_value_fails_at_load_naming_key_value_and_range(tmp_path, key, value, fragment):
+    path = _write_vehicle(tmp_path, **{key: value})
+    with pytest.raises(ParameterError) as info:
+        load_vehicle([path])
+    message = str(info.value)
+    assert fragment in message
+    assert str(path) in message
+
+
+@pytest.mark.parametrize('text, fragment', [
+    ('', 'the parameter file is empty'),
+    ('vehicle: [1, 2', 'malformed YAML'),
+    ('/**:\n  params: {}\n', 'has no ros__parameters mapping'),
+    ('- 1\n- 2\n', 'expected a mapping of node names'),
+])
+def test_empty_or_malformed_parameter_file_is_refused(tmp_path, text, fragment):
+    path = tmp_path / 'bad.yaml'
+    path.write_text(text)
+    with pytest.raises(ParameterError, match=fragment):
+        load_vehicle([path])
+
+
+def test_missing_parameter_file_is_refused(tmp_path):
+    with pytest.raises(ParameterError, match='cannot read parameter file'):
+        load_vehicle([tmp_path / 'nope.yaml'])
+
+
+def test_node_specific_entries_override_wildcards_in_order(tmp_path):
+    path = tmp_path / 'p.yaml'
+    path.write_text('/**:\n  ros__parameters: {a: 1, b: 1}\n'
+                    '/**/sim_node:\n  ros__parameters: {b: 2}\n'
+                    '/other/sim_node:\n  ros__parameters: {b: 3}\n')
+    assert params_for_node([path], '/hummingbird/sim_node') == {'a': 1, 'b': 2}
+    assert params_for_node([path], '/hummingbird/position_controller') == {'a': 1, 'b': 1}
+    assert load_param_file(path)['/**'] == {'a': 1, 'b': 1}
+
+
+def test_scenarios_change_the_plant_only_as_readingmd_states():
+    nominal = load_vehicle()
+    unc = load_scenario('parameter_uncertainty').plant_vehicle(nominal)
+    assert unc.thrust_coefficient_n_s2 == 2 * nominal.thrust_coefficient_n_s2
+    assert unc.moment_constant_m == 2 * nominal.moment_constant_m
+    assert unc.inertia_kg_m2 == tuple(2 * j for j in nominal.inertia_kg_m2)
+    assert unc.mass_kg == nominal.mass_kg
+    payload = load_scenario('payload').plant_vehicle(nominal)
+    assert payload.mass_kg == pytest.approx(1.016, abs=1e-12)
+    assert load_scenario('nominal').plant_vehicle(nominal) == nominal
+    wind = load_scenario('wind')
+    air, force = wind.wind.sample([0.0, 5.0, 12.5])
+    assert air[0, 1] == 1.0 and air[0, 2] == 0.0          # constant along y
+    assert len(set(air[:, 0])) == 3                          # time-varying along x
+    assert not force.any()
+
+
+def test_unknown_scenario_lists_the_valid_ones():
+    with pytest.raises(ParameterError, match='valid: nominal, parameter_uncertainty, payload, wind'):
+        load_scenario('storm')
+
+
+def test_wind_gusts_are_seeded_and_shaped_1_minus_cos():
+    a, b = load_scenario('wind').wind, load_scenario('wind').wind
+    assert a.gust_onsets_s == b.gust_onsets_s and len(a.gust_onsets_s) == 2
+    assert all(10.0 <= t <= 45.0 - a.gust_duration_s for t in a.gust_onsets_s)
+    gust = AirVelocityWind((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 20.0, (2.0, 0.0, 0.0), 4.0, (10.0,))
+    air, _ = gust.sample([9.9, 10.0, 11.0, 12.0, 14.0, 14.1])
+    np.testing.assert_allclose(air[:, 0], [0.0, 0.0, 1.0, 2.0, 0.0, 0.0], atol=1e-12)
