@@ -1,8 +1,8 @@
 # The plant simulator (sim_node): rates, start pose and the odometry sensor.
 /**/sim_node:
   ros__parameters:
-    physics_rate_hz: 1000.0        # RK4 step rate; must give a whole number of ns per step
-    odometry_rate_hz: 100.0        # odometry / control period of the loop
+    physics_rate_hz: 1000.0        # RK4 step rate; a whole number of ns per step and a
+                                   # multiple of loop.control_rate_hz (loop.yaml)
     initial_position_m: [0.0, 0.0, 0.06]   # paper Sec. 5.1: at rest on the ground
     initial_yaw_rad: 0.0
     # RotorS's odometry_sensor1 noise; the levels are RotorS's mav_generic_odometry_sensor

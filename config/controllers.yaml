@@ -1,0 +1,40 @@
+# Controller gains and limits. The controllers and the mixer use the nominal vehicle of
+# hummingbird.yaml; docs/control.md explains each value and how it was chosen.
+/**/position_controller:
+  ros__parameters:
+    controller_type: fipd            # fipd | ipd | fuzzy_pid; settable at run time
+    limits:
+      max_tilt_rad: 0.6              # desired roll and pitch are clipped to +-this
+      thrust_fraction: 1.0           # of the nominal 4 C_f omega_max^2 = 24.0 N
+    ground_idle_margin_m: 0.03       # "on the ground" = below contact height + this
+    model_free:                      # the ultra-local model, shared by ipd and fipd
+      lambda: [1.0, 1.0, 5.0]        # Table 4
+      estimator: lowpass             # lowpass | algebraic | raw
+      lowpass_time_constant_s: [0.1, 0.1, 0.02]
+      lowpass_order: 1
+      algebraic_window_s: [0.3, 0.3, 0.06]
+    ipd:
+      kp: [0.65, 0.65, 8.3]          # Table 4
+      kd: [1.3, 1.3, 4.6]            # Table 4
+      ground_idle: true
+    fipd:
+      error_scale_m: [0.5, 0.5, 0.5]
+      error_rate_scale_m_s: [1.0, 1.0, 1.0]
+      kp_scale: [0.709, 0.709, 9.05]
+      kd_scale: [0.311, 0.311, 1.10]
+      ground_idle: true
+    fuzzy_pid:
+      error_scale_m: [0.5, 0.5, 0.5]
+      error_rate_scale_m_s: [1.0, 1.0, 1.0]
+      kp_scale: [0.709, 0.709, 9.05]
+      kd_scale: [0.311, 0.311, 1.10]
+      ki: [0.3, 0.3, 4.0]
+      integral_limit_m_s: [5.0, 5.0, 5.0]
+      ground_idle: false             # the paper's Fuzzy PID thrusts on the ground (Sec. 5.2)
+/**/attitude_controller:
+  ros__parameters:
+    attitude:
+      kp: [2.8, 2.8, 0.43]
+      ki: [0.5, 0.5, 0.1]
+      kd: [0.224, 0.224, 0.115]
+      integral_limit_rad_s: [0.2, 0.2, 0.5]

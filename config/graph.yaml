@@ -1,0 +1,63 @@
+# The node graph, in ROS 2 launch YAML form: `fmfc launch` starts it as separate
+# processes over DDS, the in-process engine reads the same parameters from it, and on a
+# full ROS 2 install `ros2 launch fmfc_ros graph.yaml` should work too.
+launch:
+- arg: {name: namespace, default: hummingbird}
+- arg: {name: controller, default: fipd}
+- arg: {name: trajectory, default: square}
+- arg: {name: scenario, default: nominal}
+- arg: {name: config, default: $(find-pkg-share fmfc_ros)/config}
+
+- node:
+    pkg: fmfc_ros
+    exec: sim_node
+    name: sim_node
+    namespace: $(var namespace)
+    param:
+    - from: $(var config)/hummingbird.yaml
+    - from: $(var config)/world.yaml
+    - from: $(var config)/loop.yaml
+    - from: $(var config)/scenarios.yaml
+    - from: $(var config)/sim.yaml
+    - {name: scenario, value: $(var scenario)}
+
+- node:
+    pkg: fmfc_ros
+    exec: trajectory_generator
+    name: trajectory_generator
+    namespace: $(var namespace)
+    param:
+    - from: $(var config)/loop.yaml
+    - from: $(var config)/trajectories.yaml
+    - {name: trajectory, value: $(var trajectory)}
+
+- node:
+    pkg: fmfc_ros
+    exec: position_controller
+    name: position_controller
+    namespace: $(var namespace)
+    param:
+    - from: $(var config)/hummingbird.yaml
+    - from: $(var config)/world.yaml
+    - from: $(var config)/loop.yaml
+    - from: $(var config)/controllers.yaml
+    - {name: controller_type, value: $(var controller)}
+
+- node:
+    pkg: fmfc_ros
+    exec: attitude_controller
+    name: attitude_controller
+    namespace: $(var namespace)
+    param:
+    - from: $(var config)/hummingbird.yaml
+    - from: $(var config)/world.yaml
+    - from: $(var config)/loop.yaml
+    - from: $(var config)/controllers.yaml
+
+- node:
+    pkg: fmfc_ros
+    exec: metrics_recorder
+    name: metrics_recorder
+    namespace: $(var namespace)
+    param:
+    - from: $(var config)/loop.yaml

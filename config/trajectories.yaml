@@ -1,0 +1,57 @@
+# Reference trajectories (trajectory_generator and the engine). READING.md fixes the
+# paper's square and aggressive trajectories; circle and helix are held-out checks.
+/**:
+  ros__parameters:
+    trajectories:
+      names: [square, aggressive, hover, circle, helix]
+      square:
+        # 2 m x 2 m at 2 m: z_d = 2 s5(t-5) - 2 s5(t-40), x_d = 2 s5(t-10) - 2 s5(t-25),
+        # y_d = 2 s5(t-15) - 2 s5(t-30); each leg a 5 s smooth step.
+        type: waypoints
+        start_position_m: [0.0, 0.0, 0.0]
+        times_s: [5.0, 10.0, 15.0, 25.0, 30.0, 40.0]
+        positions_m: [0.0, 0.0, 2.0,
+                      2.0, 0.0, 2.0,
+                      2.0, 2.0, 2.0,
+                      0.0, 2.0, 2.0,
+                      0.0, 0.0, 2.0,
+                      0.0, 0.0, 0.0]
+        yaws_rad: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        transition_s: 5.0
+        duration_s: 50.0
+      aggressive:
+        # Sec. 5.3: z = 5 sin(2 pi t / 60) until 15 s, hold until 20 s, then
+        # x = 1 - cos(0.25 (t - 20)), y = sin(0.5 (t - 20)) at 5 m until 20 + 8 pi s.
+        type: aggressive
+        altitude_m: 5.0
+        climb_period_s: 60.0
+        hold_start_s: 15.0
+        eight_start_s: 20.0
+        x_amplitude_m: 1.0
+        y_amplitude_m: 1.0
+        x_rate_rad_s: 0.25
+        y_rate_rad_s: 0.5
+        duration_s: 45.132741228718345
+      hover:
+        type: hover
+        position_m: [0.0, 0.0, 1.0]
+        duration_s: 20.0
+      circle:
+        type: circle
+        start_m: [0.0, 0.0, 2.0]
+        radius_m: 1.0
+        period_s: 12.0
+        takeoff_s: 5.0
+        ramp_s: 4.0
+        circle_start_s: 8.0
+        duration_s: 44.0
+      helix:
+        type: circle
+        start_m: [0.0, 0.0, 1.5]
+        radius_m: 1.0
+        period_s: 12.0
+        climb_rate_m_s: 0.05
+        takeoff_s: 5.0
+        ramp_s: 4.0
+        circle_start_s: 8.0
+        duration_s: 44.0

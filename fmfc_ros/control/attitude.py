@@ -1,0 +1,116 @@
+"""The inner (attitude) loop: PID on roll, pitch and yaw (paper eqs. 28-29), then the mixer.
+
+    e_phi = phi_des - phi,  e_theta = theta_des - theta,  e_psi = wrap(psi_des - psi)
+    u_{2,3,4} = kp e + ki integral(e) - kd w_body
+
+The derivative acts on the measured body rates (no derivative kick on set-point steps;
+p, q, r equal the Euler rates near level flight, eq. 8). The integral is clamped to
++-``integral_limit`` (anti-windup). The torques and the thrust u1 go through the "+"
+mixer with the nominal vehicle.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+from fmfc_ros.control.mixer import Mixer
+from fmfc_ros.control.position import InvalidInputError, check_finite, check_unit_quaternion
+from fmfc_ros.rotation import euler_zyx, wrap_angle
+from fmfc_ros.samples import AttitudeThrustCommand, MotorSpeedCommand, OdometrySample, seconds
+from fmfc_ros.spec import Spec, read_params
+from fmfc_ros.vehicle import VehicleParams
+
+
+def _axes(name: str, description: str, unit: str) -> Spec:
+    return Spec(name, 'float[]', description + ' (roll, pitch, yaw)', unit, low=0.0, high=1.0e3,
+                length=3)
+
+
+ATTITUDE_SPECS = (
+    _axes('attitude.kp', 'proportional gain', 'N m/rad'),
+    _axes('attitude.ki', 'integral gain', 'N m/(rad s)'),
+    _axes('attitude.kd', 'derivative gain on the measured body rate', 'N m s/rad'),
+    _axes('attitude.integral_limit_rad_s', 'bound on the integral of the angle error', 'rad s'),
+)
+
+
+@dataclass(frozen=True)
+class AttitudeGains:
+    kp: tuple[float, float, float]
+    ki: tuple[float, float, float]
+    kd: tuple[float, float, float]
+    integral_limit_rad_s: tuple[float, float, float]
+
+    @classmethod
+    def from_params(cls, params: Mapping[str, Any], where: str) -> 'AttitudeGains':
+        v = read_params(ATTITUDE_SPECS, params, where, allow_unknown=True)
+        return cls(v['attitude.kp'], v['attitude.ki'], v['attitude.kd'],
+                   v['attitude.integral_limit_rad_s'])
+
+
+class AttitudeController:
+    """Attitude PID and mixer: attitude/thrust command + odometry -> rotor speeds."""
+
+    internal_names = ('torque_x', 'torque_y', 'torque_z', 'error_roll', 'error_pitch',
+                      'error_yaw', 'integral_roll', 'integral_pitch', 'integral_yaw')
+
+    def __init__(self, gains: AttitudeGains, vehicle: VehicleParams) -> None:
+        self.gains = gains
+        self.mixer = Mixer(vehicle)
+        self.integral = [0.0, 0.0, 0.0]
+        self.error = [0.0, 0.0, 0.0]
+        self.torque_n_m = (0.0, 0.0, 0.0)
+        self._last_stamp_ns: int | None = None
+        self._last_speeds = (0.0, 0.0, 0.0, 0.0)
+
+    def reset(self) -> None:
+        self.integral = [0.0, 0.0, 0.0]
+        self._last_stamp_ns = None
+
+    def update(self, odom: OdometrySample, command: AttitudeThrustCommand) -> MotorSpeedCommand:
+        """Rotor speeds for ``command`` given the attitude in ``odom``; raises InvalidInputError."""
+        q, rates = odom.orientation_wxyz, odom.angular_velocity_body_rad_s
+        check_finite(q, 'odometry orientation')
+        check_finite(rates, 'odometry angular velocity')
+        check_unit_quaternion(q, 'odometry orientation')
+        check_finite((command.roll_rad, command.pitch_rad, command.yaw_rad, command.thrust_n),
+                     'attitude/thrust command')
+        if self._last_stamp_ns is not None and odom.stamp_ns <= self._last_stamp_ns:
+            raise InvalidInputError(f'odometry stamp {odom.stamp_ns} ns is not after the last '
+                                    f'one ({self._last_stamp_ns} ns)')
+        dt_s = 0.0 if self._last_stamp_ns is None else seconds(odom.stamp_ns - self._last_stamp_ns)
+        self._last_stamp_ns = odom.stamp_ns
+        roll, pitch, yaw = euler_zyx(q[0], q[1], q[2], q[3])
+        error = (command.roll_rad - roll, command.pitch_rad - pitch,
+                 wrap_angle(command.yaw_rad - yaw))
+        g = self.gains
+        torque = []
+        for k in range(3):
+            if dt_s > 0.0:
+                limit = g.integral_limit_rad_s[k]
+                self.integral[k] = max(-limit, min(limit, self.integral[k] + error[k] * dt_s))
+            torque.append(g.kp[k] * error[k] + g.ki[k] * self.integral[k] - g.kd[k] * rates[k])
+        self.error = list(error)
+        self.torque_n_m = (torque[0], torque[1], torque[2])
+        if command.thrust_n <= 0.0:
+            # No thrust asked (on the ground): rotors stopped, integrators held at zero.
+            self.integral = [0.0, 0.0, 0.0]
+            self._last_speeds = (0.0, 0.0, 0.0, 0.0)
+            return MotorSpeedCommand(odom.stamp_ns, self._last_speeds)
+        speeds = self.mixer.rotor_speeds_rad_s(command.thrust_n, self.torque_n_m)
+        self._last_speeds = speeds
+        return MotorSpeedCommand(odom.stamp_ns, speeds)
+
+    def hold_command(self, stamp_ns: int) -> MotorSpeedCommand:
+        """What to send when an input is refused: the last rotor speeds."""
+        return MotorSpeedCommand(stamp_ns, self._last_speeds)
+
+    def internals(self) -> dict[str, float]:
+        return {'torque_x': self.torque_n_m[0], 'torque_y': self.torque_n_m[1],
+                'torque_z': self.torque_n_m[2], 'error_roll': self.error[0],
+                'error_pitch': self.error[1], 'error_yaw': self.error[2],
+                'integral_roll': self.integral[0], 'integral_pitch': self.integral[1],
+                'integral_yaw': self.integral[2]}
+
+
+__all__ = ['ATTITUDE_SPECS', 'AttitudeGains', 'AttitudeController']

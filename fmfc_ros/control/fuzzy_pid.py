@@ -1,0 +1,88 @@
+"""The baseline Fuzzy Logic PID (Sec. 5): a PID position loop with fuzzy-scheduled gains.
+
+Per axis, kp and kd come from the same kind of Mamdani scheduler as FiPD (its own
+scaling factors); the integral gain is fixed. There is no ultra-local model: instead,
+as a conventional cascaded PID does, the thrust uses the nominal mass and feeds
+gravity forward,
+
+    a_k  = x''_d,k - (kp e_k + kd e'_k + ki integral(e_k))      (k = x, y, z)
+    u_x  = a_x,   u_y = a_y,   u1 = m_nom (g + a_z) / (cos phi cos theta)
+
+The integral is clamped to +-``integral_limit`` and frozen while the applied input is
+saturated in the direction the integral would push it (anti-windup).
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping
+
+from fmfc_ros.control.model_free import AXES, _axes, fuzzy_schedulers, fuzzy_specs
+from fmfc_ros.control.position import (COMMON_INTERNALS, AxisErrors, PositionController,
+                                       PositionLoopConfig, VehicleEstimate)
+from fmfc_ros.spec import read_params
+
+FUZZY_PID_SPECS = fuzzy_specs('fuzzy_pid') + (
+    _axes('fuzzy_pid.ki', 'integral gain', '1/s^3', low_open=False),
+    _axes('fuzzy_pid.integral_limit_m_s', 'bound on the integral of the error', 'm s'),
+)
+
+
+class FuzzyPidController(PositionController):
+    name = 'fuzzy_pid'
+    internal_names = tuple(f'{q}_{a}' for q in ('kp', 'kd', 'integral') for a in AXES) \
+        + COMMON_INTERNALS
+
+    def __init__(self, loop: PositionLoopConfig, params: Mapping[str, Any], where: str) -> None:
+        values = read_params(FUZZY_PID_SPECS, params, where, allow_unknown=True)
+        super().__init__(loop, values['fuzzy_pid.ground_idle'])
+        self._schedulers = fuzzy_schedulers(values, 'fuzzy_pid')
+        self._ki = values['fuzzy_pid.ki']
+        self._limit = values['fuzzy_pid.integral_limit_m_s']
+        self.integral = [0.0, 0.0, 0.0]
+        self.kp = [0.0, 0.0, 0.0]
+        self.kd = [0.0, 0.0, 0.0]
+
+    def _virtual_inputs(self, est: VehicleEstimate, errors: AxisErrors, dt_s: float):
+        accel = [0.0, 0.0, 0.0]
+        for k in range(3):
+            e, de = errors.error_m[k], errors.error_rate_m_s[k]
+            if dt_s > 0.0 and not self._saturated_against(k, e):
+                limit = self._limit[k]
+                self.integral[k] = max(-limit, min(limit, self.integral[k] + e * dt_s))
+            kp, kd = self._schedulers[k].gains(e, de)
+            self.kp[k], self.kd[k] = kp, kd
+            accel[k] = errors.reference_acceleration_m_s2[k] - (
+                kp * e + kd * de + self._ki[k] * self.integral[k])
+        tilt = max(math.cos(est.roll_rad) * math.cos(est.pitch_rad), 0.5)
+        u1 = self.loop.nominal_mass_kg * (self.loop.gravity_m_s2 + accel[2]) / tilt
+        return accel[0], accel[1], u1
+
+    def _saturated_against(self, axis: int, error: float) -> bool:
+        """True when integrating ``error`` would push further into a saturated input."""
+        commanded, applied = self.commanded[axis], self.applied[axis]
+        if commanded == applied:
+            return False
+        # A positive error integrates into a negative push (u = -ki * integral).
+        push = -error
+        return (commanded > applied and push > 0.0) or (commanded < applied and push < 0.0)
+
+    def _reset_state(self, applied) -> None:
+        # Choose the integral so that the next output equals the applied inputs at zero
+        # error (bumpless): ki * integral = -(applied acceleration).
+        g, m = self.loop.gravity_m_s2, self.loop.nominal_mass_kg
+        accel = (applied[0], applied[1], applied[2] / m - g if applied[2] > 0.0 else 0.0)
+        for k in range(3):
+            if self._ki[k] > 0.0:
+                value = -accel[k] / self._ki[k]
+                self.integral[k] = max(-self._limit[k], min(self._limit[k], value))
+            else:
+                self.integral[k] = 0.0
+
+    def internals(self) -> dict[str, float]:
+        out = {}
+        for k, a in enumerate(AXES):
+            out[f'kp_{a}'] = self.kp[k]
+            out[f'kd_{a}'] = self.kd[k]
+            out[f'integral_{a}'] = self.integral[k]
+        out.update(self.common_internals())
+        return out

@@ -1,0 +1,49 @@
+"""Control allocation of the "+" quadrotor (paper eq. 11): u1..u4 to rotor speeds.
+
+With rotor thrusts T_i = C_f omega_i^2 at hub positions (x_i, y_i) and spin directions
+s_i (+1 counter-clockwise), the plant produces
+
+    u1 = sum T_i,   u2 = sum y_i T_i,   u3 = -sum x_i T_i,   u4 = -sum s_i C_m T_i
+
+i.e. u2 = l (T_left - T_right), u3 = l (T_back - T_front) and, with RotorS's directions,
+u4 = C_m (T_front + T_back - T_left - T_right). The mixer inverts this matrix with the
+controller's own (nominal) C_f, C_m and arm length, clips each thrust to what a rotor
+can give (0 .. C_f omega_max^2) and returns omega_i = sqrt(T_i / C_f).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from fmfc_ros.vehicle import VehicleParams
+
+
+class Mixer:
+    def __init__(self, vehicle: VehicleParams) -> None:
+        positions = vehicle.rotor_positions_m()
+        directions = np.asarray(vehicle.rotor_directions, dtype=np.float64)
+        self.allocation = np.vstack([
+            np.ones(4),
+            positions[:, 1],
+            -positions[:, 0],
+            -directions * vehicle.moment_constant_m,
+        ])
+        self._inverse = np.linalg.inv(self.allocation)
+        self._inverse_rows = [tuple(float(x) for x in row) for row in self._inverse]
+        self._cf = vehicle.thrust_coefficient_n_s2
+        self._max_speed = vehicle.max_rotor_speed_rad_s
+        self._max_thrust = self._cf * self._max_speed ** 2
+
+    def rotor_thrusts_n(self, thrust_n: float, torque_n_m) -> list[float]:
+        """Per-rotor thrusts (N) realising (u1, u2, u3, u4) exactly, before clipping."""
+        u = (thrust_n, torque_n_m[0], torque_n_m[1], torque_n_m[2])
+        return [r[0] * u[0] + r[1] * u[1] + r[2] * u[2] + r[3] * u[3] for r in self._inverse_rows]
+
+    def rotor_speeds_rad_s(self, thrust_n: float, torque_n_m) -> tuple[float, float, float, float]:
+        """Rotor speeds within 0 .. omega_max for collective thrust and body torques."""
+        speeds = []
+        for t in self.rotor_thrusts_n(thrust_n, torque_n_m):
+            t = min(max(t, 0.0), self._max_thrust)
+            speeds.append(math.sqrt(t / self._cf))
+        return tuple(speeds)

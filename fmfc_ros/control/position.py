@@ -1,0 +1,232 @@
+"""The outer (position) loop: what every position controller shares.
+
+A controller turns odometry and a reference into virtual inputs ``(u_x, u_y, u1)``:
+``u_x, u_y`` are horizontal accelerations (m/s^2) and ``u1`` the collective thrust (N).
+This base class does the rest, identically for every controller:
+
+- converts odometry (pose in the world, twist in the body frame) to world velocity and
+  Z-Y-X angles, and rejects non-finite values or a non-unit quaternion;
+- holds the vehicle on the ground, with no thrust, while the reference asks it to stay
+  there (below the contact height) and it is there ("ground idle", paper Sec. 5.2);
+- maps ``u_x, u_y`` to desired roll and pitch from model (12) for small angles
+  (READING.md; eq. (30)'s axes do not match (12)), with the measured yaw psi:
+  ``theta_des = (u_x cos psi + u_y sin psi) / g``,
+  ``phi_des = (u_x sin psi - u_y cos psi) / g``;
+- limits tilt and thrust, and hands the *applied* (saturated) virtual inputs back to the
+  controller, which the model-free estimator and the anti-windup need;
+- takes the yaw command from the reference.
+"""
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+from fmfc_ros.rotation import euler_zyx, rotation_matrix, yaw_of_quaternion
+from fmfc_ros.samples import AttitudeThrustCommand, OdometrySample, ReferenceSample, seconds
+from fmfc_ros.spec import Spec, read_params
+from fmfc_ros.vehicle import VehicleParams, World
+
+
+class InvalidInputError(ValueError):
+    """A message value the controller refuses (non-finite, non-unit quaternion, ...)."""
+
+
+QUATERNION_NORM_TOLERANCE = 1e-3
+
+LIMIT_SPECS = (
+    Spec('limits.max_tilt_rad', 'float', 'largest desired roll or pitch', 'rad',
+         low=0.0, low_open=True, high=1.2),
+    Spec('limits.thrust_fraction', 'float', 'largest thrust command as a fraction of the '
+         'nominal 4 C_f omega_max^2', '', low=0.0, low_open=True, high=1.0),
+    Spec('ground_idle_margin_m', 'float', 'height above the contact height within which the '
+         'vehicle counts as on the ground', 'm', low=0.0, high=1.0),
+)
+
+
+@dataclass(frozen=True)
+class PositionLoopConfig:
+    gravity_m_s2: float
+    contact_height_m: float
+    control_period_s: float
+    max_tilt_rad: float
+    max_thrust_n: float
+    ground_idle_margin_m: float
+    nominal_mass_kg: float
+
+    @classmethod
+    def from_params(cls, params: Mapping[str, Any], where: str, vehicle: VehicleParams,
+                    world: World, control_period_s: float) -> 'PositionLoopConfig':
+        v = read_params(LIMIT_SPECS, params, where, allow_unknown=True)
+        return cls(
+            gravity_m_s2=world.gravity_m_s2,
+            contact_height_m=world.ground_height_m + vehicle.landing_gear_height_m,
+            control_period_s=control_period_s,
+            max_tilt_rad=v['limits.max_tilt_rad'],
+            max_thrust_n=v['limits.thrust_fraction'] * vehicle.max_total_thrust_n(),
+            ground_idle_margin_m=v['ground_idle_margin_m'],
+            nominal_mass_kg=vehicle.mass_kg,
+        )
+
+
+@dataclass(frozen=True)
+class VehicleEstimate:
+    """Odometry in the form the laws use: world position and velocity, Z-Y-X angles."""
+
+    stamp_ns: int
+    position_m: tuple[float, float, float]
+    velocity_m_s: tuple[float, float, float]
+    roll_rad: float
+    pitch_rad: float
+    yaw_rad: float
+
+
+def check_finite(values, what: str) -> None:
+    for v in values:
+        if not math.isfinite(v):
+            raise InvalidInputError(f'{what} contains a non-finite value: {tuple(values)}')
+
+
+def check_unit_quaternion(q, what: str) -> None:
+    norm = math.sqrt(sum(c * c for c in q))
+    if abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
+        raise InvalidInputError(f'{what} has norm {norm:.6g}, not 1 '
+                                f'(tolerance {QUATERNION_NORM_TOLERANCE})')
+
+
+def estimate_from_odometry(odom: OdometrySample) -> VehicleEstimate:
+    """Validate odometry and express its body-frame twist in the world frame."""
+    check_finite(odom.position_m, 'odometry position')
+    check_finite(odom.orientation_wxyz, 'odometry orientation')
+    check_finite(odom.linear_velocity_body_m_s, 'odometry linear velocity')
+    check_finite(odom.angular_velocity_body_rad_s, 'odometry angular velocity')
+    check_unit_quaternion(odom.orientation_wxyz, 'odometry orientation')
+    q = odom.orientation_wxyz
+    r = rotation_matrix(q[0], q[1], q[2], q[3])
+    u, v, w = odom.linear_velocity_body_m_s
+    velocity = (r[0, 0] * u + r[0, 1] * v + r[0, 2] * w,
+                r[1, 0] * u + r[1, 1] * v + r[1, 2] * w,
+                r[2, 0] * u + r[2, 1] * v + r[2, 2] * w)
+    roll, pitch, yaw = euler_zyx(q[0], q[1], q[2], q[3])
+    return VehicleEstimate(odom.stamp_ns, odom.position_m, velocity, roll, pitch, yaw)
+
+
+def check_reference(ref: ReferenceSample) -> None:
+    for field in ('position_m', 'orientation_wxyz', 'velocity_m_s', 'acceleration_m_s2'):
+        check_finite(getattr(ref, field), f'reference {field}')
+    check_unit_quaternion(ref.orientation_wxyz, 'reference orientation')
+
+
+@dataclass(frozen=True)
+class AxisErrors:
+    """e = x - x_d and e' = v - v_d per axis (Sec. 4.1), and the reference acceleration."""
+
+    error_m: tuple[float, float, float]
+    error_rate_m_s: tuple[float, float, float]
+    reference_acceleration_m_s2: tuple[float, float, float]
+
+
+class PositionController(ABC):
+    """Template for FiPD, iPD and Fuzzy PID; see the module docstring."""
+
+    name = ''
+    #: Names of the values ``internals()`` returns, in order (position_controller/state).
+    internal_names: tuple[str, ...] = ()
+
+    def __init__(self, loop: PositionLoopConfig, ground_idle: bool) -> None:
+        self.loop = loop
+        self.ground_idle = ground_idle
+        self._last_stamp_ns: int | None = None
+        self.applied = (0.0, 0.0, 0.0)      # u_x, u_y (m/s^2), u1 (N) after saturation
+        self.commanded = (0.0, 0.0, 0.0)    # before saturation
+        self.idle = False
+        self._last_command: AttitudeThrustCommand | None = None
+
+    # -- what a controller implements -------------------------------------------------
+    @abstractmethod
+    def _virtual_inputs(self, est: VehicleEstimate, errors: AxisErrors,
+                        dt_s: float) -> tuple[float, float, float]:
+        """(u_x, u_y, u1) before saturation."""
+
+    @abstractmethod
+    def _reset_state(self, applied: tuple[float, float, float]) -> None:
+        """Forget history, as if the applied inputs had been held in steady flight."""
+
+    @abstractmethod
+    def internals(self) -> dict[str, float]:
+        """Gains, estimates and virtual inputs of the last step, named by internal_names."""
+
+    # -- the shared loop ------------------------------------------------------------------
+    def update(self, odom: OdometrySample, ref: ReferenceSample) -> AttitudeThrustCommand:
+        """One control step; raises InvalidInputError (state untouched) for bad input."""
+        est = estimate_from_odometry(odom)
+        check_reference(ref)
+        if self._last_stamp_ns is not None and odom.stamp_ns <= self._last_stamp_ns:
+            raise InvalidInputError(f'odometry stamp {odom.stamp_ns} ns is not after the last '
+                                    f'one ({self._last_stamp_ns} ns)')
+        dt_s = 0.0 if self._last_stamp_ns is None else seconds(odom.stamp_ns - self._last_stamp_ns)
+        self._last_stamp_ns = odom.stamp_ns
+        yaw_ref = yaw_of_quaternion(*ref.orientation_wxyz)
+
+        if self.ground_idle and self._on_ground_by_request(est, ref):
+            self.idle = True
+            self.commanded = self.applied = (0.0, 0.0, 0.0)
+            self._reset_state(self.applied)
+            return self._remember(AttitudeThrustCommand(odom.stamp_ns, 0.0, 0.0, yaw_ref, 0.0))
+        self.idle = False
+
+        errors = AxisErrors(
+            tuple(est.position_m[k] - ref.position_m[k] for k in range(3)),
+            tuple(est.velocity_m_s[k] - ref.velocity_m_s[k] for k in range(3)),
+            ref.acceleration_m_s2)
+        u_x, u_y, u1 = self._virtual_inputs(est, errors, dt_s)
+        self.commanded = (u_x, u_y, u1)
+
+        g = self.loop.gravity_m_s2
+        c, s = math.cos(est.yaw_rad), math.sin(est.yaw_rad)
+        tilt = self.loop.max_tilt_rad
+        pitch = _clip((u_x * c + u_y * s) / g, -tilt, tilt)
+        roll = _clip((u_x * s - u_y * c) / g, -tilt, tilt)
+        thrust = _clip(u1, 0.0, self.loop.max_thrust_n)
+        # The inputs actually applied, from the limited angles (inverse of the map above).
+        self.applied = (g * (pitch * c + roll * s), g * (pitch * s - roll * c), thrust)
+        return self._remember(AttitudeThrustCommand(odom.stamp_ns, roll, pitch, yaw_ref, thrust))
+
+    def _on_ground_by_request(self, est: VehicleEstimate, ref: ReferenceSample) -> bool:
+        contact = self.loop.contact_height_m
+        return (ref.position_m[2] < contact
+                and est.position_m[2] < contact + self.loop.ground_idle_margin_m)
+
+    def _remember(self, command: AttitudeThrustCommand) -> AttitudeThrustCommand:
+        self._last_command = command
+        return command
+
+    def safe_command(self, stamp_ns: int) -> AttitudeThrustCommand:
+        """What to send when an input is refused: level, heading and thrust held."""
+        last = self._last_command
+        if last is None:
+            return AttitudeThrustCommand(stamp_ns, 0.0, 0.0, 0.0, 0.0)
+        return AttitudeThrustCommand(stamp_ns, 0.0, 0.0, last.yaw_rad, last.thrust_n)
+
+    def start_from(self, previous: 'PositionController') -> None:
+        """Bumpless transfer: continue from another controller's last applied inputs."""
+        self._last_stamp_ns = previous._last_stamp_ns
+        self._last_command = previous._last_command
+        self.applied = previous.applied
+        self.commanded = previous.applied
+        self.idle = previous.idle
+        self._reset_state(previous.applied)
+
+    def common_internals(self) -> dict[str, float]:
+        ux, uy, u1 = self.applied
+        cx, cy, c1 = self.commanded
+        return {'u_x': cx, 'u_y': cy, 'u1': c1, 'u_x_applied': ux, 'u_y_applied': uy,
+                'u1_applied': u1, 'idle': float(self.idle)}
+
+
+COMMON_INTERNALS = ('u_x', 'u_y', 'u1', 'u_x_applied', 'u_y_applied', 'u1_applied', 'idle')
+
+
+def _clip(x: float, lo: float, hi: float) -> float:
+    return lo if x < lo else hi if x > hi else x

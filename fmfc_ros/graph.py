@@ -1,0 +1,196 @@
+"""The node graph file (``config/graph.yaml``): which nodes run, with which parameters.
+
+The file uses the ROS 2 launch YAML format (``launch:`` with ``arg`` and ``node``
+entries, ``param`` lists of ``from:`` files and ``name``/``value`` pairs, ``remap``
+lists), restricted to what this project needs, so the same file also works with
+``ros2 launch`` on a full ROS 2 install. Substitutions: ``$(var NAME)``,
+``$(find-pkg-share fmfc_ros)`` and ``$(env NAME [DEFAULT])``.
+
+One graph file feeds both ``fmfc launch`` (separate processes over DDS) and the
+in-process engine, so the two run with the same parameters.
+"""
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+from fmfc_ros.paramfile import ParameterError, config_dir, config_path, params_for_node
+
+_SUBSTITUTION = re.compile(r'\$\(([a-z-]+)\s*([^)]*)\)')
+
+
+@dataclass(frozen=True)
+class ParamEntry:
+    """Either a parameter file (``path``) or one ``name := value``."""
+
+    path: Path | None = None
+    name: str | None = None
+    value: Any = None
+
+
+@dataclass(frozen=True)
+class NodeLaunch:
+    package: str
+    executable: str
+    name: str
+    namespace: str
+    params: tuple[ParamEntry, ...] = ()
+    remaps: tuple[tuple[str, str], ...] = ()
+
+    @property
+    def fqn(self) -> str:
+        ns = '/' + self.namespace.strip('/') if self.namespace.strip('/') else ''
+        return f'{ns}/{self.name}'
+
+    def parameters(self) -> dict[str, Any]:
+        """The parameters this node gets, files and inline values applied in order."""
+        merged: dict[str, Any] = {}
+        for entry in self.params:
+            if entry.path is not None:
+                merged.update(params_for_node([entry.path], self.fqn))
+            else:
+                merged[entry.name] = entry.value
+        return merged
+
+    def parameter_files(self) -> list[Path]:
+        return [e.path for e in self.params if e.path is not None]
+
+    def ros_arguments(self, extra: Mapping[str, Any] | None = None) -> list[str]:
+        """``--ros-args`` for this node: name, namespace, params files, values, remaps."""
+        args = ['--ros-args', '-r', f'__node:={self.name}']
+        if self.namespace.strip('/'):
+            args += ['-r', f'__ns:=/{self.namespace.strip("/")}']
+        inline = {}
+        for entry in self.params:
+            if entry.path is not None:
+                args += ['--params-file', str(entry.path)]
+            else:
+                inline[entry.name] = entry.value
+        inline.update(extra or {})
+        for name, value in inline.items():
+            args += ['-p', f'{name}:={format_parameter_value(value)}']
+        for source, target in self.remaps:
+            args += ['-r', f'{source}:={target}']
+        return args
+
+
+def format_parameter_value(value: Any) -> str:
+    """A value as ``-p name:=VALUE`` expects it (YAML flow style)."""
+    if isinstance(value, str):
+        return value
+    return yaml.safe_dump(value, default_flow_style=True).strip().removesuffix('...').strip()
+
+
+@dataclass(frozen=True)
+class Graph:
+    path: Path
+    args: dict[str, str]
+    nodes: tuple[NodeLaunch, ...] = field(default_factory=tuple)
+
+    def node(self, name: str) -> NodeLaunch:
+        for node in self.nodes:
+            if node.name == name:
+                return node
+        raise ParameterError(f'{self.path}: no node named {name!r}; nodes: '
+                             f'{", ".join(n.name for n in self.nodes)}')
+
+    def node_by_executable(self, executable: str) -> NodeLaunch:
+        for node in self.nodes:
+            if node.executable == executable:
+                return node
+        raise ParameterError(f'{self.path}: no node runs executable {executable!r}')
+
+
+def _substitute(text: Any, args: Mapping[str, str], where: str) -> Any:
+    if not isinstance(text, str):
+        return text
+
+    def replace(match: re.Match) -> str:
+        kind, body = match.group(1), match.group(2).strip()
+        if kind == 'var':
+            if body not in args:
+                raise ParameterError(f'{where}: $(var {body}) is not a declared arg')
+            return str(args[body])
+        if kind == 'find-pkg-share':
+            if body != 'fmfc_ros':
+                raise ParameterError(f'{where}: $(find-pkg-share {body}): only fmfc_ros is known')
+            return str(config_dir().parent)
+        if kind == 'env':
+            name, _, default = body.partition(' ')
+            value = os.environ.get(name, default or None)
+            if value is None:
+                raise ParameterError(f'{where}: environment variable {name} is not set')
+            return value
+        raise ParameterError(f'{where}: unsupported substitution $({kind} ...)')
+
+    result = _SUBSTITUTION.sub(replace, text)
+    if result != text and _SUBSTITUTION.fullmatch(text):
+        # A whole-value substitution keeps YAML typing: "3" -> 3, "true" -> True.
+        try:
+            return yaml.safe_load(result)
+        except yaml.YAMLError:
+            return result
+    return result
+
+
+def load_graph(path: str | Path | None = None, args: Mapping[str, Any] | None = None) -> Graph:
+    """Read a graph file; ``args`` override the file's ``arg`` defaults."""
+    path = Path(path) if path else config_path('graph.yaml')
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise ParameterError(f'cannot read graph file {path}: {exc.strerror}') from exc
+    except yaml.YAMLError as exc:
+        raise ParameterError(f'{path}: malformed YAML: {exc}') from exc
+    if not isinstance(doc, Mapping) or not isinstance(doc.get('launch'), list):
+        raise ParameterError(f'{path}: expected a top-level "launch:" list')
+    given = {k: str(v) for k, v in (args or {}).items()}
+    resolved: dict[str, str] = {}
+    nodes = []
+    declared = set()
+    for i, entry in enumerate(doc['launch']):
+        where = f'{path}: launch[{i}]'
+        if not isinstance(entry, Mapping) or len(entry) != 1:
+            raise ParameterError(f'{where}: each entry must be one "arg:" or "node:" mapping')
+        kind, body = next(iter(entry.items()))
+        if kind == 'arg':
+            name = body.get('name')
+            declared.add(name)
+            value = given.get(name, body.get('default'))
+            if value is None:
+                raise ParameterError(f'{where}: arg {name!r} has no default and was not given')
+            resolved[name] = str(_substitute(value, resolved, where))
+        elif kind == 'node':
+            nodes.append(_node(body, resolved, where))
+        else:
+            raise ParameterError(f'{where}: unsupported entry {kind!r} (arg and node are supported)')
+    unknown = sorted(set(given) - declared)
+    if unknown:
+        raise ParameterError(f'{path}: unknown arg(s) {", ".join(unknown)}; declared: '
+                             f'{", ".join(sorted(declared))}')
+    return Graph(path, resolved, tuple(nodes))
+
+
+def _node(body: Mapping[str, Any], args: Mapping[str, str], where: str) -> NodeLaunch:
+    def sub(value):
+        return _substitute(value, args, where)
+
+    for key in ('pkg', 'exec', 'name'):
+        if key not in body:
+            raise ParameterError(f'{where}: node entry needs {key!r}')
+    params = []
+    for p in body.get('param', []) or []:
+        if 'from' in p:
+            params.append(ParamEntry(path=Path(sub(p['from']))))
+        elif 'name' in p and 'value' in p:
+            params.append(ParamEntry(name=sub(p['name']), value=sub(p['value'])))
+        else:
+            raise ParameterError(f'{where}: a param entry needs "from" or "name" and "value"')
+    remaps = tuple((sub(r['from']), sub(r['to'])) for r in body.get('remap', []) or [])
+    return NodeLaunch(sub(body['pkg']), sub(body['exec']), sub(body['name']),
+                      sub(body.get('namespace', '')), tuple(params), remaps)

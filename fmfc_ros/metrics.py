@@ -1,0 +1,84 @@
+"""Tracking metrics of Sec. 5.2: ISE and ISCI, plus RMS and maximum error per axis.
+
+    ISE  = integral (e_x^2 + e_y^2 + e_z^2) dt   on the true position
+    ISCI = integral u1^2 dt                       u1 the commanded collective thrust (N)
+
+Both are sums over the control samples, each sample standing for one control period
+(left Riemann sum). One implementation serves the engine, the metrics_recorder node and
+offline bag analysis; feeding it the same samples in the same order gives the same
+bits.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+
+@dataclass(frozen=True)
+class MetricsResult:
+    ise: float
+    isci: float
+    rms_error_m: tuple[float, float, float]
+    max_abs_error_m: tuple[float, float, float]
+    samples: int
+    duration_s: float
+    last_stamp_ns: int
+
+    def as_dict(self) -> dict[str, Any]:
+        return {'ise': self.ise, 'isci': self.isci, 'rms_error_m': list(self.rms_error_m),
+                'max_abs_error_m': list(self.max_abs_error_m), 'samples': self.samples,
+                'duration_s': self.duration_s, 'last_stamp_ns': self.last_stamp_ns}
+
+
+class TrackingMetrics:
+    """Accumulates samples taken every ``period_s`` seconds, in stamp order."""
+
+    def __init__(self, period_s: float) -> None:
+        if not (period_s > 0.0 and math.isfinite(period_s)):
+            raise ValueError(f'metrics period_s = {period_s!r} must be a positive finite number')
+        self.period_s = float(period_s)
+        self._sum_sq = [0.0, 0.0, 0.0]
+        self._max_abs = [0.0, 0.0, 0.0]
+        self._sum_u1_sq = 0.0
+        self._n = 0
+        self._last_stamp_ns: int | None = None
+
+    def add(self, stamp_ns: int, position_m, reference_m, thrust_n: float) -> None:
+        """One control sample; stamps must increase (a repeated stamp is a caller's bug)."""
+        if self._last_stamp_ns is not None and stamp_ns <= self._last_stamp_ns:
+            raise ValueError(f'metrics sample at {stamp_ns} ns is not after {self._last_stamp_ns} ns')
+        for k in range(3):
+            e = position_m[k] - reference_m[k]
+            self._sum_sq[k] += e * e
+            if abs(e) > self._max_abs[k]:
+                self._max_abs[k] = abs(e)
+        self._sum_u1_sq += thrust_n * thrust_n
+        self._n += 1
+        self._last_stamp_ns = stamp_ns
+
+    @property
+    def samples(self) -> int:
+        return self._n
+
+    def result(self) -> MetricsResult:
+        dt = self.period_s
+        n = max(self._n, 1)
+        ise = (self._sum_sq[0] + self._sum_sq[1] + self._sum_sq[2]) * dt
+        return MetricsResult(
+            ise=ise,
+            isci=self._sum_u1_sq * dt,
+            rms_error_m=tuple(math.sqrt(s / n) for s in self._sum_sq),
+            max_abs_error_m=tuple(self._max_abs),
+            samples=self._n,
+            duration_s=self._n * dt,
+            last_stamp_ns=self._last_stamp_ns if self._last_stamp_ns is not None else -1,
+        )
+
+
+def compute_metrics(period_s: float, samples) -> MetricsResult:
+    """Metrics of an iterable of (stamp_ns, position, reference, thrust) in stamp order."""
+    metrics = TrackingMetrics(period_s)
+    for stamp_ns, position, reference, thrust in samples:
+        metrics.add(stamp_ns, position, reference, thrust)
+    return metrics.result()

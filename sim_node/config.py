@@ -1,0 +1,66 @@
+"""The simulator's configuration from the sim_node's parameters, shared by the node and
+the in-process engine so both build the same plant."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+from fmfc_ros.paramfile import ParameterError
+from fmfc_ros.loop import control_period_ns
+from fmfc_ros.rotation import yaw_quaternion
+from fmfc_ros.samples import NS_PER_S
+from fmfc_ros.spec import Spec, read_params
+from fmfc_ros.vehicle import VehicleParams, World
+from sim_node.plant import Quadrotor
+from sim_node.scenario import Scenario, scenario_from_params
+from sim_node.sensors import OdometryNoise, OdometrySensor
+
+SIM_SPECS = (
+    Spec('physics_rate_hz', 'float', 'RK4 step rate of the plant', 'Hz', low=1.0, high=1.0e6),
+    Spec('initial_position_m', 'float[]', 'start position (at rest)', 'm', low=-1.0e4, high=1.0e4,
+         length=3),
+    Spec('initial_yaw_rad', 'float', 'start heading', 'rad', low=-10.0, high=10.0),
+    Spec('scenario', 'str', 'scenario name from scenarios.names'),
+)
+
+@dataclass(frozen=True)
+class SimConfig:
+    nominal_vehicle: VehicleParams
+    world: World
+    scenario: Scenario
+    physics_rate_hz: float
+    control_period_ns: int
+    initial_position_m: tuple[float, float, float]
+    initial_yaw_rad: float
+    noise: OdometryNoise
+
+    @classmethod
+    def from_params(cls, params: Mapping[str, Any], where: str) -> 'SimConfig':
+        v = read_params(SIM_SPECS, params, where, allow_unknown=True)
+        period = control_period_ns(params, where)
+        physics_ns = NS_PER_S / v['physics_rate_hz']
+        if physics_ns != int(physics_ns) or period % int(physics_ns):
+            raise ParameterError(f'{where}: physics_rate_hz = {v["physics_rate_hz"]} must give a whole '
+                             f'number of ns per step dividing the control period ({period} ns)')
+        return cls(
+            nominal_vehicle=VehicleParams.from_params(params, where),
+            world=World.from_params(params, where),
+            scenario=scenario_from_params(v['scenario'], params, where),
+            physics_rate_hz=v['physics_rate_hz'],
+            control_period_ns=period,
+            initial_position_m=v['initial_position_m'],
+            initial_yaw_rad=v['initial_yaw_rad'],
+            noise=OdometryNoise.from_params(params, where),
+        )
+
+    def plant_vehicle(self) -> VehicleParams:
+        return self.scenario.plant_vehicle(self.nominal_vehicle)
+
+    def build_plant(self) -> Quadrotor:
+        return Quadrotor(self.plant_vehicle(), self.world, wind=self.scenario.wind,
+                         physics_rate_hz=self.physics_rate_hz,
+                         initial_position_m=self.initial_position_m,
+                         initial_orientation_wxyz=yaw_quaternion(self.initial_yaw_rad))
+
+    def build_sensor(self) -> OdometrySensor:
+        return OdometrySensor(self.noise)

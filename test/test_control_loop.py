@@ -1,0 +1,147 @@
+"""Closed-loop behaviour of the control core in the in-process engine."""
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from fmfc_ros.control.factory import make_position_controller
+from fmfc_ros.control.position import InvalidInputError
+from fmfc_ros.engine import Engine, RunSpec, node_parameters, simulate
+from fmfc_ros.samples import OdometrySample
+from fmfc_ros.trajectories import load_trajectory
+
+CONTROLLERS = ('fipd', 'ipd', 'fuzzy_pid')
+
+# Documented bounds for the nominal square (docs/control.md): every controller stays
+# within 0.5 m of the reference on every axis and below ISE 1.0 m^2 s.
+SQUARE_MAX_ERROR_M = 0.5
+SQUARE_MAX_ISE = 1.0
+
+
+def waypoint_overrides(times, positions, yaws, duration, transition=2.0, start=(0.0, 0.0, 1.0)):
+    return {'trajectory_generator': {
+        'trajectory': 'square',
+        'trajectories.square.start_position_m': list(start),
+        'trajectories.square.times_s': list(times),
+        'trajectories.square.positions_m': [c for p in positions for c in p],
+        'trajectories.square.yaws_rad': list(yaws),
+        'trajectories.square.transition_s': transition,
+        'trajectories.square.duration_s': duration},
+        'sim_node': {'initial_position_m': list(start)}}
+
+
+@pytest.mark.parametrize('controller', CONTROLLERS)
+def test_each_controller_flies_the_nominal_square_within_the_documented_bound(controller):
+    result = simulate(RunSpec(controller=controller, record=True))
+    s = result.series
+    assert result.rejected_inputs == 0
+    assert result.metrics.samples == 5000
+    assert max(result.metrics.max_abs_error_m) < SQUARE_MAX_ERROR_M
+    assert result.metrics.ise < SQUARE_MAX_ISE
+    # It really flew the square: it holds (2, 2, 2) from 20 to 25 s and (0, 0, 2) from 35 to
+    # 40 s, and ends landed.
+    for t, corner in ((9.9, (0, 0, 2)), (24.9, (2, 2, 2)), (39.9, (0, 0, 2)), (49.99, (0, 0, 0.06))):
+        i = int(round(t * 100))
+        np.testing.assert_allclose([s['x_m'][i], s['y_m'][i], s['z_m'][i]], corner, atol=0.1)
+    assert np.all(np.isfinite(np.column_stack([s[f'rotor_{i}_rad_s'] for i in range(4)])))
+
+
+@pytest.mark.parametrize('controller', CONTROLLERS)
+def test_positive_x_step_moves_the_vehicle_towards_plus_x(controller):
+    spec = RunSpec(controller=controller, record=True,
+                   overrides=waypoint_overrides([2.0], [(1.0, 0.0, 1.0)], [0.0], 8.0))
+    s = simulate(spec).series
+    pitch_at_start = s['pitch_des_rad'][205]
+    assert pitch_at_start > 0.0  # positive pitch tilts the thrust towards +x (FLU, ENU)
+    assert s['x_m'][-1] == pytest.approx(1.0, abs=0.05)
+    assert np.min(s['x_m']) > -0.01
+
+
+@pytest.mark.parametrize('controller', CONTROLLERS)
+def test_positive_yaw_step_turns_the_vehicle_counter_clockwise(controller):
+    spec = RunSpec(controller=controller, record=True,
+                   overrides=waypoint_overrides([2.0], [(0.0, 0.0, 1.0)], [0.5], 8.0))
+    s = simulate(spec).series
+    assert s['yaw_rad'][-1] == pytest.approx(0.5, abs=0.02)
+    assert np.min(s['yaw_rad']) > -0.01
+    assert np.max(np.abs(s['x_m'])) < 0.02 and np.max(np.abs(s['y_m'])) < 0.02
+
+
+def test_impossible_reference_saturates_cleanly_and_recovers():
+    # 100 m up in 1 s, then back to 1 m: thrust saturates, nothing diverges.
+    spec = RunSpec(controller='fipd', record=True,
+                   overrides=waypoint_overrides([2.0, 3.0], [(0.0, 0.0, 100.0), (0.0, 0.0, 1.0)],
+                                                [0.0, 0.0], 40.0, transition=1.0))
+    result = simulate(spec)
+    s = result.series
+    params = node_parameters(spec)['position_controller']
+    controller = make_position_controller(params, 'test')
+    max_thrust = controller.loop.max_thrust_n
+    assert np.max(s['thrust_n']) == pytest.approx(max_thrust)
+    assert np.all(s['thrust_n'] <= max_thrust) and np.all(s['thrust_n'] >= 0.0)
+    rotors = np.column_stack([s[f'rotor_{i}_rad_s'] for i in range(4)])
+    assert np.all(np.isfinite(rotors)) and np.all(rotors <= 838.0)
+    assert np.all(np.abs(s['roll_des_rad']) <= controller.loop.max_tilt_rad + 1e-12)
+    assert s['z_m'][-1] == pytest.approx(1.0, abs=0.05)
+
+
+def test_nan_in_odometry_is_rejected_with_a_clear_error_and_a_safe_command():
+    params = node_parameters(RunSpec())['position_controller']
+    controller = make_position_controller(params, 'test')
+    ref = load_trajectory('hover').sample(0)
+    good = OdometrySample(0, (0.0, 0.0, 1.0), (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    first = controller.update(good, ref)
+    bad = OdometrySample(10_000_000, (0.0, math.nan, 1.0), (1.0, 0.0, 0.0, 0.0),
+                         (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    with pytest.raises(InvalidInputError, match='odometry position contains a non-finite value'):
+        controller.update(bad, ref)
+    zero_quat = OdometrySample(10_000_000, (0.0, 0.0, 1.0), (0.0, 0.0, 0.0, 0.0),
+                               (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    with pytest.raises(InvalidInputError, match='norm 0, not 1'):
+        controller.update(zero_quat, ref)
+    safe = controller.safe_command(10_000_000)
+    assert (safe.roll_rad, safe.pitch_rad) == (0.0, 0.0)
+    assert safe.thrust_n == first.thrust_n and math.isfinite(safe.thrust_n)
+    # The refused samples left no trace: the next good sample is accepted.
+    assert math.isfinite(controller.update(replace(good, stamp_ns=10_000_000), ref).thrust_n)
+
+
+def test_engine_turns_rejected_odometry_into_safe_commands_and_keeps_flying():
+    engine = Engine(RunSpec(controller='ipd', trajectory='hover', duration_s=6.0, record=True,
+                            overrides={'sim_node': {'initial_position_m': [0.0, 0.0, 1.0]}}))
+    measure = engine.sensor.measure
+
+    def flaky(truth):
+        odom = measure(truth)
+        if 300 <= truth.stamp_ns // 10_000_000 < 303:
+            return OdometrySample(odom.stamp_ns, (math.inf, 0.0, 1.0), odom.orientation_wxyz,
+                                  odom.linear_velocity_body_m_s, odom.angular_velocity_body_rad_s)
+        return odom
+    engine.sensor.measure = flaky
+    result = engine.run()
+    assert result.rejected_inputs == 3
+    assert abs(result.series['z_m'][-1] - 1.0) < 0.01
+    assert np.all(np.isfinite(result.series['thrust_n']))
+
+
+def test_two_engine_runs_give_bit_identical_time_series():
+    spec = RunSpec(controller='fipd', scenario='wind', duration_s=20.0, record=True,
+                   overrides={'sim_node': {'odometry_noise.enabled': True, 'odometry_noise.seed': 5}})
+    a, b = simulate(spec), simulate(spec)
+    assert a.series.keys() == b.series.keys()
+    for name in a.series:
+        assert np.array_equal(a.series[name], b.series[name]), name
+    assert a.metrics == b.metrics
+
+
+def test_switching_fipd_to_ipd_mid_flight_does_not_jump_the_thrust():
+    spec = RunSpec(controller='fipd', duration_s=30.0, record=True, switches=((20.0, 'ipd'),))
+    result = simulate(spec)
+    thrust = result.series['thrust_n']
+    i = 2000
+    assert result.series['t_s'][i] == 20.0
+    jump = abs(thrust[i] - thrust[i - 1])
+    # docs/control.md: the transfer is bumpless to within 0.05 N.
+    assert jump < 0.05, jump
+    assert max(result.metrics.max_abs_error_m) < SQUARE_MAX_ERROR_M
