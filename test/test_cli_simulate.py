@@ -1,0 +1,64 @@
+"""`fmfc simulate` and the entry script's handling of bad input (run as a real process)."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from fmfc_ros.timeseries import read_series
+
+
+def fmfc(*args, timeout=120):
+    return subprocess.run([sys.executable, '-m', 'fmfc_ros.cli', *args], capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def test_simulate_json_prints_one_object_with_the_documented_keys():
+    result = fmfc('simulate', '--controller', 'ipd', '--trajectory', 'square', '--scenario',
+                  'nominal', '--duration', '12', '--json')
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.strip().splitlines()
+    assert len(lines) == 1
+    summary = json.loads(lines[0])
+    for key in ('ise', 'isci', 'wall_s', 'sim_s', 'controller', 'trajectory', 'scenario'):
+        assert key in summary
+    assert summary['controller'] == 'ipd' and summary['sim_s'] == pytest.approx(12.0)
+    assert summary['ise'] > 0 and summary['isci'] > 0
+
+
+def test_simulate_writes_series_and_figure_and_refuses_to_overwrite(tmp_path):
+    series, figure = tmp_path / 'run.csv', tmp_path / 'run.png'
+    args = ('simulate', '--duration', '8', '--series', str(series), '--plot', str(figure))
+    first = fmfc(*args)
+    assert first.returncode == 0, first.stderr
+    data = read_series(series)
+    assert len(data['t_s']) == 800 and 'kp_x' in data and 'thrust_n' in data
+    assert figure.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    again = fmfc(*args)
+    assert again.returncode == 2
+    assert 'exists; pass --force to overwrite it' in again.stderr
+    assert fmfc(*args, '--force').returncode == 0
+
+
+def test_parquet_series_round_trips(tmp_path):
+    path = tmp_path / 'run.parquet'
+    assert fmfc('simulate', '--duration', '3', '--series', str(path)).returncode == 0
+    assert len(read_series(path)['t_s']) == 300
+
+
+@pytest.mark.parametrize('args, message', [
+    (('simulate', '--scenario', 'storm'), "unknown scenario 'storm'; valid: nominal"),
+    (('simulate', '--trajectory', 'spiral'), "unknown trajectory 'spiral'; valid: square"),
+    (('simulate', '--controller', 'pid'), "invalid choice: 'pid'"),
+    (('simulate', '--bogus'), 'unrecognized arguments: --bogus'),
+    (('simulate', '--graph', '/nonexistent/graph.yaml'), 'graph file /nonexistent/graph.yaml not found'),
+    (('simulate', '--set', 'position_controller.ipd.kp=[1, 2]', '--controller', 'ipd'),
+     "'ipd.kp' = [1, 2] has 2 entries"),
+    (('simulate', '--set', 'nodot=3'), 'expected NODE.PARAM=VALUE'),
+    (('simulate', '--series', '/nonexistent/dir/x.csv'), 'directory /nonexistent/dir does not exist'),
+])
+def test_bad_input_gives_one_clear_line_and_exit_code_2(args, message):
+    result = fmfc(*args)
+    assert result.returncode == 2
+    assert message in result.stderr
+    assert 'Traceback' not in result.stderr

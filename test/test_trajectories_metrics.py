@@ -1,0 +1,126 @@
+"""Trajectories against READING.md's formulas, metrics against hand computations, the mixer
+against its allocation, and the reference queue's RotorS semantics."""
+import math
+
+import numpy as np
+import pytest
+
+from fmfc_ros.control.mixer import Mixer
+from fmfc_ros.metrics import TrackingMetrics, compute_metrics
+from fmfc_ros.reference_queue import ReferenceQueue
+from fmfc_ros.rotation import yaw_of_quaternion
+from fmfc_ros.samples import nanoseconds
+from fmfc_ros.trajectories import load_trajectory, smooth_step
+from fmfc_ros.vehicle import load_vehicle
+
+
+def s5(s):
+    """READING.md: s^5 / (s^5 + (5 - s)^5) on [0, 5], 0 before, 1 after."""
+    if s < 0:
+        return 0.0
+    if s > 5:
+        return 1.0
+    return s ** 5 / (s ** 5 + (5 - s) ** 5)
+
+
+def test_square_is_readingmds_formula():
+    square = load_trajectory('square')
+    assert square.duration_s == 50.0
+    for t in np.linspace(0.0, 50.0, 1001):
+        ref = square.sample(nanoseconds(t))
+        expected = (2 * s5(t - 10) - 2 * s5(t - 25), 2 * s5(t - 15) - 2 * s5(t - 30),
+                    2 * s5(t - 5) - 2 * s5(t - 40))
+        np.testing.assert_allclose(ref.position_m, expected, atol=1e-12, err_msg=f't = {t}')
+        assert yaw_of_quaternion(*ref.orientation_wxyz) == 0.0
+
+
+@pytest.mark.parametrize('t', [0.0, 5.0, 14.9, 15.0, 15.1, 19.9, 20.0, 20.1, 33.0, 45.13])
+def test_aggressive_is_the_papers_climb_and_figure_eight(t):
+    ref = load_trajectory('aggressive').sample(nanoseconds(t))
+    if t < 15:
+        expected = (0.0, 0.0, 5 * math.sin(2 * math.pi * t / 60))
+    elif t < 20:
+        expected = (0.0, 0.0, 5.0)
+    else:
+        expected = (1 - math.cos(0.25 * (t - 20)), math.sin(0.5 * (t - 20)), 5.0)
+    np.testing.assert_allclose(ref.position_m, expected, atol=1e-12)
+    assert load_trajectory('aggressive').duration_s == pytest.approx(20 + 8 * math.pi)
+
+
+@pytest.mark.parametrize('name', ['square', 'aggressive', 'circle', 'helix', 'hover'])
+def test_velocity_and_acceleration_are_the_derivatives_of_position(name):
+    traj = load_trajectory(name)
+    h = 1e-4
+    for t in np.linspace(0.3, traj.duration_s - 0.3, 97):
+        if name == 'aggressive' and abs(t - 20.0) < 2 * h:
+            continue
+        p = [np.array(traj.sample(nanoseconds(t + d)).position_m) for d in (-h, 0.0, h)]
+        v = [np.array(traj.sample(nanoseconds(t + d)).velocity_m_s) for d in (-h, h)]
+        ref = traj.sample(nanoseconds(t))
+        np.testing.assert_allclose(ref.velocity_m_s, (p[2] - p[0]) / (2 * h), atol=2e-5)
+        np.testing.assert_allclose(ref.acceleration_m_s2, (v[1] - v[0]) / (2 * h), atol=2e-4)
+
+
+def test_smooth_step_is_continuous_with_flat_ends():
+    assert smooth_step(0.0, 5.0) == (0.0, 0.0, 0.0)
+    assert smooth_step(5.0, 5.0) == (1.0, 0.0, 0.0)
+    value, rate, accel = smooth_step(2.5, 5.0)
+    assert value == pytest.approx(0.5) and rate == pytest.approx(1.0) and abs(accel) < 1e-12
+    assert smooth_step(1e-3, 5.0)[1] < 1e-9 and smooth_step(5 - 1e-3, 5.0)[1] < 1e-9
+
+
+def test_ise_and_isci_integrate_squared_error_and_thrust_over_the_period():
+    m = TrackingMetrics(0.01)
+    for k in range(100):
+        m.add(k * 10_000_000, (0.1, 0.0, 2.0), (0.0, 0.2, 2.0), 7.0)
+    r = m.result()
+    assert r.ise == pytest.approx((0.01 + 0.04) * 1.0)
+    assert r.isci == pytest.approx(49.0 * 1.0)
+    assert r.rms_error_m == pytest.approx((0.1, 0.2, 0.0))
+    assert r.max_abs_error_m == pytest.approx((0.1, 0.2, 0.0))
+    assert r.samples == 100 and r.duration_s == pytest.approx(1.0)
+
+
+def test_isci_of_40_s_hover_matches_readingmds_sanity_check():
+    weight = 0.716 * 9.81
+    r = compute_metrics(0.01, ((k * 10_000_000, (0, 0, 2), (0, 0, 2), weight) for k in range(4000)))
+    assert r.isci == pytest.approx(1970.0, rel=2e-3)
+
+
+def test_metrics_refuse_samples_out_of_order():
+    m = TrackingMetrics(0.01)
+    m.add(10, (0, 0, 0), (0, 0, 0), 0.0)
+    with pytest.raises(ValueError, match='is not after'):
+        m.add(10, (0, 0, 0), (0, 0, 0), 0.0)
+
+
+def test_mixer_realises_thrust_and_torques_and_clips_to_motor_limits():
+    vehicle = load_vehicle()
+    mixer = Mixer(vehicle)
+    u = (7.0, 0.01, -0.02, 0.003)
+    speeds = np.array(mixer.rotor_speeds_rad_s(u[0], u[1:]))
+    thrusts = vehicle.thrust_coefficient_n_s2 * speeds ** 2
+    np.testing.assert_allclose(mixer.allocation @ thrusts, u, rtol=1e-12, atol=1e-15)
+    # Positive yaw torque comes from the clockwise (front, back) rotors spinning faster.
+    yaw_only = np.array(mixer.rotor_speeds_rad_s(7.0, (0.0, 0.0, 0.01)))
+    assert yaw_only[0] > yaw_only[1] and yaw_only[2] > yaw_only[3]
+    saturated = mixer.rotor_speeds_rad_s(100.0, (0.0, 0.0, 0.0))
+    assert saturated == (vehicle.max_rotor_speed_rad_s,) * 4
+    assert mixer.rotor_speeds_rad_s(0.0, (0.5, 0.0, 0.0))[3] == 0.0
+
+
+def _point(t_ns, x=0.0):
+    from fmfc_ros.trajectories import _sample
+    return _sample(t_ns, (x, 0.0, 1.0), (0, 0, 0), (0, 0, 0), 0.0)
+
+
+def test_reference_queue_holds_latest_point_and_new_trajectory_replaces_the_future():
+    q = ReferenceQueue()
+    assert q.at(0) is None
+    q.push([_point(0, 0.0), _point(100, 1.0), _point(200, 2.0)])
+    assert q.at(50).position_m[0] == 0.0
+    assert q.at(150).position_m[0] == 1.0
+    q.push([_point(180, 5.0)])          # replaces 200, keeps the point in force
+    assert q.at(170).position_m[0] == 1.0
+    assert q.at(1000).position_m[0] == 5.0
+    assert q.covers(180) and not q.covers(181)
