@@ -145,3 +145,12 @@ def test_switching_fipd_to_ipd_mid_flight_does_not_jump_the_thrust():
     # docs/control.md: the transfer is bumpless to within 0.05 N.
     assert jump < 0.05, jump
     assert max(result.metrics.max_abs_error_m) < SQUARE_MAX_ERROR_M
+
+
+@pytest.mark.parametrize('scenario', ['nominal', 'parameter_uncertainty', 'payload', 'wind'])
+@pytest.mark.parametrize('controller', CONTROLLERS)
+def test_every_controller_flies_the_aggressive_trajectory_in_every_scenario(controller, scenario):
+    result = simulate(RunSpec(controller=controller, trajectory='aggressive', scenario=scenario))
+    assert result.rejected_inputs == 0
+    assert max(result.metrics.max_abs_error_m) < SQUARE_MAX_ERROR_M
+    assert math.isfinite(result.metrics.ise) and math.isfinite(result.metrics.isci)
