@@ -13,7 +13,7 @@ export AMENT_PREFIX_PATH := $(abspath $(VENV))$(if $(AMENT_PREFIX_PATH),:$(AMENT
 
 .PHONY: run test bench install clean
 run: $(VENV)/.installed
-	$(BIN)/fmfc plant
+	$(BIN)/fmfc launch --controller fipd --trajectory square --scenario nominal
 
 test: $(VENV)/.installed
 	$(BIN)/python -m pytest $(PYTEST_ARGS)

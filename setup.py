@@ -8,6 +8,11 @@ PACKAGE = 'fmfc_ros'
 # Every executable of the package; colcon installs them to lib/fmfc_ros for `ros2 run`.
 CONSOLE_SCRIPTS = [
     'fmfc = fmfc_ros.cli:main',
+    'sim_node = sim_node.node:main',
+    'trajectory_generator = fmfc_ros.nodes.trajectory_generator:main',
+    'position_controller = fmfc_ros.nodes.position_controller:main',
+    'attitude_controller = fmfc_ros.nodes.attitude_controller:main',
+    'metrics_recorder = fmfc_ros.nodes.metrics_recorder:main',
 ]
 
 setup(
@@ -22,7 +27,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
-        (f'share/{PACKAGE}/config', sorted(glob('config/*.yaml'))),
+        (f'share/{PACKAGE}/config', sorted(glob('config/*.yaml') + glob('config/*.xml'))),
     ],
     install_requires=['setuptools'],
     zip_safe=False,

@@ -3,6 +3,12 @@
 /**/position_controller:
   ros__parameters:
     controller_type: fipd            # fipd | ipd | fuzzy_pid; settable at run time
+    # A trajectory generator is part of the graph: wait for it at start and for the
+    # reference of every odometry stamp (false: fly whatever reference is in force, e.g.
+    # command/pose set points).
+    reference_stream: true
+    # Wall time to wait for the reference of an odometry stamp before using the last one.
+    input_timeout_s: 2.0
     limits:
       max_tilt_rad: 0.6              # desired roll and pitch are clipped to +-this
       thrust_fraction: 1.0           # of the nominal 4 C_f omega_max^2 = 24.0 N
@@ -33,6 +39,9 @@
       ground_idle: false             # the paper's Fuzzy PID thrusts on the ground (Sec. 5.2)
 /**/attitude_controller:
   ros__parameters:
+    # Wall time to wait for the attitude/thrust command of an odometry stamp before
+    # holding the last one.
+    input_timeout_s: 2.0
     attitude:
       kp: [2.8, 2.8, 0.43]
       ki: [0.5, 0.5, 0.1]

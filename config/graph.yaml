@@ -6,6 +6,10 @@ launch:
 - arg: {name: controller, default: fipd}
 - arg: {name: trajectory, default: square}
 - arg: {name: scenario, default: nominal}
+- arg: {name: mode, default: lockstep}
+- arg: {name: duration, default: '0.0'}
+- arg: {name: summary, default: ''}
+- arg: {name: stats, default: ''}
 - arg: {name: config, default: $(find-pkg-share fmfc_ros)/config}
 
 - node:
@@ -14,12 +18,16 @@ launch:
     name: sim_node
     namespace: $(var namespace)
     param:
+    - from: $(var config)/topics.yaml
     - from: $(var config)/hummingbird.yaml
     - from: $(var config)/world.yaml
     - from: $(var config)/loop.yaml
     - from: $(var config)/scenarios.yaml
     - from: $(var config)/sim.yaml
     - {name: scenario, value: $(var scenario)}
+    - {name: mode, value: $(var mode)}
+    - {name: duration_s, value: $(var duration)}
+    - {name: stats_path, value: $(var stats)}
 
 - node:
     pkg: fmfc_ros
@@ -27,9 +35,11 @@ launch:
     name: trajectory_generator
     namespace: $(var namespace)
     param:
+    - from: $(var config)/topics.yaml
     - from: $(var config)/loop.yaml
     - from: $(var config)/trajectories.yaml
     - {name: trajectory, value: $(var trajectory)}
+    - {name: use_sim_time, value: true}
 
 - node:
     pkg: fmfc_ros
@@ -37,11 +47,13 @@ launch:
     name: position_controller
     namespace: $(var namespace)
     param:
+    - from: $(var config)/topics.yaml
     - from: $(var config)/hummingbird.yaml
     - from: $(var config)/world.yaml
     - from: $(var config)/loop.yaml
     - from: $(var config)/controllers.yaml
     - {name: controller_type, value: $(var controller)}
+    - {name: use_sim_time, value: true}
 
 - node:
     pkg: fmfc_ros
@@ -49,10 +61,12 @@ launch:
     name: attitude_controller
     namespace: $(var namespace)
     param:
+    - from: $(var config)/topics.yaml
     - from: $(var config)/hummingbird.yaml
     - from: $(var config)/world.yaml
     - from: $(var config)/loop.yaml
     - from: $(var config)/controllers.yaml
+    - {name: use_sim_time, value: true}
 
 - node:
     pkg: fmfc_ros
@@ -60,4 +74,8 @@ launch:
     name: metrics_recorder
     namespace: $(var namespace)
     param:
+    - from: $(var config)/topics.yaml
     - from: $(var config)/loop.yaml
+    - from: $(var config)/recorder.yaml
+    - {name: summary_path, value: $(var summary)}
+    - {name: use_sim_time, value: true}

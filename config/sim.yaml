@@ -1,6 +1,23 @@
 # The plant simulator (sim_node): rates, start pose and the odometry sensor.
 /**/sim_node:
   ros__parameters:
+    mode: lockstep                 # lockstep | realtime
+    real_time_factor: 1.0          # realtime mode: sim seconds per wall second
+    duration_s: 0.0                # stop after this much sim time; 0 runs until stopped
+    scenario: nominal              # a name from scenarios.yaml
+    stats_path: ''                 # JSON timing statistics written at the end; '' for none
+    lockstep:
+      # Nodes (by name) that must announce themselves on lockstep/ready before t = 0;
+      # `fmfc launch` sets it to every other node of the graph.
+      participants: [trajectory_generator, position_controller, attitude_controller, metrics_recorder]
+      start_timeout_s: 60.0        # wall time to wait for them
+      command_timeout_s: 10.0      # wall time to wait for the motor command of a step
+      liveness_check_s: 0.5        # while it is late, check the participants are alive
+      on_timeout: error            # error: stop the run; hold: keep the last command, warn
+      # The recorder's metrics must not fall further behind than this (sim time), so that
+      # no queue overflows; '' disables the check.
+      recorder: metrics_recorder
+      recorder_window_s: 0.5
     physics_rate_hz: 1000.0        # RK4 step rate; a whole number of ns per step and a
                                    # multiple of loop.control_rate_hz (loop.yaml)
     initial_position_m: [0.0, 0.0, 0.06]   # paper Sec. 5.1: at rest on the ground

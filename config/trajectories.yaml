@@ -55,3 +55,9 @@
         ramp_s: 4.0
         circle_start_s: 8.0
         duration_s: 44.0
+/**/trajectory_generator:
+  ros__parameters:
+    trajectory: square             # a name from trajectories.names
+    # Each /clock tick at t publishes the point for t + lookahead (and t itself once), so
+    # the reference is there before the odometry it goes with.
+    lookahead_periods: 1

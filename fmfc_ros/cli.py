@@ -138,7 +138,122 @@ def _cmd_table(args: argparse.Namespace) -> int:
     return 0
 
 
-def _add_run_options(p: argparse.ArgumentParser) -> None:
+def default_run_directory(controller: str, trajectory: str, scenario: str) -> Path:
+    from datetime import datetime, timezone
+    stamp = datetime.now(timezone.utc).strftime('%Y%m%dT%H%M%S.%fZ')
+    return Path('runs') / f'{stamp}-{controller}-{trajectory}-{scenario}'
+
+
+def prepare_run_directory(path: Path, force: bool) -> Path:
+    if path.exists():
+        if not force:
+            raise CliError(f'output directory {path} exists; pass --force to reuse it or choose '
+                           'another with --out')
+        if not path.is_dir():
+            raise CliError(f'output path {path} exists and is not a directory')
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CliError(f'cannot create output directory {path}: {exc.strerror}') from exc
+    if not os.access(path, os.W_OK):
+        raise CliError(f'output directory {path} is not writable')
+    return path
+
+
+def launch_graph_run(args: argparse.Namespace, out: Path, quiet: bool):
+    """Start the graph for ``args`` and wait for it; returns (LaunchResult, summary or None)."""
+    from fmfc_ros.graph import load_graph
+    from fmfc_ros.launcher import GraphProcesses
+    from fmfc_ros.trajectories import trajectory_from_params
+
+    graph_args = {'controller': args.controller, 'trajectory': args.trajectory,
+                  'scenario': args.scenario, 'mode': args.mode, 'namespace': args.namespace}
+    if args.graph is not None and not Path(args.graph).is_file():
+        raise CliError(f'graph file {args.graph} not found')
+    graph = load_graph(args.graph, graph_args)
+    duration = args.duration
+    if duration is None:
+        params = graph.node_by_executable('trajectory_generator').parameters()
+        duration = trajectory_from_params(args.trajectory, params, str(graph.path)).duration_s
+    summary_path = out / 'summary.json'
+    graph = load_graph(args.graph, {**graph_args, 'duration': repr(float(duration)),
+                                    'summary': str(summary_path.resolve()),
+                                    'stats': str((out / 'sim_stats.json').resolve())})
+    extra = parse_overrides(args.set or [])
+    sim = graph.node_by_executable('sim_node')
+    sim_extra = extra.setdefault(sim.name, {})
+    sim_extra.setdefault('lockstep.participants', [n.name for n in graph.nodes if n is not sim])
+    if args.real_time_factor is not None:
+        sim_extra['real_time_factor'] = args.real_time_factor
+    if args.noise:
+        sim_extra['odometry_noise.enabled'] = True
+    if args.seed is not None:
+        sim_extra['odometry_noise.seed'] = args.seed
+    processes = GraphProcesses(graph, out / 'params', extra, domain_id=args.domain_id,
+                               output=None if quiet else sys.stdout)
+    processes.start()
+    result = processes.wait()
+    summary = json.loads(summary_path.read_text()) if summary_path.is_file() else None
+    return result, summary
+
+
+def describe_exit(code: int) -> str:
+    import signal
+    if code < 0:
+        try:
+            return f'killed by {signal.Signals(-code).name}'
+        except ValueError:
+            return f'killed by signal {-code}'
+    return f'exit code {code}'
+
+
+def _cmd_launch(args: argparse.Namespace) -> int:
+    out = Path(args.out) if args.out else default_run_directory(args.controller, args.trajectory,
+                                                                 args.scenario)
+    prepare_run_directory(out, args.force)
+    result, summary = launch_graph_run(args, out, args.quiet)
+    if result.interrupted:
+        print(f'fmfc launch: interrupted; outputs in {out}', file=sys.stderr)
+        return 130
+    if not result.ok or summary is None:
+        failed = ', '.join(f'{name} ({describe_exit(code)})' for name, code in result.failed.items())
+        print(f'fmfc launch: the run failed: {failed or "no summary was written"}; '
+              f'outputs in {out}', file=sys.stderr)
+        return 1
+    stats_path = out / 'sim_stats.json'
+    stats = json.loads(stats_path.read_text()) if stats_path.is_file() else {}
+    sim_s = summary['duration_s']
+    report = {'controller': args.controller, 'trajectory': args.trajectory,
+              'scenario': args.scenario, 'ise': summary['ise'], 'isci': summary['isci'],
+              'rms_error_m': summary['rms_error_m'], 'max_abs_error_m': summary['max_abs_error_m'],
+              'samples': summary['samples'], 'sim_s': sim_s, 'wall_s': result.wall_s,
+              'real_time_factor': sim_s / result.wall_s if result.wall_s > 0 else None,
+              'rejected_inputs': stats.get('commands_refused', 0)
+              + sum(summary.get('refused', {}).values()),
+              'mode': args.mode, 'out': str(out)}
+    if args.json:
+        print(json.dumps(report))
+    else:
+        print(f"{args.controller} on {args.trajectory}, scenario {args.scenario} "
+              f"(node graph, {args.mode}): {sim_s:.2f} s in {result.wall_s:.1f} s wall")
+        print(f"ISE   {report['ise']:.4f} m^2 s")
+        print(f"ISCI  {report['isci']:.1f} N^2 s")
+        print(f'outputs in {out}')
+    return 0
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from importlib.metadata import entry_points
+
+    scripts = {ep.name: ep for ep in entry_points(group='console_scripts')
+               if ep.dist is not None and ep.dist.name == 'fmfc_ros' and ep.name != 'fmfc'}
+    if args.name not in scripts:
+        raise CliError(f'unknown node {args.name!r}; nodes: {", ".join(sorted(scripts))}')
+    main = scripts[args.name].load()
+    return int(main([args.name, *args.ros_args]) or 0)
+
+
+def _add_run_options(p: argparse.ArgumentParser, engine: bool = True) -> None:
     p.add_argument('--controller', default='fipd', choices=('fipd', 'ipd', 'fuzzy_pid'),
                    help='position controller (default: fipd)')
     p.add_argument('--trajectory', default='square',
@@ -151,7 +266,7 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument('--seed', type=int, default=None, help='odometry noise seed')
     p.add_argument('--graph', default=None, help='graph file (default: config/graph.yaml)')
     p.add_argument('--set', action='append', metavar='NODE.PARAM=VALUE',
-                   help='override one node parameter (repeatable)')
+                   help='override one node parameter (repeatable); NODE is the node name')
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -167,6 +282,26 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument('--plot', metavar='FILE.png', help='write a figure like the paper\'s 9 and 10')
     sim.add_argument('--force', action='store_true', help='overwrite existing output files')
     sim.set_defaults(func=_cmd_simulate)
+
+    launch = sub.add_parser('launch', help='run the node graph as separate processes over DDS')
+    _add_run_options(launch, engine=False)
+    launch.add_argument('--mode', default='lockstep', choices=('lockstep', 'realtime'))
+    launch.add_argument('--real-time-factor', type=float, default=None,
+                        help='realtime mode: sim seconds per wall second')
+    launch.add_argument('--namespace', default='hummingbird')
+    launch.add_argument('--domain-id', type=int, default=None,
+                        help='ROS_DOMAIN_ID for this graph (default: the environment\'s)')
+    launch.add_argument('--out', default=None, help='output directory (default: runs/<time>-...)')
+    launch.add_argument('--force', action='store_true', help='reuse an existing output directory')
+    launch.add_argument('--json', action='store_true', help='print one JSON object')
+    launch.add_argument('--quiet', action='store_true', help='do not stream the nodes\' logs')
+    launch.set_defaults(func=_cmd_launch)
+
+    run = sub.add_parser('run', help='run one node: fmfc run NAME [--ros-args ...]')
+    run.add_argument('name', help='sim_node, trajectory_generator, position_controller, '
+                     'attitude_controller or metrics_recorder')
+    run.add_argument('ros_args', nargs=argparse.REMAINDER, help='arguments for the node')
+    run.set_defaults(func=_cmd_run)
 
     table = sub.add_parser('table', help="the paper's protocol (Table 5) beside its values")
     table.add_argument('--engine', action='store_true', help='fly the runs in-process')

@@ -60,30 +60,52 @@ class NodeLaunch:
     def parameter_files(self) -> list[Path]:
         return [e.path for e in self.params if e.path is not None]
 
-    def ros_arguments(self, extra: Mapping[str, Any] | None = None) -> list[str]:
-        """``--ros-args`` for this node: name, namespace, params files, values, remaps."""
+    def inline_parameters(self, extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
+        """The ``name``/``value`` entries of this node, then ``extra``, in order."""
+        inline = {e.name: e.value for e in self.params if e.path is None}
+        inline.update(extra or {})
+        return inline
+
+    def ros_arguments(self, inline_file: Path | None = None) -> list[str]:
+        """``--ros-args`` for this node: name, namespace, params files and remaps.
+
+        The inline values must come in a params file keyed by the node's full name
+        (``inline_file``, see ``write_inline_parameters``): rcl ranks ``-p`` values like
+        ``/**`` entries, below the node-specific entries of the package's files, which is
+        also why ``ros2 launch`` writes such a file.
+        """
         args = ['--ros-args', '-r', f'__node:={self.name}']
         if self.namespace.strip('/'):
             args += ['-r', f'__ns:=/{self.namespace.strip("/")}']
-        inline = {}
         for entry in self.params:
             if entry.path is not None:
                 args += ['--params-file', str(entry.path)]
-            else:
-                inline[entry.name] = entry.value
-        inline.update(extra or {})
-        for name, value in inline.items():
-            args += ['-p', f'{name}:={format_parameter_value(value)}']
+        if inline_file is not None:
+            args += ['--params-file', str(inline_file)]
         for source, target in self.remaps:
             args += ['-r', f'{source}:={target}']
         return args
 
+    def write_inline_parameters(self, directory: Path,
+                                extra: Mapping[str, Any] | None = None) -> Path:
+        """Write this node's inline values as ``<directory>/<name>.params.yaml``."""
+        directory.mkdir(parents=True, exist_ok=True)
+        path = directory / f'{self.name}.params.yaml'
+        body = {self.fqn: {'ros__parameters': _nest(self.inline_parameters(extra))}}
+        path.write_text(yaml.safe_dump(body, default_flow_style=None, sort_keys=False))
+        return path
 
-def format_parameter_value(value: Any) -> str:
-    """A value as ``-p name:=VALUE`` expects it (YAML flow style)."""
-    if isinstance(value, str):
-        return value
-    return yaml.safe_dump(value, default_flow_style=True).strip().removesuffix('...').strip()
+
+def _nest(flat: Mapping[str, Any]) -> dict[str, Any]:
+    """Dotted names back to nested mappings (rcl flattens them again)."""
+    out: dict[str, Any] = {}
+    for name, value in flat.items():
+        node = out
+        parts = name.split('.')
+        for part in parts[:-1]:
+            node = node.setdefault(part, {})
+        node[parts[-1]] = value
+    return out
 
 
 @dataclass(frozen=True)
@@ -129,7 +151,7 @@ def _substitute(text: Any, args: Mapping[str, str], where: str) -> Any:
         raise ParameterError(f'{where}: unsupported substitution $({kind} ...)')
 
     result = _SUBSTITUTION.sub(replace, text)
-    if result != text and _SUBSTITUTION.fullmatch(text):
+    if result != text and result != '' and _SUBSTITUTION.fullmatch(text):
         # A whole-value substitution keeps YAML typing: "3" -> 3, "true" -> True.
         try:
             return yaml.safe_load(result)

@@ -87,22 +87,23 @@ class SmoothWaypoints(Trajectory):
 
     def sample(self, stamp_ns: int) -> ReferenceSample:
         t = seconds(stamp_ns)
-        p = np.array(self.start_position_m, dtype=np.float64)
-        v = np.zeros(3)
-        a = np.zeros(3)
+        p = list(self.start_position_m)
+        v = [0.0, 0.0, 0.0]
+        a = [0.0, 0.0, 0.0]
         yaw, yaw_rate, yaw_accel = self.start_yaw_rad, 0.0, 0.0
-        previous_p, previous_yaw = p.copy(), self.start_yaw_rad
+        previous_p, previous_yaw = self.start_position_m, self.start_yaw_rad
         for t_k, p_k, yaw_k in zip(self.times_s, self.positions_m, self.yaws_rad):
             s, ds, dds = smooth_step(t - t_k, self.transition_s)
-            step = np.asarray(p_k) - previous_p
-            p = p + step * s
-            v = v + step * ds
-            a = a + step * dds
+            for i in range(3):
+                step = p_k[i] - previous_p[i]
+                p[i] += step * s
+                v[i] += step * ds
+                a[i] += step * dds
             dyaw = yaw_k - previous_yaw
             yaw += dyaw * s
             yaw_rate += dyaw * ds
             yaw_accel += dyaw * dds
-            previous_p, previous_yaw = np.asarray(p_k, dtype=np.float64), yaw_k
+            previous_p, previous_yaw = p_k, yaw_k
         return _sample(stamp_ns, p, v, a, yaw, yaw_rate, yaw_accel)
 
 

@@ -40,6 +40,6 @@ def test_colcon_build_installs_executables_index_marker_and_config(tmp_path):
     marker = install / 'share' / 'ament_index' / 'resource_index' / 'packages' / 'fmfc_ros'
     assert marker.is_file()
     share_config = install / 'share' / 'fmfc_ros' / 'config'
-    assert sorted(p.name for p in share_config.glob('*.yaml')) == \
-        sorted(p.name for p in (REPO / 'config').glob('*.yaml'))
+    assert sorted(p.name for p in share_config.iterdir()) == \
+        sorted(p.name for p in (REPO / 'config').iterdir())
     assert (install / 'share' / 'fmfc_ros' / 'package.xml').is_file()

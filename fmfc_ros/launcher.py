@@ -1,0 +1,202 @@
+"""``fmfc launch``: start a graph file's nodes as separate OS processes (the pip world has
+no ``launch``), stream their logs with node-name prefixes, and stop them cleanly.
+
+The simulator is the node the run depends on: when it exits (its duration is over, or it
+failed) the others are stopped, the recorder first so that it processes everything
+already sent before it writes its files. Another node that dies is reported and the run
+goes on (a lockstep simulator then stops with an error naming it; in real time the
+graph keeps flying and a restarted node re-joins). Ctrl-C or SIGTERM stops everything in
+the same order. Children run in their own process group, so the terminal's Ctrl-C
+reaches only the launcher, which orchestrates the shutdown.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping, TextIO
+
+from fmfc_ros.graph import Graph, NodeLaunch
+
+REQUIRED_EXECUTABLE = 'sim_node'
+FIRST_TO_STOP = ('metrics_recorder',)
+
+
+def resolve_executable(name: str) -> str:
+    """The console script ``name``: next to this interpreter (venv) or in an ament prefix's
+    ``lib/fmfc_ros`` (colcon install)."""
+    candidates = [Path(sys.executable).parent / name]
+    for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
+        if prefix:
+            candidates.append(Path(prefix) / 'lib' / 'fmfc_ros' / name)
+    for path in candidates:
+        if path.is_file() and os.access(path, os.X_OK):
+            return str(path)
+    raise FileNotFoundError(f'executable {name!r} not found in {", ".join(map(str, candidates))}')
+
+
+def launch_environment(domain_id: int | None = None) -> dict[str, str]:
+    from fmfc_ros.paramfile import config_dir
+    env = dict(os.environ)
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    if not (env.get('FASTRTPS_DEFAULT_PROFILES_FILE') or env.get('FASTDDS_DEFAULT_PROFILES_FILE')):
+        env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(config_dir() / 'fastdds.xml')
+    env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
+    if domain_id is not None:
+        env['ROS_DOMAIN_ID'] = str(domain_id)
+    env['PYTHONUNBUFFERED'] = '1'
+    env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
+    return env
+
+
+@dataclass
+class RunningNode:
+    launch: NodeLaunch
+    process: subprocess.Popen
+    pump: threading.Thread
+
+    @property
+    def name(self) -> str:
+        return self.launch.name
+
+
+@dataclass
+class LaunchResult:
+    exit_codes: dict[str, int | None]
+    required_code: int | None
+    interrupted: bool
+    wall_s: float
+    lines: list[str] = field(default_factory=list)
+
+    @property
+    def failed(self) -> dict[str, int]:
+        """Nodes that exited with a non-zero code (or were killed), by name."""
+        return {name: code for name, code in self.exit_codes.items() if code not in (0, None)}
+
+    @property
+    def ok(self) -> bool:
+        return self.required_code == 0 and not self.interrupted and not self.failed
+
+
+class GraphProcesses:
+    """The processes of one graph run."""
+
+    def __init__(self, graph: Graph, params_dir: Path,
+                 extra_params: Mapping[str, Mapping[str, Any]] | None = None,
+                 domain_id: int | None = None, output: TextIO | None = sys.stdout,
+                 keep_lines: bool = False) -> None:
+        self.graph = graph
+        self.params_dir = Path(params_dir)
+        self.extra = extra_params or {}
+        self.env = launch_environment(domain_id)
+        self.output = output
+        self.keep_lines = keep_lines
+        self.lines: list[str] = []
+        self._lock = threading.Lock()
+        self.nodes: dict[str, RunningNode] = {}
+        self._interrupted = False
+
+    def command(self, node: NodeLaunch) -> list[str]:
+        inline = node.write_inline_parameters(self.params_dir, self.extra.get(node.name))
+        return [resolve_executable(node.executable), *node.ros_arguments(inline)]
+
+    def _emit(self, line: str) -> None:
+        with self._lock:
+            if self.keep_lines:
+                self.lines.append(line)
+            if self.output is not None:
+                self.output.write(line + '\n')
+                self.output.flush()
+
+    def _pump(self, name: str, stream) -> None:
+        for raw in iter(stream.readline, ''):
+            self._emit(f'[{name}] {raw.rstrip()}')
+        stream.close()
+
+    def start_node(self, node: NodeLaunch) -> RunningNode:
+        process = subprocess.Popen(self.command(node), env=self.env, stdout=subprocess.PIPE,
+                                   stderr=subprocess.STDOUT, text=True, bufsize=1,
+                                   start_new_session=True)
+        pump = threading.Thread(target=self._pump, args=(node.name, process.stdout), daemon=True)
+        pump.start()
+        running = RunningNode(node, process, pump)
+        self.nodes[node.name] = running
+        return running
+
+    def start(self) -> None:
+        ordered = sorted(self.graph.nodes, key=lambda n: n.executable == REQUIRED_EXECUTABLE)
+        for node in ordered:
+            self.start_node(node)
+
+    def required(self) -> RunningNode | None:
+        return next((n for n in self.nodes.values()
+                     if n.launch.executable == REQUIRED_EXECUTABLE), None)
+
+    def wait(self, timeout_s: float | None = None) -> LaunchResult:
+        """Until the simulator exits (or Ctrl-C, or ``timeout_s``), then stop the rest."""
+        start = time.monotonic()
+        reported: set[str] = set()
+        previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+        in_main = threading.current_thread() is threading.main_thread()
+        if in_main:
+            for sig in previous:
+                signal.signal(sig, self._on_signal)
+        try:
+            required = self.required()
+            while not self._interrupted:
+                if required is not None and required.process.poll() is not None:
+                    break
+                for node in self.nodes.values():
+                    code = node.process.poll()
+                    if code is not None and node.name not in reported and node is not required:
+                        reported.add(node.name)
+                        self._emit(f'[launch] {node.name} exited with code {code}')
+                if timeout_s is not None and time.monotonic() - start > timeout_s:
+                    self._emit(f'[launch] stopping after {timeout_s:g} s')
+                    break
+                time.sleep(0.05)
+            self.stop()
+        finally:
+            if in_main:
+                for sig, handler in previous.items():
+                    signal.signal(sig, handler)
+        codes = {name: n.process.returncode for name, n in self.nodes.items()}
+        required = self.required()
+        return LaunchResult(codes, required.process.returncode if required else None,
+                            self._interrupted, time.monotonic() - start, list(self.lines))
+
+    def _on_signal(self, signum, frame) -> None:  # noqa: ARG002
+        self._interrupted = True
+
+    def stop(self, grace_s: float = 15.0) -> None:
+        """SIGINT the recorder, wait for it, then the others; escalate if they linger."""
+        first = [n for n in self.nodes.values() if n.launch.executable in FIRST_TO_STOP]
+        rest = [n for n in self.nodes.values() if n not in first]
+        for group in (first, rest):
+            alive = [n for n in group if n.process.poll() is None]
+            for n in alive:
+                _signal_group(n.process, signal.SIGINT)
+            for sig, wait_s in ((signal.SIGTERM, grace_s), (signal.SIGKILL, 5.0), (None, 5.0)):
+                deadline = time.monotonic() + wait_s
+                while time.monotonic() < deadline and any(n.process.poll() is None for n in alive):
+                    time.sleep(0.02)
+                alive = [n for n in alive if n.process.poll() is None]
+                if not alive or sig is None:
+                    break
+                for n in alive:
+                    self._emit(f'[launch] {n.name} did not stop, sending {sig.name}')
+                    _signal_group(n.process, sig)
+        for n in self.nodes.values():
+            n.pump.join(timeout=5.0)
+
+
+def _signal_group(process: subprocess.Popen, sig: int) -> None:
+    try:
+        os.killpg(process.pid, sig)
+    except ProcessLookupError:
+        pass

@@ -1,0 +1,52 @@
+"""Pairing a node's inputs by stamp, as the lockstep loop needs and real time tolerates.
+
+A controller runs once per odometry sample, with the other input *for that stamp* (the
+reference in force, or the command computed from it). When that input is late it waits,
+up to ``timeout_s`` of wall time, and then goes on with the latest one it has (held, as
+on a vehicle), so a dead upstream node slows the loop down but never freezes it.
+"""
+from __future__ import annotations
+
+import time
+from typing import Callable, Generic, TypeVar
+
+from fmfc_ros.samples import OdometrySample
+
+T = TypeVar('T')
+
+
+class StampedPairing(Generic[T]):
+    """Holds the newest odometry until its partner input is ready or overdue."""
+
+    def __init__(self, ready: Callable[[int], bool], timeout_s: float) -> None:
+        self._ready = ready
+        self.timeout_s = timeout_s
+        self.pending: OdometrySample | None = None
+        self._since = 0.0
+        self.last_stamp_ns: int | None = None
+
+    def offer(self, odom: OdometrySample) -> str | None:
+        """Queue an odometry sample; returns a reason if it is refused (not newer)."""
+        if self.last_stamp_ns is not None and odom.stamp_ns <= self.last_stamp_ns:
+            return (f'odometry stamp {odom.stamp_ns} ns is not after the last one processed '
+                    f'({self.last_stamp_ns} ns)')
+        if self.pending is not None and odom.stamp_ns <= self.pending.stamp_ns:
+            return f'odometry stamp {odom.stamp_ns} ns is not after the pending one'
+        self.pending = odom
+        self._since = time.monotonic()
+        return None
+
+    def take(self) -> tuple[OdometrySample | None, bool]:
+        """(odometry to process now, whether its partner was overdue), or (None, False)."""
+        odom = self.pending
+        if odom is None:
+            return None, False
+        if self._ready(odom.stamp_ns):
+            overdue = False
+        elif time.monotonic() - self._since >= self.timeout_s:
+            overdue = True
+        else:
+            return None, False
+        self.pending = None
+        self.last_stamp_ns = odom.stamp_ns
+        return odom, overdue

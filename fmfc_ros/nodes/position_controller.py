@@ -1,0 +1,162 @@
+"""position_controller: odometry + reference -> roll, pitch, yaw, thrust (RotorS's
+position-controller node, with a swappable outer loop).
+
+Subscribes ``odometry_sensor1/odometry``, ``command/trajectory`` (one-point streams or
+RotorS-style multi-point trajectories, queued by time_from_start) and ``command/pose``
+(set points). Publishes ``command/attitude_thrust`` (JointState [roll, pitch, yaw,
+thrust] in ``position``: rad, rad, rad, N) and its internals on
+``position_controller/state``. ``controller_type`` (fipd, ipd, fuzzy_pid) and the gains
+can change at run time; the swap is bumpless.
+"""
+from __future__ import annotations
+
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from fmfc_ros.control.factory import CONTROLLER_TYPE_SPEC, make_position_controller
+from fmfc_ros.control.fuzzy_pid import FUZZY_PID_SPECS
+from fmfc_ros.control.model_free import FIPD_SPECS, IPD_SPECS, MODEL_FREE_SPECS
+from fmfc_ros.control.position import LIMIT_SPECS, InvalidInputError
+from fmfc_ros.loop import CONTROL_RATE_SPEC
+from fmfc_ros.nodes.base import FmfcNode, run_node, spec_table
+from fmfc_ros.nodes.inputs import StampedPairing
+from fmfc_ros.paramfile import ParameterError
+from fmfc_ros.reference_queue import ReferenceQueue
+from fmfc_ros.samples import ReferenceSample
+from fmfc_ros.spec import Spec
+from fmfc_ros.vehicle import VEHICLE_SPECS, WORLD_SPECS
+from fmfc_ros.wire import (MessageError, attitude_thrust_message, odometry_sample, pose_reference,
+                           reference_samples, state_message)
+from fmfc_ros.rotation import yaw_quaternion, yaw_of_quaternion
+
+REFERENCE_STREAM_SPEC = Spec('reference_stream', 'bool', 'a trajectory generator is part of the '
+                             'graph: wait for it at start and for the reference of every stamp '
+                             '(false: use whatever reference is in force, e.g. command/pose)')
+INPUT_TIMEOUT_SPEC = Spec('input_timeout_s', 'float', 'wall time to wait for a late input '
+                          'before going on with the last one', 's', low=0.0, low_open=True,
+                          high=3600.0)
+
+CONTROLLER_SPECS = (CONTROLLER_TYPE_SPEC,) + MODEL_FREE_SPECS + IPD_SPECS + FIPD_SPECS \
+    + FUZZY_PID_SPECS + LIMIT_SPECS
+SPECS = {**spec_table(CONTROLLER_SPECS, (CONTROL_RATE_SPEC, INPUT_TIMEOUT_SPEC,
+                                           REFERENCE_STREAM_SPEC)),
+         **spec_table(VEHICLE_SPECS, prefix='vehicle.'),
+         **spec_table(WORLD_SPECS, prefix='world.')}
+
+
+class PositionControllerNode(FmfcNode):
+    executable = 'position_controller'
+    dynamic_parameters = frozenset({s.name for s in CONTROLLER_SPECS} | {'input_timeout_s'})
+
+    def __init__(self) -> None:
+        super().__init__('position_controller', SPECS)
+        self._where = f'node {self.get_fully_qualified_name()}'
+        params = self.parameter_values()
+        self.controller = make_position_controller(params, self._where)
+        self._next_controller = None
+        self.queue = ReferenceQueue()
+        self._hold_reference: ReferenceSample | None = None
+        self._reference_stream = params['reference_stream']
+        self.pairing = StampedPairing(self._reference_ready, params['input_timeout_s'])
+        self.command_publisher = self.create_publisher(JointState, self.topic('attitude_thrust'),
+                                                       self.output_qos())
+        self.state_publisher = self.create_publisher(JointState, self.topic('controller_state'),
+                                                     self.output_qos())
+        self.create_subscription(Odometry, self.topic('odometry'), self._on_odometry,
+                                 self.input_qos())
+        self.create_subscription(MultiDOFJointTrajectory, self.topic('trajectory'),
+                                 self._on_trajectory, self.input_qos())
+        self.create_subscription(PoseStamped, self.topic('pose'), self._on_pose,
+                                 self.input_qos('volatile'))
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.05, self._step_if_overdue, clock=self._steady)
+        inputs = [self.topic('odometry')] + ([self.topic('trajectory')] if self._reference_stream else [])
+        self.announce_ready_when_inputs_seen(inputs)
+        self.get_logger().info(f'controller {self.controller.name} ready')
+
+    # -- inputs --------------------------------------------------------------------------
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+    def _on_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
+        try:
+            self.queue.push(reference_samples(msg, self._now_ns()))
+        except MessageError as exc:
+            self.rejections('trajectory', f'trajectory refused: {exc}')
+            return
+        self._step()
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        self.queue.push([pose_reference(msg, self._now_ns())])
+        self._step()
+
+    def _on_odometry(self, msg: Odometry) -> None:
+        reason = self.pairing.offer(odometry_sample(msg))
+        if reason:
+            self.rejections('odometry-stamp', f'odometry refused: {reason}')
+            return
+        self._step()
+
+    def _reference_ready(self, stamp_ns: int) -> bool:
+        """The reference for ``stamp_ns`` is final (always, without a reference stream)."""
+        return not self._reference_stream or self.queue.covers(stamp_ns)
+
+    def _step_if_overdue(self) -> None:
+        self._step()
+
+    # -- the control step ------------------------------------------------------------------
+    def _step(self) -> None:
+        odom, overdue = self.pairing.take()
+        if odom is None:
+            return
+        if overdue:
+            self.rejections('reference-late', f'no reference for t = {odom.stamp_ns / 1e9:.3f} s '
+                            f'within {self.pairing.timeout_s} s: using the last one')
+        if self._next_controller is not None:
+            self._next_controller.start_from(self.controller)
+            self.controller, self._next_controller = self._next_controller, None
+            self.get_logger().info(f'switched to controller {self.controller.name}')
+        ref = self.queue.at(odom.stamp_ns) or self._hold_here(odom)
+        try:
+            command = self.controller.update(odom, ref)
+        except InvalidInputError as exc:
+            self.rejections('input', f'input refused: {exc}; sending the safe command')
+            command = self.controller.safe_command(odom.stamp_ns)
+        self.command_publisher.publish(attitude_thrust_message(command))
+        self.state_publisher.publish(state_message(odom.stamp_ns, self.controller.internal_names,
+                                                   self.controller.internals()))
+
+    def _hold_here(self, odom) -> ReferenceSample:
+        """Before any reference arrives: stay where the first odometry was, at rest."""
+        if self._hold_reference is None:
+            zero = (0.0, 0.0, 0.0)
+            yaw = yaw_of_quaternion(*odom.orientation_wxyz)
+            self._hold_reference = ReferenceSample(odom.stamp_ns, odom.position_m,
+                                                   yaw_quaternion(yaw), zero, zero, zero, zero)
+            self.get_logger().info('no reference yet: holding the first odometry position')
+        return self._hold_reference
+
+    # -- run-time parameters -----------------------------------------------------------------
+    def validate_changes(self, changes):
+        merged = {**self.parameter_values(), **changes}
+        try:
+            make_position_controller(merged, self._where)
+        except (ParameterError, ValueError) as exc:
+            return str(exc)
+        return None
+
+    def apply_changes(self, changes):
+        params = self.parameter_values()
+        self.pairing.timeout_s = params['input_timeout_s']
+        self._next_controller = make_position_controller(params, self._where)
+
+
+def main(args=None) -> int:
+    return run_node(PositionControllerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

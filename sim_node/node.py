@@ -1,0 +1,380 @@
+"""sim_node: the plant as a ROS 2 node, and the owner of the clock.
+
+Publishes /clock, ``odometry_sensor1/odometry`` (with the sensor's noise),
+``ground_truth/odometry`` (both nav_msgs/Odometry, pose in ``world``, twist in the body
+frame, as RotorS) and ``wind_speed`` (the air velocity, world frame); subscribes
+``command/motor_speed`` (JointState rotor_0..rotor_3, ``velocity`` in rad/s).
+
+Modes (``mode``):
+
+- ``lockstep``: before t = 0 it waits until every node in ``lockstep.participants`` has
+  announced itself on ``lockstep/ready``; then, each control period, it publishes the
+  state at t_k and advances only when the motor command stamped t_k has arrived, so a run
+  is deterministic and as fast as DDS allows. A command missing for
+  ``lockstep.command_timeout_s`` of wall time stops the run with an error naming the
+  nodes that have left the graph (or, with ``lockstep.on_timeout: hold``, keeps the last
+  command and warns). It also keeps the recorder within ``lockstep.recorder_window_s``.
+- ``realtime``: after the same start handshake, paced by the wall clock (times
+  ``real_time_factor``); the last valid command is held between arrivals, as a motor
+  controller does.
+
+Motor commands of the wrong shape, non-finite or outside 0..max_rotor_speed are refused.
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Vector3Stamped
+from nav_msgs.msg import Odometry
+from rclpy.duration import Duration
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from fmfc_ros.loop import CONTROL_RATE_SPEC
+from fmfc_ros.nodes.base import FmfcNode, NodeFailure, make_executor, run_node, spec_table
+from fmfc_ros.samples import NS_PER_S, MotorSpeedCommand, seconds
+from fmfc_ros.spec import Spec
+from fmfc_ros.vehicle import VEHICLE_SPECS, WORLD_SPECS
+from fmfc_ros.wire import (MessageError, clock_message, from_time, motor_speed_command,
+                           odometry_message, wind_message)
+from sim_node.config import SIM_SPECS, SimConfig
+from sim_node.sensors import NOISE_SPECS
+
+NODE_SPECS = (
+    Spec('mode', 'str', 'how time advances', choices=('lockstep', 'realtime')),
+    Spec('real_time_factor', 'float', 'realtime mode: sim seconds per wall second', '',
+         low=0.0, low_open=True, high=1000.0),
+    Spec('duration_s', 'float', 'sim time after which the run ends; 0 runs until stopped', 's',
+         low=0.0, high=1.0e7),
+    Spec('stats_path', 'str', 'JSON file for the run\'s timing statistics (\'\' for none)'),
+    Spec('lockstep.participants', 'str[]', 'nodes that must be ready before t = 0 (both modes)'),
+    Spec('lockstep.start_timeout_s', 'float', 'wall time to wait for the participants', 's',
+         low=0.0, low_open=True, high=3600.0),
+    Spec('lockstep.command_timeout_s', 'float', 'wall time to wait for a step\'s motor command',
+         's', low=0.0, low_open=True, high=3600.0),
+    Spec('lockstep.liveness_check_s', 'float', 'while a command is late, how often to check '
+         'that the participants are still in the graph', 's', low=0.0, low_open=True, high=3600.0),
+    Spec('lockstep.on_timeout', 'str', 'what a missing motor command does',
+         choices=('error', 'hold')),
+    Spec('lockstep.recorder', 'str', 'recorder node to keep within the window (\'\' for none)'),
+    Spec('lockstep.recorder_window_s', 'float', 'largest lag of the recorder behind the sim',
+         's', low=0.0, low_open=True, high=3600.0),
+)
+
+SPECS = {**spec_table(NODE_SPECS, SIM_SPECS, (CONTROL_RATE_SPEC,)),
+         **spec_table(NOISE_SPECS, prefix='odometry_noise.'),
+         **spec_table(VEHICLE_SPECS, prefix='vehicle.'),
+         **spec_table(WORLD_SPECS, prefix='world.')}
+
+
+class StepTimes:
+    """Wall time per lockstep step: publishing the state, and waiting for the motor
+    command (the round trip through the graph)."""
+
+    def __init__(self) -> None:
+        self.publish_s: list[float] = []
+        self.wait_s: list[float] = []
+        self.starts: list[float] = []
+
+    def record(self, start: float, publish_s: float, wait_s: float) -> None:
+        self.starts.append(start)
+        self.publish_s.append(publish_s)
+        self.wait_s.append(wait_s)
+
+    def summary(self) -> dict[str, float]:
+        """Medians and percentiles in ms, and the mean step time, without the first step."""
+        if len(self.wait_s) < 3:
+            return {}
+        wait = sorted(self.wait_s[1:])
+        pub = sorted(self.publish_s[1:])
+        step = sorted(b - a for a, b in zip(self.starts[1:], self.starts[2:]))
+
+        def q(values, f):
+            return values[min(len(values) - 1, int(f * len(values)))] * 1e3
+        return {'publish_ms_median': q(pub, 0.5), 'round_trip_ms_median': q(wait, 0.5),
+                'round_trip_ms_p99': q(wait, 0.99), 'round_trip_ms_max': wait[-1] * 1e3,
+                'step_ms_median': q(step, 0.5), 'step_ms_mean': 1e3 * sum(step) / len(step)}
+
+    def describe(self) -> str:
+        t = self.summary()
+        if not t:
+            return 'no lockstep steps timed'
+        return (f"per step: {t['step_ms_mean']:.3f} ms mean ({1e3 / t['step_ms_mean']:.0f} steps/s), "
+                f"odometry publish {t['publish_ms_median']:.3f} ms median, round trip to the "
+                f"motor command {t['round_trip_ms_median']:.3f} ms median, "
+                f"{t['round_trip_ms_p99']:.3f} ms p99, {t['round_trip_ms_max']:.1f} ms max")
+
+
+class PeriodJitter:
+    """Real-time mode: how regular the loop is, in wall time. ``step`` intervals are the
+    simulator's own pacing; ``command`` intervals are those between motor command
+    arrivals, i.e. the period of the control loop as the vehicle sees it."""
+
+    def __init__(self, period_s: float) -> None:
+        self.period_s = period_s
+        self.step_times: list[float] = []
+        self.command_times: list[float] = []
+
+    def step_started(self, now: float) -> None:
+        self.step_times.append(now)
+
+    def command_arrived(self, now: float) -> None:
+        self.command_times.append(now)
+
+    def summary(self) -> dict[str, float]:
+        out = {}
+        for name, times in (('step', self.step_times), ('command', self.command_times)):
+            intervals = sorted(b - a for a, b in zip(times[1:], times[2:]))
+            if not intervals:
+                continue
+            jitter = sorted(abs(i - self.period_s) for i in intervals)
+            n = len(jitter)
+            out[f'{name}_period_ms_median'] = intervals[n // 2] * 1e3
+            out[f'{name}_jitter_ms_median'] = jitter[n // 2] * 1e3
+            out[f'{name}_jitter_ms_p99'] = jitter[min(n - 1, int(0.99 * n))] * 1e3
+            out[f'{name}_jitter_ms_max'] = jitter[-1] * 1e3
+        return out
+
+
+class SimNode(FmfcNode):
+    executable = 'sim_node'
+
+    def __init__(self) -> None:
+        super().__init__('sim_node', SPECS)
+        params = self.parameter_values()
+        where = f'node {self.get_fully_qualified_name()}'
+        self.config = SimConfig.from_params(params, where)
+        self.params = params
+        self.plant = self.config.build_plant()
+        self.sensor = self.config.build_sensor()
+        self.period_ns = self.config.control_period_ns
+        duration = params['duration_s']
+        self.steps = int(round(duration * NS_PER_S / self.period_ns)) if duration > 0 else None
+        self._max_speed = self.config.plant_vehicle().max_rotor_speed_rad_s
+        name = self.get_name()
+        out = self.output_qos()
+        self.clock_publisher = self.create_publisher(Clock, '/clock', out)
+        self.odometry_publisher = self.create_publisher(Odometry, self.topic('odometry'), out)
+        self.truth_publisher = self.create_publisher(Odometry, self.topic('ground_truth'), out)
+        self.wind_publisher = self.create_publisher(Vector3Stamped, self.topic('wind_speed'), out)
+        self._odometry_frame = f'{self.get_namespace().strip("/") or name}/odometry_sensor1'
+        self._truth_frame = f'{self.get_namespace().strip("/") or name}/base_link'
+        self.command: MotorSpeedCommand | None = None
+        self.create_subscription(JointState, self.topic('motor_speed'), self._on_motor_speed,
+                                 self.input_qos())
+        self._ready: set[str] = set()
+        ready_qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE,
+                               durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.create_subscription(String, self.topic('lockstep_ready'),
+                                 lambda m: self._ready.add(m.data), ready_qos)
+        self.recorder_stamp_ns = -1
+        self.create_subscription(DiagnosticArray, self.topic('metrics'), self._on_metrics,
+                                 self.input_qos())
+        self.stats = {'steps': 0, 'commands_refused': 0, 'command_timeouts': 0, 'overruns': 0}
+        self.round_trips = StepTimes()
+        self.realtime = PeriodJitter(seconds(self.period_ns) / params['real_time_factor'])
+        self.get_logger().info(
+            f'scenario {self.config.scenario.name!r}, mode {params["mode"]}, '
+            f'{"until stopped" if self.steps is None else f"{duration:g} s"}')
+
+    # -- inputs --------------------------------------------------------------------------
+    def _on_motor_speed(self, msg: JointState) -> None:
+        try:
+            command = motor_speed_command(msg)
+        except MessageError as exc:
+            return self._refuse(f'motor command refused: {exc}')
+        speeds = command.rotor_speed_rad_s
+        if not all(math.isfinite(s) and 0.0 <= s <= self._max_speed for s in speeds):
+            return self._refuse(f'motor command refused: speeds {list(speeds)} are not all in '
+                                f'[0, {self._max_speed:g}] rad/s')
+        if self.command is not None and command.stamp_ns <= self.command.stamp_ns:
+            return self._refuse(f'motor command refused: stamp {command.stamp_ns} ns is not after '
+                                f'{self.command.stamp_ns} ns')
+        if command.stamp_ns > self.plant.stamp_ns:
+            return self._refuse(f'motor command refused: stamp {command.stamp_ns} ns is in the '
+                                f'future (sim time {self.plant.stamp_ns} ns)')
+        self.command = command
+        self.realtime.command_arrived(time.perf_counter())
+
+    def _refuse(self, message: str) -> None:
+        self.stats['commands_refused'] += 1
+        self.rejections('motor', message)
+
+    def _on_metrics(self, msg: DiagnosticArray) -> None:
+        self.recorder_stamp_ns = max(self.recorder_stamp_ns, from_time(msg.header.stamp))
+
+    # -- outputs -------------------------------------------------------------------------
+    # The controllers' step is the loop's critical path: each instant's odometry goes out
+    # alone, the ground truth and wind follow once the motor command is in, and the clock
+    # ticks as soon as the plant reaches the next instant (the trajectory generator then
+    # has a whole step to publish the reference ahead).
+    def _publish_clock(self) -> None:
+        self.clock_publisher.publish(clock_message(self.plant.stamp_ns))
+
+    def _publish_odometry(self) -> None:
+        self._truth = self.plant.state().ground_truth()
+        self.odometry_publisher.publish(odometry_message(self.sensor.measure(self._truth),
+                                                         self._odometry_frame))
+
+    def _publish_truth_and_wind(self) -> None:
+        stamp = self.plant.stamp_ns
+        self.truth_publisher.publish(odometry_message(self._truth, self._truth_frame))
+        self.wind_publisher.publish(wind_message(stamp, self.plant.air_velocity_m_s()))
+
+    def _advance(self) -> None:
+        speeds = self.command.rotor_speed_rad_s if self.command is not None else (0.0,) * 4
+        self.plant.advance(speeds, self.period_ns)
+        self.stats['steps'] += 1
+
+    # -- the loops -----------------------------------------------------------------------
+    def run(self) -> None:
+        self._executor = make_executor()
+        self._executor.add_node(self)
+        if self.params['mode'] == 'lockstep':
+            self._run_lockstep()
+        else:
+            self._run_realtime()
+        if not rclpy.ok():
+            return
+        self._flush()
+        self._write_stats()
+        self.get_logger().info(f'run complete at t = {seconds(self.plant.stamp_ns):.3f} s: '
+                               f'{self.stats}; {self.round_trips.describe()}')
+
+    def _write_stats(self) -> None:
+        path = self.params['stats_path']
+        if path:
+            stats = {**self.stats, 'sim_s': seconds(self.plant.stamp_ns), 'mode': self.params['mode'],
+                     'lockstep': self.round_trips.summary(), 'realtime': self.realtime.summary()}
+            with open(path, 'w') as f:
+                json.dump(stats, f, indent=2)
+
+    def _spin_until(self, done, timeout_s: float) -> bool:
+        deadline = time.monotonic() + timeout_s
+        while not done():
+            remaining = deadline - time.monotonic()
+            if remaining <= 0.0 or not rclpy.ok():
+                return done()
+            self._executor.spin_once(timeout_sec=min(remaining, 0.1))
+        return True
+
+    def _participants(self) -> list[str]:
+        return [p for p in self.params['lockstep.participants'] if p]
+
+    def _missing(self, names) -> list[str]:
+        ns = self.get_namespace().rstrip('/')
+        return [n for n in names if f'{ns}/{n}' not in self._ready and n not in self._ready]
+
+    def _wait_for_participants(self) -> None:
+        participants = self._participants()
+        ok = self._spin_until(lambda: not self._missing(participants),
+                              self.params['lockstep.start_timeout_s'])
+        if not rclpy.ok():
+            return
+        if not ok:
+            raise NodeFailure(f'lockstep start: no ready announcement from '
+                              f'{", ".join(self._missing(participants))} within '
+                              f'{self.params["lockstep.start_timeout_s"]:g} s')
+        self.get_logger().info(f'participants ready: {", ".join(participants) or "(none)"}')
+
+    def _absent_nodes(self) -> list[str]:
+        alive = {name for name, _ in self.get_node_names_and_namespaces()}
+        return [p for p in self._participants() if p not in alive]
+
+    def _run_lockstep(self) -> None:
+        self._wait_for_participants()
+        if not rclpy.ok():
+            return
+        timeout = self.params['lockstep.command_timeout_s']
+        recorder = self.params['lockstep.recorder'] if self.params['lockstep.recorder'] in \
+            self._participants() else ''
+        window_ns = int(self.params['lockstep.recorder_window_s'] * NS_PER_S)
+        self._publish_clock()
+        while self.steps is None or self.stats['steps'] < self.steps:
+            stamp = self.plant.stamp_ns
+            started = time.perf_counter()
+            self._publish_odometry()
+            published = time.perf_counter()
+            got = self._wait_for_command(stamp, timeout)
+            self.round_trips.record(started, published - started, time.perf_counter() - published)
+            if not rclpy.ok():
+                return  # shut down (SIGINT / SIGTERM) while waiting
+            if not got:
+                self._command_missing(stamp, timeout)
+            self._publish_truth_and_wind()
+            if recorder and not self._spin_until(
+                    lambda: stamp - self.recorder_stamp_ns <= window_ns, timeout):
+                raise NodeFailure(f'{recorder} fell {seconds(stamp - self.recorder_stamp_ns):.2f} s '
+                                  f'behind (window {window_ns / NS_PER_S:g} s) for {timeout:g} s')
+            self._advance()
+            self._publish_clock()
+        last = self.plant.stamp_ns - self.period_ns
+        if recorder and not self._spin_until(lambda: last - self.recorder_stamp_ns <= window_ns,
+                                             timeout):
+            raise NodeFailure(f'{recorder} did not catch up with the last sample (t = '
+                              f'{seconds(last):.3f} s) within {timeout:g} s')
+
+    def _flush(self) -> None:
+        """Make sure every subscriber got what was published before this node goes."""
+        for publisher in (self.clock_publisher, self.truth_publisher, self.odometry_publisher,
+                          self.wind_publisher):
+            publisher.wait_for_all_acked(Duration(seconds=5.0))
+
+    def _wait_for_command(self, stamp: int, timeout: float) -> bool:
+        """Wait for the motor command of ``stamp``; while it is late, check every
+        ``lockstep.liveness_check_s`` that every participant is still in the graph."""
+        def arrived() -> bool:
+            return self.command is not None and self.command.stamp_ns == stamp
+        check = self.params['lockstep.liveness_check_s']
+        deadline = time.monotonic() + timeout
+        while not self._spin_until(arrived, min(check, max(0.0, deadline - time.monotonic()))):
+            if not rclpy.ok() or time.monotonic() >= deadline:
+                return arrived()
+            absent = self._absent_nodes()
+            if absent:
+                self.stats['command_timeouts'] += 1
+                raise NodeFailure(f'no motor command for t = {seconds(stamp):.3f} s: node(s) gone '
+                                  f'from the graph: {", ".join(absent)}')
+        return True
+
+    def _command_missing(self, stamp: int, timeout: float) -> None:
+        self.stats['command_timeouts'] += 1
+        absent = self._absent_nodes()
+        who = (f'node(s) gone from the graph: {", ".join(absent)}' if absent
+               else 'every participant is still in the graph')
+        message = f'no motor command for t = {seconds(stamp):.3f} s within {timeout:g} s; {who}'
+        if self.params['lockstep.on_timeout'] == 'error':
+            raise NodeFailure(message)
+        self.rejections('timeout', message + '; holding the last command')
+
+    def _run_realtime(self) -> None:
+        self._wait_for_participants()
+        if not rclpy.ok():
+            return
+        rate = self.params['real_time_factor']
+        start = time.monotonic()
+        while rclpy.ok() and (self.steps is None or self.stats['steps'] < self.steps):
+            self.realtime.step_started(time.perf_counter())
+            self._publish_clock()
+            self._publish_odometry()
+            self._publish_truth_and_wind()
+            deadline = start + (self.stats['steps'] + 1) * seconds(self.period_ns) / rate
+            if time.monotonic() > deadline:
+                self.stats['overruns'] += 1
+            self._spin_until(lambda: time.monotonic() >= deadline,
+                             max(0.0, deadline - time.monotonic()))
+            self._advance()
+
+
+def main(args=None) -> int:
+    return run_node(SimNode, args, spin=lambda node: node.run())
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

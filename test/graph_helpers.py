@@ -1,0 +1,69 @@
+"""Running the node graph from tests: `fmfc launch` in a subprocess, and a probe node."""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import rclpy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+
+def launch_command(out: Path, *args: str) -> list[str]:
+    return [sys.executable, '-m', 'fmfc_ros.cli', 'launch', '--out', str(out), '--json',
+            '--quiet', *args]
+
+
+def run_graph(out: Path, *args: str, timeout: float = 300.0) -> dict:
+    """Fly the graph to the end; returns launch's JSON report (raises with the logs)."""
+    proc = subprocess.run(launch_command(out, *args), capture_output=True, text=True,
+                          timeout=timeout)
+    if proc.returncode != 0:
+        raise AssertionError(f'fmfc launch failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}')
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+class Probe:
+    """An rclpy node inside the test process, on the test's ROS_DOMAIN_ID."""
+
+    def __init__(self, name: str = 'test_probe') -> None:
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=int(os.environ['ROS_DOMAIN_ID']))
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def spin_until(self, done, timeout_s: float) -> bool:
+        deadline = time.monotonic() + timeout_s
+        while not done():
+            if time.monotonic() > deadline:
+                return False
+            self.executor.spin_once(timeout_sec=0.05)
+        return True
+
+    def drain(self, received_lists, quiet_s: float = 1.0, limit_s: float = 30.0) -> None:
+        """Spin until none of ``received_lists`` has grown for ``quiet_s``."""
+        deadline = time.monotonic() + limit_s
+        sizes, since = None, time.monotonic()
+        while time.monotonic() < deadline and time.monotonic() - since < quiet_s:
+            self.executor.spin_once(timeout_sec=0.05)
+            now = [len(r) for r in received_lists]
+            if now != sizes:
+                sizes, since = now, time.monotonic()
+
+    def subscribe(self, msg_type, topic: str, depth: int = 100_000, latched: bool = False):
+        """Record every message; ``latched`` also takes what was sent before matching."""
+        received = []
+        qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
+                         else DurabilityPolicy.VOLATILE)
+        self.node.create_subscription(msg_type, topic, received.append, qos)
+        return received
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)

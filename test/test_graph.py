@@ -1,0 +1,175 @@
+"""The node graph over Fast DDS: real processes, localhost only, one domain per test."""
+import json
+import math
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from fmfc_ros.engine import RunSpec, simulate
+from graph_helpers import Probe, launch_command, run_graph
+
+pytestmark = pytest.mark.dds
+
+
+@pytest.mark.parametrize('controller', ['fipd', 'ipd', 'fuzzy_pid'])
+def test_lockstep_graph_gives_the_engines_ise_and_isci(ros_domain, tmp_path, controller):
+    report = run_graph(tmp_path / 'run', '--controller', controller)
+    engine = simulate(RunSpec(controller=controller)).summary()
+    assert set(engine) <= set(report)  # the same keys as fmfc simulate --json
+    assert report['samples'] == engine['samples'] == 5000
+    assert report['ise'] == pytest.approx(engine['ise'], rel=1e-9, abs=0.0)
+    assert report['isci'] == pytest.approx(engine['isci'], rel=1e-9, abs=0.0)
+    assert report['max_abs_error_m'] == pytest.approx(engine['max_abs_error_m'], rel=1e-9)
+    stats = json.loads((tmp_path / 'run' / 'sim_stats.json').read_text())
+    assert stats['steps'] == 5000 and stats['command_timeouts'] == 0
+
+
+def test_single_threaded_executor_gives_the_same_numbers(ros_domain, tmp_path, monkeypatch):
+    monkeypatch.setenv('FMFC_EXECUTOR', 'single')
+    report = run_graph(tmp_path / 'run', '--duration', '15')
+    engine = simulate(RunSpec(duration_s=15.0)).summary()
+    assert (report['ise'], report['isci']) == (engine['ise'], engine['isci'])
+
+
+def test_two_lockstep_runs_give_identical_numbers(ros_domain, tmp_path):
+    args = ('--scenario', 'wind', '--noise', '--seed', '4', '--duration', '20')
+    a = run_graph(tmp_path / 'a', *args)
+    b = run_graph(tmp_path / 'b', *args)
+    for key in ('ise', 'isci', 'rms_error_m', 'max_abs_error_m', 'samples'):
+        assert a[key] == b[key], key
+
+
+def _set_parameter(probe, name, value):
+    client = probe.node.create_client(SetParameters, '/hummingbird/position_controller/set_parameters')
+    assert client.wait_for_service(timeout_sec=30.0)
+    request = SetParameters.Request(parameters=[Parameter(name=name, value=ParameterValue(
+        type=ParameterType.PARAMETER_STRING, string_value=value))])
+    future = client.call_async(request)
+    assert probe.spin_until(future.done, 30.0)
+    return future.result().results[0]
+
+
+def test_runtime_swap_fipd_to_ipd_is_bumpless_and_invalid_types_are_refused(ros_domain, tmp_path):
+    probe = Probe()
+    try:
+        clock = probe.subscribe(Clock, '/clock')
+        commands = probe.subscribe(JointState, '/hummingbird/command/attitude_thrust', latched=True)
+        states = probe.subscribe(JointState, '/hummingbird/position_controller/state', latched=True)
+        # The probe may match the controller after the run has started, and it reads slower
+        # than the loop runs: the controller keeps the whole run in its (transient-local)
+        # history, which the probe's latched subscriptions receive in full.
+        launch = subprocess.Popen(launch_command(tmp_path / 'run', '--duration', '40', '--set',
+                                                 'position_controller.qos.depth=5000'),
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            assert probe.spin_until(lambda: clock and clock[-1].clock.sec >= 18, 120.0)
+            refused = _set_parameter(probe, 'controller_type', 'lqr')
+            accepted = _set_parameter(probe, 'controller_type', 'ipd')
+            # Keep reading while the run goes on: a reader that stops taking samples makes
+            # the writers' keep-last histories drop them.
+            assert probe.spin_until(lambda: launch.poll() is not None, 300.0)
+            out, err = launch.communicate(timeout=30)
+        finally:
+            if launch.poll() is None:
+                launch.kill()
+        assert launch.returncode == 0, err
+        report = json.loads(out.strip().splitlines()[-1])
+    finally:
+        probe.drain([commands, states])
+        probe.close()
+    assert not refused.successful
+    assert "'lqr'" in refused.reason and 'fipd, ipd, fuzzy_pid' in refused.reason
+    assert accepted.successful, accepted.reason
+    thrust = [m.position[3] for m in commands]
+    stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in commands]
+    assert len(thrust) == 4000 and stamps == sorted(stamps)
+    jumps = [abs(b - a) for a, b in zip(thrust[1000:3999], thrust[1001:4000])]
+    # docs/control.md: the swap is bumpless to within 0.05 N per step; tracking goes on.
+    assert max(jumps) < 0.3  # includes the square's own legs
+    swap_window = [abs(b - a) for a, b in zip(thrust[1800:2400], thrust[1801:2401])]
+    assert max(swap_window) < 0.05
+    assert max(report['max_abs_error_m']) < 0.5
+    # The swap happened: iPD's fixed Table 4 gain replaces FiPD's scheduled one.
+    kp_x = [dict(zip(m.name, m.position))['kp_x'] for m in states]
+    assert len(kp_x) == 4000
+    assert kp_x[-1] == 0.65 and any(abs(k - 0.65) > 1e-3 for k in kp_x[700:1800])
+
+
+EXPECTED_TOPICS = {
+    'sim_node': ({'/clock': 'rosgraph_msgs/msg/Clock',
+                  '/hummingbird/odometry_sensor1/odometry': 'nav_msgs/msg/Odometry',
+                  '/hummingbird/ground_truth/odometry': 'nav_msgs/msg/Odometry',
+                  '/hummingbird/wind_speed': 'geometry_msgs/msg/Vector3Stamped'},
+                 {'/hummingbird/command/motor_speed': 'sensor_msgs/msg/JointState'}),
+    'trajectory_generator': (
+        {'/hummingbird/command/trajectory': 'trajectory_msgs/msg/MultiDOFJointTrajectory'},
+        {'/clock': 'rosgraph_msgs/msg/Clock'}),
+    'position_controller': (
+        {'/hummingbird/command/attitude_thrust': 'sensor_msgs/msg/JointState',
+         '/hummingbird/position_controller/state': 'sensor_msgs/msg/JointState'},
+        {'/hummingbird/odometry_sensor1/odometry': 'nav_msgs/msg/Odometry',
+         '/hummingbird/command/trajectory': 'trajectory_msgs/msg/MultiDOFJointTrajectory',
+         '/hummingbird/command/pose': 'geometry_msgs/msg/PoseStamped'}),
+    'attitude_controller': (
+        {'/hummingbird/command/motor_speed': 'sensor_msgs/msg/JointState'},
+        {'/hummingbird/command/attitude_thrust': 'sensor_msgs/msg/JointState',
+         '/hummingbird/odometry_sensor1/odometry': 'nav_msgs/msg/Odometry'}),
+    'metrics_recorder': (
+        {'/hummingbird/metrics': 'diagnostic_msgs/msg/DiagnosticArray'},
+        {'/hummingbird/ground_truth/odometry': 'nav_msgs/msg/Odometry',
+         '/hummingbird/command/trajectory': 'trajectory_msgs/msg/MultiDOFJointTrajectory',
+         '/hummingbird/command/attitude_thrust': 'sensor_msgs/msg/JointState',
+         '/hummingbird/command/pose': 'geometry_msgs/msg/PoseStamped'}),
+}
+
+
+@pytest.mark.parametrize('name', sorted(EXPECTED_TOPICS))
+def test_each_node_runs_alone_shows_its_topics_and_stops_on_sigint(ros_domain, name):
+    node = subprocess.Popen([sys.executable, '-m', 'fmfc_ros.cli', 'run', name, '--ros-args',
+                             '-r', '__ns:=/hummingbird'], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    probe = Probe()
+    try:
+        publishers, subscriptions = EXPECTED_TOPICS[name]
+
+        def topics(kind):
+            getter = (probe.node.get_publisher_names_and_types_by_node if kind == 'pub'
+                      else probe.node.get_subscriber_names_and_types_by_node)
+            try:
+                return {t: types[0] for t, types in getter(name, '/hummingbird')}
+            except Exception:  # noqa: BLE001 - the node is not discovered yet
+                return {}
+
+        def shown():
+            pubs, subs = topics('pub'), topics('sub')
+            return (all(pubs.get(t) == ty for t, ty in publishers.items())
+                    and all(subs.get(t) == ty for t, ty in subscriptions.items()))
+        assert probe.spin_until(shown, 60.0), (topics('pub'), topics('sub'))
+        node.send_signal(signal.SIGINT)
+        out, err = node.communicate(timeout=30)
+    finally:
+        if node.poll() is None:
+            node.kill()
+        probe.close()
+    assert node.returncode == 0, err
+    assert 'Traceback' not in err
+
+
+def test_realtime_mode_hovers_for_10_s_of_wall_time(ros_domain, tmp_path):
+    start = time.monotonic()
+    report = run_graph(tmp_path / 'run', '--mode', 'realtime', '--trajectory', 'hover',
+                       '--duration', '10')
+    wall = time.monotonic() - start
+    summary = json.loads((tmp_path / 'run' / 'summary.json').read_text())
+    stats = json.loads((tmp_path / 'run' / 'sim_stats.json').read_text())
+    assert wall >= 10.0
+    assert report['sim_s'] == pytest.approx(10.0, abs=0.05)
+    assert math.dist(summary['final_position_m'], summary['final_reference_m']) < 0.05
+    assert stats['mode'] == 'realtime' and stats['steps'] == 1000
