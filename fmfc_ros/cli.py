@@ -253,6 +253,16 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return int(main([args.name, *args.ros_args]) or 0)
 
 
+def _cmd_params(args: argparse.Namespace) -> int:
+    from fmfc_ros.parameter_docs import markdown
+    text = markdown()
+    if args.output:
+        Path(args.output).write_text(text)
+    else:
+        print(text)
+    return 0
+
+
 def _add_run_options(p: argparse.ArgumentParser, engine: bool = True) -> None:
     p.add_argument('--controller', default='fipd', choices=('fipd', 'ipd', 'fuzzy_pid'),
                    help='position controller (default: fipd)')
@@ -302,6 +312,11 @@ def build_parser() -> argparse.ArgumentParser:
                      'attitude_controller or metrics_recorder')
     run.add_argument('ros_args', nargs=argparse.REMAINDER, help='arguments for the node')
     run.set_defaults(func=_cmd_run)
+
+    params = sub.add_parser('params', help='every node\'s parameters as Markdown')
+    params.add_argument('--markdown', action='store_true', help='(the only format)')
+    params.add_argument('--output', metavar='FILE', help='write to FILE (docs/parameters.md)')
+    params.set_defaults(func=_cmd_params)
 
     table = sub.add_parser('table', help="the paper's protocol (Table 5) beside its values")
     table.add_argument('--engine', action='store_true', help='fly the runs in-process')

@@ -118,3 +118,10 @@ def test_wind_gusts_are_seeded_and_shaped_1_minus_cos():
     gust = AirVelocityWind((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 20.0, (2.0, 0.0, 0.0), 4.0, (10.0,))
     air, _ = gust.sample([9.9, 10.0, 11.0, 12.0, 14.0, 14.1])
     np.testing.assert_allclose(air[:, 0], [0.0, 0.0, 1.0, 2.0, 0.0, 0.0], atol=1e-12)
+
+
+def test_parameter_reference_is_generated_from_the_current_specs():
+    from pathlib import Path
+    from fmfc_ros.parameter_docs import markdown
+    committed = (Path(__file__).resolve().parent.parent / 'docs' / 'parameters.md').read_text()
+    assert committed == markdown(), 'docs/parameters.md is stale: run fmfc params --output docs/parameters.md'

@@ -56,8 +56,20 @@ COMMON_SPECS = (
          choices=('transient_local', 'volatile')),
 )
 
-TOPIC_KEYS = ('odometry', 'ground_truth', 'wind_speed', 'motor_speed', 'trajectory', 'pose',
-              'attitude_thrust', 'controller_state', 'metrics', 'lockstep_ready')
+TOPIC_DESCRIPTIONS = {
+    'odometry': 'noisy odometry (nav_msgs/Odometry)',
+    'ground_truth': 'exact odometry (nav_msgs/Odometry)',
+    'wind_speed': 'air velocity, world frame (geometry_msgs/Vector3Stamped)',
+    'motor_speed': 'rotor speed command (sensor_msgs/JointState)',
+    'trajectory': 'reference trajectory (trajectory_msgs/MultiDOFJointTrajectory)',
+    'pose': 'set point (geometry_msgs/PoseStamped)',
+    'attitude_thrust': 'roll, pitch, yaw, thrust command (sensor_msgs/JointState)',
+    'controller_state': 'position controller internals (sensor_msgs/JointState)',
+    'metrics': 'online ISE / ISCI (diagnostic_msgs/DiagnosticArray)',
+    'lockstep_ready': 'lockstep start handshake (std_msgs/String)',
+}
+TOPIC_SPECS = tuple(Spec(f'topics.{key}', 'str', f'topic name of the {text}, relative to the '
+                         'namespace') for key, text in TOPIC_DESCRIPTIONS.items())
 
 
 def spec_table(*groups: Iterable[Spec], prefix: str = '') -> dict[str, Spec]:
@@ -138,7 +150,7 @@ class FmfcNode(Node):
 
     def __init__(self, default_name: str, specs: Mapping[str, Spec]) -> None:
         super().__init__(default_name)
-        self._specs = {**spec_table(COMMON_SPECS), **specs}
+        self._specs = {**spec_table(COMMON_SPECS, TOPIC_SPECS), **specs}
         self._declare(default_parameters(self.executable))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._post_set_parameters)

@@ -1,0 +1,41 @@
+"""Real-time mode: control-loop period jitter at 100 Hz and 250 Hz, in one run.
+
+For each rate the graph hovers for 10 s of wall time. Two periods are measured in wall
+time by the simulator: its own steps (how evenly it paces the plant) and the arrivals of
+the motor commands (the control loop as the vehicle sees it). Jitter is |interval -
+nominal period|; the report gives median and p99.
+
+    python benchmarks/bench_realtime_jitter.py
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Sequence
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from graph_runs import launch  # noqa: E402
+
+NODES = ('sim_node', 'trajectory_generator', 'position_controller', 'attitude_controller',
+         'metrics_recorder')
+
+
+def main(argv: Sequence[str] | None = None) -> dict:
+    figures = {}
+    for rate in (100, 250):
+        sets = [arg for node in NODES for arg in ('--set', f'{node}.loop.control_rate_hz={rate}')]
+        report, stats = launch('--mode', 'realtime', '--trajectory', 'hover', '--duration', '10',
+                               *sets)
+        r = stats['realtime']
+        figures[rate] = {**r, 'overruns': stats['overruns'], 'steps': stats['steps']}
+        print(f'{rate} Hz (period {1000 / rate:.1f} ms): sim steps jitter {r["step_jitter_ms_median"]:.3f} '
+              f'ms median / {r["step_jitter_ms_p99"]:.3f} ms p99; motor command arrivals jitter '
+              f'{r["command_jitter_ms_median"]:.3f} ms median / {r["command_jitter_ms_p99"]:.3f} ms '
+              f'p99; {stats["overruns"]} late steps of {stats["steps"]}')
+    return figures
+
+
+if __name__ == '__main__':
+    main()
