@@ -8,7 +8,9 @@
     # command/pose set points).
     reference_stream: true
     # Wall time to wait for the reference of an odometry stamp before using the last one.
-    input_timeout_s: 2.0
+    # Long for lockstep, where waiting keeps a run deterministic and the simulator judges
+    # a missing node; `fmfc launch --mode realtime` sets 0.05 s (five periods).
+    input_timeout_s: 30.0
     limits:
       max_tilt_rad: 0.6              # desired roll and pitch are clipped to +-this
       thrust_fraction: 1.0           # of the nominal 4 C_f omega_max^2 = 24.0 N
@@ -40,8 +42,8 @@
 /**/attitude_controller:
   ros__parameters:
     # Wall time to wait for the attitude/thrust command of an odometry stamp before
-    # holding the last one.
-    input_timeout_s: 2.0
+    # holding the last one (as for the position controller).
+    input_timeout_s: 30.0
     attitude:
       kp: [2.8, 2.8, 0.43]
       ki: [0.5, 0.5, 0.1]

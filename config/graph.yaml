@@ -10,6 +10,9 @@ launch:
 - arg: {name: duration, default: '0.0'}
 - arg: {name: summary, default: ''}
 - arg: {name: stats, default: ''}
+# Wall time a controller waits for a late input before holding the last one: long in
+# lockstep (determinism; the simulator names a missing node), short in real time.
+- arg: {name: input_timeout, default: '30.0'}
 - arg: {name: config, default: $(find-pkg-share fmfc_ros)/config}
 
 - node:
@@ -53,6 +56,7 @@ launch:
     - from: $(var config)/loop.yaml
     - from: $(var config)/controllers.yaml
     - {name: controller_type, value: $(var controller)}
+    - {name: input_timeout_s, value: $(var input_timeout)}
     - {name: use_sim_time, value: true}
 
 - node:
@@ -66,6 +70,7 @@ launch:
     - from: $(var config)/world.yaml
     - from: $(var config)/loop.yaml
     - from: $(var config)/controllers.yaml
+    - {name: input_timeout_s, value: $(var input_timeout)}
     - {name: use_sim_time, value: true}
 
 - node:

@@ -15,6 +15,11 @@ from typing import Any
 import yaml
 
 EXIT_USAGE = 2
+# How long a controller waits for a late input before holding the last one (wall time):
+# in lockstep long (the run stays deterministic; the simulator names a missing node), in
+# real time five control periods.
+LOCKSTEP_INPUT_TIMEOUT_S = '30.0'
+REALTIME_INPUT_TIMEOUT_S = '0.05'
 
 
 class CliError(Exception):
@@ -167,7 +172,9 @@ def launch_graph_run(args: argparse.Namespace, out: Path, quiet: bool):
     from fmfc_ros.trajectories import trajectory_from_params
 
     graph_args = {'controller': args.controller, 'trajectory': args.trajectory,
-                  'scenario': args.scenario, 'mode': args.mode, 'namespace': args.namespace}
+                  'scenario': args.scenario, 'mode': args.mode, 'namespace': args.namespace,
+                  'input_timeout': REALTIME_INPUT_TIMEOUT_S if args.mode == 'realtime'
+                  else LOCKSTEP_INPUT_TIMEOUT_S}
     if args.graph is not None and not Path(args.graph).is_file():
         raise CliError(f'graph file {args.graph} not found')
     graph = load_graph(args.graph, graph_args)

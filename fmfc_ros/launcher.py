@@ -2,9 +2,10 @@
 no ``launch``), stream their logs with node-name prefixes, and stop them cleanly.
 
 The simulator is the node the run depends on: when it exits (its duration is over, or it
-failed) the others are stopped, the recorder first so that it processes everything
-already sent before it writes its files. Another node that dies is reported and the run
-goes on (a lockstep simulator then stops with an error naming it; in real time the
+failed), or when another node fails by itself (a positive exit code: a crash, or 2 for a
+refused configuration), the others are stopped, the recorder first so that it processes everything
+already sent before it writes its files. A node killed by a signal is reported and the
+run goes on (a lockstep simulator then stops with an error naming it; in real time the
 graph keeps flying and a restarted node re-joins). Ctrl-C or SIGTERM stops everything in
 the same order. Children run in their own process group, so the terminal's Ctrl-C
 reaches only the launcher, which orchestrates the shutdown.
@@ -151,11 +152,18 @@ class GraphProcesses:
             while not self._interrupted:
                 if required is not None and required.process.poll() is not None:
                     break
+                refused = False
                 for node in self.nodes.values():
                     code = node.process.poll()
                     if code is not None and node.name not in reported and node is not required:
                         reported.add(node.name)
                         self._emit(f'[launch] {node.name} exited with code {code}')
+                        refused = refused or code > 0
+                if refused:
+                    # It failed by itself (a crash or a refused configuration), unlike a
+                    # node killed by a signal, which a real-time graph may fly without.
+                    self._emit('[launch] a node failed: stopping the graph')
+                    break
                 if timeout_s is not None and time.monotonic() - start > timeout_s:
                     self._emit(f'[launch] stopping after {timeout_s:g} s')
                     break

@@ -64,3 +64,11 @@ class SimConfig:
 
     def build_sensor(self) -> OdometrySensor:
         return OdometrySensor(self.noise)
+
+    def warm_up(self) -> None:
+        """Compile (or load) the plant's and the sensor's numba kernels before a run."""
+        from dataclasses import replace
+        plant = self.build_plant()
+        hover = self.nominal_vehicle.hover_rotor_speed_rad_s(self.world.gravity_m_s2)
+        plant.advance([hover] * 4, self.control_period_ns)
+        OdometrySensor(replace(self.noise, enabled=True)).measure(plant.state().ground_truth())

@@ -150,6 +150,7 @@ class SimNode(FmfcNode):
         params = self.parameter_values()
         where = f'node {self.get_fully_qualified_name()}'
         self.config = SimConfig.from_params(params, where)
+        self.config.warm_up()
         self.params = params
         self.plant = self.config.build_plant()
         self.sensor = self.config.build_sensor()

@@ -35,3 +35,30 @@ def make_position_controller(params: Mapping[str, Any], where: str,
 def make_attitude_controller(params: Mapping[str, Any], where: str) -> AttitudeController:
     return AttitudeController(AttitudeGains.from_params(params, where),
                               VehicleParams.from_params(params, where))
+
+
+def _synthetic_inputs():
+    from fmfc_ros.samples import AttitudeThrustCommand, OdometrySample, ReferenceSample
+    zero = (0.0, 0.0, 0.0)
+    level = (1.0, 0.0, 0.0, 0.0)
+    odometry = [OdometrySample(stamp, (0.0, 0.0, 1.0), level, zero, zero)
+                for stamp in (0, 10_000_000)]
+    return (odometry, ReferenceSample(0, (0.1, -0.1, 1.1), level, zero, zero, zero, zero),
+            AttitudeThrustCommand(0, 0.01, 0.01, 0.01, 7.0))
+
+
+def warm_up_position_controllers(params: Mapping[str, Any], where: str) -> None:
+    """Fly every position controller two synthetic steps so that their numba kernels are
+    compiled (or loaded from the cache) now, not in the middle of a run where the delay
+    would trip an input timeout."""
+    odometry, reference, _ = _synthetic_inputs()
+    for name in POSITION_CONTROLLERS:
+        controller = make_position_controller(params, where, controller_type=name)
+        for odom in odometry:
+            controller.update(odom, reference)
+
+
+def warm_up_attitude_controller(params: Mapping[str, Any], where: str) -> None:
+    """As ``warm_up_position_controllers``, for the attitude loop."""
+    odometry, _, command = _synthetic_inputs()
+    make_attitude_controller(params, where).update(odometry[0], command)

@@ -12,7 +12,7 @@ from rclpy.clock import Clock, ClockType
 from sensor_msgs.msg import JointState
 
 from fmfc_ros.control.attitude import ATTITUDE_SPECS
-from fmfc_ros.control.factory import make_attitude_controller
+from fmfc_ros.control.factory import make_attitude_controller, warm_up_attitude_controller
 from fmfc_ros.control.position import InvalidInputError
 from fmfc_ros.loop import CONTROL_RATE_SPEC
 from fmfc_ros.nodes.base import FmfcNode, run_node, spec_table
@@ -36,6 +36,7 @@ class AttitudeControllerNode(FmfcNode):
         super().__init__('attitude_controller', SPECS)
         self._where = f'node {self.get_fully_qualified_name()}'
         params = self.parameter_values()
+        warm_up_attitude_controller(params, self._where)
         self.controller = make_attitude_controller(params, self._where)
         self.command: AttitudeThrustCommand | None = None
         self.pairing = StampedPairing(self._command_ready, params['input_timeout_s'])

@@ -16,7 +16,8 @@ from rclpy.clock import Clock, ClockType
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from fmfc_ros.control.factory import CONTROLLER_TYPE_SPEC, make_position_controller
+from fmfc_ros.control.factory import (CONTROLLER_TYPE_SPEC, make_position_controller,
+                                      warm_up_position_controllers)
 from fmfc_ros.control.fuzzy_pid import FUZZY_PID_SPECS
 from fmfc_ros.control.model_free import FIPD_SPECS, IPD_SPECS, MODEL_FREE_SPECS
 from fmfc_ros.control.position import LIMIT_SPECS, InvalidInputError
@@ -55,6 +56,7 @@ class PositionControllerNode(FmfcNode):
         super().__init__('position_controller', SPECS)
         self._where = f'node {self.get_fully_qualified_name()}'
         params = self.parameter_values()
+        warm_up_position_controllers(params, self._where)
         self.controller = make_position_controller(params, self._where)
         self._next_controller = None
         self.queue = ReferenceQueue()
