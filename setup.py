@@ -22,6 +22,7 @@ setup(
         'fmfc_ros',
         'fmfc_ros.control',
         'fmfc_ros.nodes',
+        'fmfc_ros.bag',
         'sim_node',
     ],
     data_files=[

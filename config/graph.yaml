@@ -10,6 +10,8 @@ launch:
 - arg: {name: duration, default: '0.0'}
 - arg: {name: summary, default: ''}
 - arg: {name: stats, default: ''}
+- arg: {name: bag, default: ''}
+- arg: {name: run_config, default: ''}
 # Wall time a controller waits for a late input before holding the last one: long in
 # lockstep (determinism; the simulator names a missing node), short in real time.
 - arg: {name: input_timeout, default: '30.0'}
@@ -83,4 +85,6 @@ launch:
     - from: $(var config)/loop.yaml
     - from: $(var config)/recorder.yaml
     - {name: summary_path, value: $(var summary)}
+    - {name: bag_path, value: $(var bag)}
+    - {name: run_config_path, value: $(var run_config)}
     - {name: use_sim_time, value: true}

@@ -183,19 +183,27 @@ def launch_graph_run(args: argparse.Namespace, out: Path, quiet: bool):
         params = graph.node_by_executable('trajectory_generator').parameters()
         duration = trajectory_from_params(args.trajectory, params, str(graph.path)).duration_s
     summary_path = out / 'summary.json'
+    bag = None if args.no_bag else Path(args.bag) if args.bag else out / 'bag'
+    config_path = out / 'run_config.json'
     graph = load_graph(args.graph, {**graph_args, 'duration': repr(float(duration)),
                                     'summary': str(summary_path.resolve()),
-                                    'stats': str((out / 'sim_stats.json').resolve())})
+                                    'stats': str((out / 'sim_stats.json').resolve()),
+                                    'bag': str(bag.resolve()) if bag else '',
+                                    'run_config': str(config_path.resolve())})
     extra = parse_overrides(args.set or [])
     sim = graph.node_by_executable('sim_node')
     sim_extra = extra.setdefault(sim.name, {})
     sim_extra.setdefault('lockstep.participants', [n.name for n in graph.nodes if n is not sim])
     if args.real_time_factor is not None:
         sim_extra['real_time_factor'] = args.real_time_factor
+    if args.force and bag is not None:
+        extra.setdefault(graph.node_by_executable('metrics_recorder').name, {}).setdefault(
+            'bag_overwrite', True)
     if args.noise:
         sim_extra['odometry_noise.enabled'] = True
     if args.seed is not None:
         sim_extra['odometry_noise.seed'] = args.seed
+    write_run_config(config_path, graph, extra, graph_args, duration)
     processes = GraphProcesses(graph, out / 'params', extra, domain_id=args.domain_id,
                                output=None if quiet else sys.stdout)
     processes.start()
@@ -212,6 +220,19 @@ def describe_exit(code: int) -> str:
         except ValueError:
             return f'killed by signal {-code}'
     return f'exit code {code}'
+
+
+def write_run_config(path: Path, graph, extra, graph_args, duration: float) -> None:
+    """What the bag stores about how the run was made: the run, and every node's
+    parameters as the graph gives them (the recorder adds its own live values)."""
+    from fmfc_ros.provenance import provenance
+    config = {'run': {**{k: v for k, v in graph_args.items()}, 'duration_s': duration,
+                      'graph': str(graph.path), **provenance()}}
+    for node in graph.nodes:
+        values = node.parameters()
+        values.update(node.inline_parameters(extra.get(node.name)))
+        config[f'parameters{node.fqn}'] = values
+    path.write_text(json.dumps(config, indent=2, default=str) + '\n')
 
 
 def _cmd_launch(args: argparse.Namespace) -> int:
@@ -237,7 +258,8 @@ def _cmd_launch(args: argparse.Namespace) -> int:
               'real_time_factor': sim_s / result.wall_s if result.wall_s > 0 else None,
               'rejected_inputs': stats.get('commands_refused', 0)
               + sum(summary.get('refused', {}).values()),
-              'mode': args.mode, 'out': str(out)}
+              'mode': args.mode, 'out': str(out),
+              'bag': summary.get('bag')}
     if args.json:
         print(json.dumps(report))
     else:
@@ -245,7 +267,7 @@ def _cmd_launch(args: argparse.Namespace) -> int:
               f"(node graph, {args.mode}): {sim_s:.2f} s in {result.wall_s:.1f} s wall")
         print(f"ISE   {report['ise']:.4f} m^2 s")
         print(f"ISCI  {report['isci']:.1f} N^2 s")
-        print(f'outputs in {out}')
+        print(f'outputs in {out}' + (f"; bag {report['bag']}" if report['bag'] else ''))
     return 0
 
 
@@ -310,6 +332,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help='ROS_DOMAIN_ID for this graph (default: the environment\'s)')
     launch.add_argument('--out', default=None, help='output directory (default: runs/<time>-...)')
     launch.add_argument('--force', action='store_true', help='reuse an existing output directory')
+    launch.add_argument('--bag', default=None, metavar='DIR',
+                        help='where the recorder writes the bag (default: OUT/bag)')
+    launch.add_argument('--no-bag', action='store_true', help='record no bag')
     launch.add_argument('--json', action='store_true', help='print one JSON object')
     launch.add_argument('--quiet', action='store_true', help='do not stream the nodes\' logs')
     launch.set_defaults(func=_cmd_launch)
@@ -325,6 +350,9 @@ def build_parser() -> argparse.ArgumentParser:
     params.add_argument('--output', metavar='FILE', help='write to FILE (docs/parameters.md)')
     params.set_defaults(func=_cmd_params)
 
+    from fmfc_ros.bag.commands import add_bag_commands
+    add_bag_commands(sub)
+
     table = sub.add_parser('table', help="the paper's protocol (Table 5) beside its values")
     table.add_argument('--engine', action='store_true', help='fly the runs in-process')
     table.add_argument('--jobs', type=int, default=os.cpu_count() or 1,
@@ -339,10 +367,11 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     parser = build_parser()
     args = parser.parse_args(argv)
+    from fmfc_ros.bag.writer import BagError
     from fmfc_ros.paramfile import ParameterError
     try:
         return args.func(args)
-    except (CliError, ParameterError) as exc:
+    except (CliError, ParameterError, BagError) as exc:
         print(f'fmfc {args.command}: error: {exc}', file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:

@@ -82,3 +82,72 @@ def compute_metrics(period_s: float, samples) -> MetricsResult:
     for stamp_ns, position, reference, thrust in samples:
         metrics.add(stamp_ns, position, reference, thrust)
     return metrics.result()
+
+
+class StampedMetrics:
+    """Metrics from the graph's own messages, as the metrics_recorder pairs them.
+
+    Ground truth, the reference in force (a ReferenceQueue fed with every trajectory and
+    pose message, exactly as the position controller queues them) and the commanded
+    thrust are paired by stamp and added in stamp order. A stamp's thrust is final when
+    its command arrived, or when a later one did (the controller skipped that odometry, as
+    it may in real time): the vehicle then flew on the previous command, held, and that
+    is the thrust counted. With ``reference_stream`` a stamp also waits until the
+    reference queue covers it. The online recorder and ``fmfc bag metrics`` feed this
+    class the same messages in the same order and get the same bits.
+    """
+
+    def __init__(self, period_s: float, reference_stream: bool = True) -> None:
+        from fmfc_ros.reference_queue import ReferenceQueue
+        self.metrics = TrackingMetrics(period_s)
+        self.queue = ReferenceQueue()
+        self.reference_stream = reference_stream
+        self._truth: dict[int, tuple[float, float, float]] = {}
+        self._thrust: dict[int, float] = {}
+        self._held_thrust = 0.0
+        self.last_stamp_ns = -1
+        self.held_thrust_samples = 0
+        self.final: dict[str, list[float]] = {}
+
+    def ground_truth(self, stamp_ns: int, position_m) -> list[int]:
+        self._truth[stamp_ns] = tuple(position_m)
+        return self._advance()
+
+    def references(self, samples) -> list[int]:
+        self.queue.push(list(samples))
+        return self._advance()
+
+    def thrust(self, stamp_ns: int, thrust_n: float) -> list[int]:
+        self._thrust[stamp_ns] = thrust_n
+        return self._advance()
+
+    def _advance(self) -> list[int]:
+        """Add every sample whose inputs are final; returns their stamps."""
+        added = []
+        while self._truth:
+            stamp = min(self._truth)
+            thrust = self._thrust.get(stamp)
+            if thrust is None:
+                if not any(s > stamp for s in self._thrust):
+                    break
+                thrust = self._held_thrust
+                self.held_thrust_samples += 1
+            if self.reference_stream and not self.queue.covers(stamp):
+                break
+            ref = self.queue.at(stamp)
+            position = self._truth.pop(stamp)
+            self._thrust.pop(stamp, None)
+            if ref is not None and stamp > self.last_stamp_ns:
+                self.metrics.add(stamp, position, ref.position_m, thrust)
+                self.last_stamp_ns = stamp
+                self._held_thrust = thrust
+                self.final = {'final_position_m': list(position),
+                              'final_reference_m': list(ref.position_m)}
+                added.append(stamp)
+        for stamp in [s for s in self._thrust if s <= self.last_stamp_ns]:
+            del self._thrust[stamp]
+        return added
+
+    def summary(self) -> dict[str, Any]:
+        return {**self.metrics.result().as_dict(), **self.final,
+                'held_thrust_samples': self.held_thrust_samples}

@@ -257,16 +257,18 @@ class FmfcNode(Node):
     def shutdown(self) -> None:
         """Hook for nodes to flush files before they are destroyed."""
 
-    def announce_ready_when_inputs_seen(self, topics: Iterable[str]) -> None:
+    def announce_ready_when_inputs_seen(self, topics: Iterable[str],
+                                        also: Callable[[], bool] | None = None) -> None:
         """Tell a lockstep simulator this node is ready once a publisher of every topic in
-        ``topics`` has been discovered (its own endpoints exist by then)."""
+        ``topics`` has been discovered (its own endpoints exist by then), and ``also()``
+        holds if given."""
         topics = [self.resolve_topic_name(t) for t in topics]
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self._ready_publisher = self.create_publisher(String, self.topic('lockstep_ready'), qos)
 
         def check() -> None:
-            if all(self.count_publishers(t) > 0 for t in topics):
+            if all(self.count_publishers(t) > 0 for t in topics) and (also is None or also()):
                 self._ready_publisher.publish(String(data=self.get_fully_qualified_name()))
                 timer.cancel()
         timer = self.create_timer(0.02, check, clock=rclpy.clock.Clock(

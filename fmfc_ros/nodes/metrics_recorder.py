@@ -1,28 +1,44 @@
-"""metrics_recorder: ISE and ISCI computed online from the graph's own messages.
+"""metrics_recorder: online ISE / ISCI, and the run's MCAP bag.
 
-Pairs, by stamp, the ground truth (``ground_truth/odometry``), the reference in force
-(``command/trajectory`` and ``command/pose``, queued exactly as the position controller
-queues them) and the commanded thrust (``command/attitude_thrust``), and feeds them in
-stamp order to the same ``TrackingMetrics`` the engine uses. Publishes the running
-figures on ``metrics`` (diagnostic_msgs/DiagnosticArray, header stamp = the last sample
-included) every ``publish_period_s`` of sim time, and writes a JSON summary at shutdown
-when ``summary_path`` is set.
+Metrics: ground truth (``ground_truth/odometry``), the reference in force
+(``command/trajectory``, ``command/pose``) and the commanded thrust
+(``command/attitude_thrust``) are paired by stamp by ``fmfc_ros.metrics.StampedMetrics``,
+the class ``fmfc bag metrics`` uses offline. The running figures go out on ``metrics``
+(diagnostic_msgs/DiagnosticArray, header stamp = the last sample included) every
+``publish_period_s`` of sim time; a JSON summary is written at shutdown
+(``summary_path``), with the messages received and recorded per topic.
+
+Bag (``bag_path``): every topic of the graph by default (``record_include`` /
+``record_exclude`` regular expressions on full topic names), discovered as publishers
+appear and subscribed raw, so the bag holds the exact CDR bytes received, with the
+publishers' QoS (``fmfc_ros.bag.writer``). The run's configuration (``run_config_path``,
+written by ``fmfc launch``) and this node's parameters become MCAP metadata records.
+The bag is flushed every ``bag_flush_interval_s`` of wall time; SIGINT or SIGTERM
+finalise it after the messages in flight have been processed; after a SIGKILL what
+was flushed is recoverable with ``fmfc bag recover``. A write error (disk full, ...)
+stops the node with an error that says so, keeping what was already written.
 """
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
+from fmfc_ros.bag.reader import message_class
+from fmfc_ros.bag.writer import COMPRESSIONS, BagError, BagWriter, TopicInfo, qos_dict
 from fmfc_ros.loop import CONTROL_RATE_SPEC, control_period_ns
-from fmfc_ros.metrics import TrackingMetrics
-from fmfc_ros.nodes.base import FmfcNode, run_node, spec_table
-from fmfc_ros.reference_queue import ReferenceQueue
+from fmfc_ros.metrics import StampedMetrics
+from fmfc_ros.nodes.base import FmfcNode, NodeFailure, run_node, spec_table
+from fmfc_ros.paramfile import ParameterError
 from fmfc_ros.samples import NS_PER_S, seconds
 from fmfc_ros.spec import Spec
 from fmfc_ros.wire import (MessageError, attitude_thrust_command, from_time, metrics_message,
@@ -34,8 +50,36 @@ SPECS = spec_table((
          'the reference of every stamp'),
     Spec('publish_period_s', 'float', 'sim time between metrics messages', 's',
          low=0.0, low_open=True, high=3600.0),
+    Spec('bag_path', 'str', 'bag directory to write (\'\' records none)'),
+    Spec('bag_overwrite', 'bool', 'replace an existing bag at bag_path'),
+    Spec('bag_compression', 'str', 'chunk compression', choices=tuple(COMPRESSIONS)),
+    Spec('bag_chunk_size_bytes', 'int', 'uncompressed size at which a chunk is closed', 'B',
+         low=1024, high=1 << 30),
+    Spec('bag_flush_interval_s', 'float', 'wall time between flushes to the file (what a '
+         'SIGKILL can lose at most)', 's', low=0.0, low_open=True, high=3600.0),
+    Spec('record_include', 'str[]', 'regular expressions: full topic names to record'),
+    Spec('record_exclude', 'str[]', 'regular expressions: full topic names never recorded'),
+    Spec('record_wait_for', 'str[]', 'topics (keys of topics.*, or /clock) that must be '
+         'subscribed before this node reports ready'),
+    Spec('record_depth', 'int', 'history depth of the recording subscriptions', '',
+         low=1, high=1_000_000),
+    Spec('run_config_path', 'str', 'JSON description of the run to store in the bag '
+         '(\'\' for none)'),
     CONTROL_RATE_SPEC,
 ))
+
+_DURABILITY = {DurabilityPolicy.TRANSIENT_LOCAL: 'transient_local',
+               DurabilityPolicy.VOLATILE: 'volatile'}
+_RELIABILITY = {ReliabilityPolicy.RELIABLE: 'reliable', ReliabilityPolicy.BEST_EFFORT: 'best_effort'}
+
+
+def offered_qos(info) -> dict:
+    """A publisher's QoS (rclpy TopicEndpointInfo) in rosbag2's form."""
+    q = info.qos_profile
+    return qos_dict(q.history.name.lower(), q.depth, q.reliability.name.lower(),
+                    q.durability.name.lower(), q.deadline.nanoseconds, q.lifespan.nanoseconds,
+                    q.liveliness.name.lower(), q.liveliness_lease_duration.nanoseconds,
+                    q.avoid_ros_namespace_conventions)
 
 
 class MetricsRecorderNode(FmfcNode):
@@ -44,115 +88,214 @@ class MetricsRecorderNode(FmfcNode):
     def __init__(self) -> None:
         super().__init__('metrics_recorder', SPECS)
         params = self.parameter_values()
+        self.params = params
         where = f'node {self.get_fully_qualified_name()}'
         self.period_ns = control_period_ns(params, where)
-        self.metrics = TrackingMetrics(seconds(self.period_ns))
+        self.stamped = StampedMetrics(seconds(self.period_ns), params['reference_stream'])
         self.summary_path = params['summary_path']
         self.publish_every = max(1, int(round(params['publish_period_s'] * NS_PER_S / self.period_ns)))
-        self.queue = ReferenceQueue()
-        self._truth: dict[int, tuple[float, float, float]] = {}
-        self._thrust: dict[int, float] = {}
-        self.received = {'ground_truth': 0, 'trajectory': 0, 'pose': 0, 'attitude_thrust': 0}
+        self.received: dict[str, int] = {}
+        self.recorded: dict[str, int] = {}
         self.refused = {'trajectory': 0, 'attitude_thrust': 0}
-        self._last_stamp_ns = -1
-        self._held_thrust = 0.0
-        self.unpaired = 0   # samples counted with the held thrust (no command for them)
-        self.final: dict[str, list[float]] = {}
-        self._reference_stream = params['reference_stream']
+        self._include = [self._regex(p, 'record_include') for p in params['record_include']]
+        self._exclude = [self._regex(p, 'record_exclude') for p in params['record_exclude']]
+        self.bag = self._open_bag(params) if params['bag_path'] else None
+        self._channels: dict[str, int] = {}
+        self._subscribed: set[str] = set()
+        self._message_types: dict[str, type] = {}
+        self._handlers = {
+            self.resolve_topic_name(self.topic('ground_truth')): self._on_truth,
+            self.resolve_topic_name(self.topic('trajectory')): self._on_trajectory,
+            self.resolve_topic_name(self.topic('pose')): self._on_pose,
+            self.resolve_topic_name(self.topic('attitude_thrust')): self._on_command,
+        }
         self.publisher = self.create_publisher(DiagnosticArray, self.topic('metrics'),
                                                self.output_qos())
-        self.create_subscription(Odometry, self.topic('ground_truth'), self._on_truth,
-                                 self.input_qos())
-        self.create_subscription(MultiDOFJointTrajectory, self.topic('trajectory'),
-                                 self._on_trajectory, self.input_qos())
-        self.create_subscription(PoseStamped, self.topic('pose'), self._on_pose,
-                                 self.input_qos('volatile'))
-        self.create_subscription(JointState, self.topic('attitude_thrust'), self._on_command,
-                                 self.input_qos())
+        # The metrics inputs are subscribed from the start; every other recorded topic as
+        # its publishers are discovered.
+        for topic, msg_type in ((self.topic('ground_truth'), Odometry),
+                                (self.topic('trajectory'), MultiDOFJointTrajectory),
+                                (self.topic('attitude_thrust'), JointState)):
+            self._subscribe(self.resolve_topic_name(topic), msg_type, self.input_qos())
+        self._subscribe(self.resolve_topic_name(self.topic('pose')), PoseStamped,
+                        self.input_qos('volatile'))
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        if self.bag is not None:
+            self._discover()
+            self._discovery_timer = self.create_timer(0.1, self._discover, clock=steady)
+            self.create_timer(params['bag_flush_interval_s'], self._flush, clock=steady)
         inputs = [self.topic('ground_truth'), self.topic('attitude_thrust')]
-        self.announce_ready_when_inputs_seen(
-            inputs + ([self.topic('trajectory')] if self._reference_stream else []))
+        if params['reference_stream']:
+            inputs.append(self.topic('trajectory'))
+        if self.bag is not None:
+            inputs += [self._wait_topic(key) for key in params['record_wait_for']]
+        self.announce_ready_when_inputs_seen(inputs, also=self._recording_ready)
+
+    # -- configuration -----------------------------------------------------------------
+    @staticmethod
+    def _regex(pattern: str, name: str):
+        try:
+            return re.compile(pattern)
+        except re.error as exc:
+            raise ParameterError(f'parameter {name!r}: {pattern!r} is not a regular '
+                                 f'expression ({exc})') from exc
+
+    def _wait_topic(self, key: str) -> str:
+        return key if key.startswith('/') else self.topic(key)
+
+    def _open_bag(self, params) -> BagWriter:
+        try:
+            bag = BagWriter(params['bag_path'], overwrite=params['bag_overwrite'],
+                            chunk_size_bytes=params['bag_chunk_size_bytes'],
+                            compression=params['bag_compression'])
+        except BagError as exc:
+            raise ParameterError(str(exc)) from exc
+        config_path = params['run_config_path']
+        if config_path:
+            try:
+                config = json.loads(Path(config_path).read_text())
+            except (OSError, ValueError) as exc:
+                raise ParameterError(f'parameter \'run_config_path\': cannot read {config_path}: '
+                                     f'{exc}') from exc
+            for name, values in config.items():
+                bag.add_metadata(f'fmfc_ros/{name}', values)
+        bag.add_metadata(f'fmfc_ros/parameters{self.get_fully_qualified_name()}',
+                         self.parameter_values())
+        self.get_logger().info(f'recording to {bag.path}')
+        return bag
+
+    def _wanted(self, topic: str) -> bool:
+        return (any(p.fullmatch(topic) for p in self._include)
+                and not any(p.fullmatch(topic) for p in self._exclude))
+
+    # -- subscriptions ---------------------------------------------------------------------
+    def _subscribe(self, topic: str, msg_type, qos: QoSProfile) -> None:
+        if topic in self._subscribed:
+            return
+        self._subscribed.add(topic)
+        self.received.setdefault(topic, 0)
+        self._message_types[topic] = msg_type
+        self.create_subscription(msg_type, topic, lambda data, t=topic: self._on_raw(t, data),
+                                 qos, raw=True)
+
+    def _discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if not self._wanted(topic) or len(types) != 1:
+                continue
+            publishers = self.get_publishers_info_by_topic(topic)
+            if not publishers:
+                continue
+            if topic not in self._channels:
+                self._add_channel(topic, types[0], publishers)
+            if topic not in self._subscribed:
+                self._subscribe(topic, message_class(types[0]), self._recording_qos(publishers))
+
+    def _recording_qos(self, publishers) -> QoSProfile:
+        """Like rosbag2: reliable and transient-local only if every publisher offers it."""
+        durable = all(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                      for p in publishers)
+        reliable = all(p.qos_profile.reliability == ReliabilityPolicy.RELIABLE for p in publishers)
+        return QoSProfile(depth=self.params['record_depth'],
+                          reliability=ReliabilityPolicy.RELIABLE if reliable
+                          else ReliabilityPolicy.BEST_EFFORT,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL if durable
+                          else DurabilityPolicy.VOLATILE)
+
+    def _add_channel(self, topic: str, type_name: str, publishers) -> None:
+        type_hash = str(getattr(publishers[0], 'topic_type_hash', '') or '')
+        info = TopicInfo(topic, type_name, [offered_qos(p) for p in publishers],
+                         type_hash if type_hash.startswith('RIHS') else '')
+        self._channels[topic] = self._bag_call(lambda: self.bag.add_topic(info))
+        self.recorded.setdefault(topic, 0)
+
+    def _recording_ready(self) -> bool:
+        """Every topic to wait for is subscribed and has a channel in the bag."""
+        if self.bag is None:
+            return True
+        names = [self.resolve_topic_name(self._wait_topic(k)) for k in self.params['record_wait_for']]
+        return all(n in self._channels and n in self._subscribed for n in names)
+
+    # -- messages --------------------------------------------------------------------------
+    def _on_raw(self, topic: str, data: bytes) -> None:
+        self.received[topic] += 1
+        if self.bag is not None and topic in self._channels:
+            stamp = self.get_clock().now().nanoseconds
+            self._bag_call(lambda: self.bag.write(self._channels[topic], stamp, data))
+            self.recorded[topic] += 1
+        handler = self._handlers.get(topic)
+        if handler is not None:
+            handler(deserialize_message(data, self._message_types[topic]))
+
+    def _bag_call(self, action):
+        try:
+            return action()
+        except BagError as exc:
+            self.get_logger().error(str(exc))
+            self._close_bag()
+            raise NodeFailure(str(exc)) from exc
 
     def _on_truth(self, msg: Odometry) -> None:
-        self.received['ground_truth'] += 1
         p = msg.pose.pose.position
-        self._truth[from_time(msg.header.stamp)] = (p.x, p.y, p.z)
-        self._advance()
+        self._added(self.stamped.ground_truth(from_time(msg.header.stamp), (p.x, p.y, p.z)))
 
     def _on_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
-        self.received['trajectory'] += 1
         try:
-            self.queue.push(reference_samples(msg, self.get_clock().now().nanoseconds))
+            samples = reference_samples(msg, self.get_clock().now().nanoseconds)
         except MessageError:
             self.refused['trajectory'] += 1
             return
-        self._advance()
+        self._added(self.stamped.references(samples))
 
     def _on_pose(self, msg: PoseStamped) -> None:
-        self.received['pose'] += 1
-        self.queue.push([pose_reference(msg, self.get_clock().now().nanoseconds)])
-        self._advance()
+        self._added(self.stamped.references([pose_reference(msg, self.get_clock().now().nanoseconds)]))
 
     def _on_command(self, msg: JointState) -> None:
-        self.received['attitude_thrust'] += 1
         try:
             command = attitude_thrust_command(msg)
         except MessageError:
             self.refused['attitude_thrust'] += 1
             return
-        self._thrust[command.stamp_ns] = command.thrust_n
-        self._advance()
+        self._added(self.stamped.thrust(command.stamp_ns, command.thrust_n))
 
-    def _advance(self) -> None:
-        """Add every sample whose inputs are final, in stamp order.
-
-        A stamp's thrust is final when its command arrived, or when a later command did
-        (the controller skipped that odometry, as it may in real time): the vehicle then
-        flew on the previous command, held, and that is the thrust counted.
-        """
-        while self._truth:
-            stamp = min(self._truth)
-            thrust = self._thrust.get(stamp)
-            if thrust is None:
-                if not any(s > stamp for s in self._thrust):
-                    break
-                thrust = self._held_thrust
-                self.unpaired += 1
-            if self._reference_stream and not self.queue.covers(stamp):
-                break
-            ref = self.queue.at(stamp)
-            position = self._truth.pop(stamp)
-            self._thrust.pop(stamp, None)
-            if ref is not None and stamp > self._last_stamp_ns:
-                self.metrics.add(stamp, position, ref.position_m, thrust)
-                self._last_stamp_ns = stamp
-                self._held_thrust = thrust
-                self.final = {'final_position_m': list(position),
-                              'final_reference_m': list(ref.position_m)}
-                if self.metrics.samples % self.publish_every == 0:
-                    self._publish(stamp)
-        # Commands whose ground truth was already consumed (or never came) are dropped.
-        for stamp in [s for s in self._thrust if s <= self._last_stamp_ns]:
-            del self._thrust[stamp]
+    def _added(self, stamps: list[int]) -> None:
+        for stamp in stamps:
+            if self.stamped.metrics.samples % self.publish_every == 0:
+                self._publish(stamp)
 
     def activity(self) -> int:
         """Messages received so far (the drain at shutdown waits for this to settle)."""
         return sum(self.received.values())
 
-    def summary(self) -> dict:
-        return {**self.metrics.result().as_dict(), **self.final, 'held_thrust_samples': self.unpaired,
-                'received': dict(self.received), 'refused': dict(self.refused)}
-
+    # -- output ----------------------------------------------------------------------------
     def _publish(self, stamp: int) -> None:
-        r = self.metrics.result()
+        r = self.stamped.metrics.result()
         self.publisher.publish(metrics_message(stamp, 'fmfc_ros/tracking', {
             'ise': r.ise, 'isci': r.isci, 'samples': r.samples,
             'rms_error_x_m': r.rms_error_m[0], 'rms_error_y_m': r.rms_error_m[1],
             'rms_error_z_m': r.rms_error_m[2]}))
 
+    def _flush(self) -> None:
+        if self.bag is not None and not self.bag.closed:
+            self._bag_call(self.bag.flush)
+
+    def _close_bag(self) -> None:
+        if self.bag is not None and not self.bag.closed:
+            try:
+                self.bag.close()
+                self.get_logger().info(f'bag written to {self.bag.path}')
+            except BagError as exc:
+                self.get_logger().error(str(exc))
+
+    def summary(self) -> dict:
+        topics = {t: {'received': n, 'recorded': self.recorded.get(t, 0)}
+                  for t, n in sorted(self.received.items())}
+        return {**self.stamped.summary(), 'refused': dict(self.refused), 'topics': topics,
+                'bag': str(self.bag.path) if self.bag is not None else None}
+
     def shutdown(self) -> None:
-        if self.metrics.samples:
-            self._publish(self.metrics.result().last_stamp_ns)
+        if self.stamped.metrics.samples:
+            self._publish(self.stamped.last_stamp_ns)
+        self._close_bag()
         if self.summary_path:
             path = Path(self.summary_path)
             path.write_text(json.dumps(self.summary(), indent=2) + '\n')

@@ -1,0 +1,199 @@
+"""``fmfc bag ...``: info, play, metrics, plot, compare, recover."""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+
+from fmfc_ros.bag.writer import BagError
+
+
+def _open(path: str):
+    from fmfc_ros.bag.reader import BagReader
+    return BagReader(path)
+
+
+def _cmd_info(args: argparse.Namespace) -> int:
+    from fmfc_ros.bag.analysis import duration_s
+    with _open(args.bag) as reader:
+        duration = duration_s(reader)
+        topics = reader.topics()
+        config = reader.run_configuration()
+        if args.json:
+            print(json.dumps({'path': str(reader.path), 'duration_s': duration,
+                              'start_ns': reader.start_ns, 'messages': reader.message_count,
+                              'topics': {t.name: {'type': t.type, 'count': t.count}
+                                         for t in topics.values()},
+                              'configuration': config}, default=str))
+            return 0
+        print(f'bag:       {reader.path}')
+        print(f'file:      {reader.file_path.name} ({reader.file_path.stat().st_size / 1e6:.2f} MB)')
+        print(f'duration:  {duration:.3f} s from {reader.start_ns / 1e9:.3f} s')
+        print(f'messages:  {reader.message_count}')
+        width = max((len(t) for t in topics), default=5)
+        print(f'\n{"topic":<{width}}  {"type":<42} {"count":>7} {"rate Hz":>8}')
+        for t in sorted(topics.values(), key=lambda t: t.name):
+            rate = t.count / duration if duration > 0 else 0.0
+            print(f'{t.name:<{width}}  {t.type:<42} {t.count:>7} {rate:>8.1f}')
+        run = config.get('run')
+        if run:
+            print('\nrecorded configuration:')
+            for key in ('controller', 'trajectory', 'scenario', 'mode', 'duration_s', 'namespace',
+                        'package_version', 'git_commit', 'created_utc', 'command'):
+                if key in run:
+                    print(f'  {key:16s} {run[key]}')
+        nodes = sorted(name.removeprefix('parameters') for name in config
+                       if name.startswith('parameters'))
+        if nodes:
+            print(f'  parameters of   {", ".join(nodes)} (fmfc bag info --json shows them)')
+    return 0
+
+
+def _cmd_metrics(args: argparse.Namespace) -> int:
+    from fmfc_ros.bag.analysis import offline_metrics
+    with _open(args.bag) as reader:
+        result, run = offline_metrics(reader)
+    out = {'bag': args.bag, 'controller': run.get('controller'), 'trajectory': run.get('trajectory'),
+           'scenario': run.get('scenario'), **result.as_dict()}
+    if args.json:
+        print(json.dumps(out))
+    else:
+        rms = ' '.join(f'{v:.4f}' for v in result.rms_error_m)
+        worst = ' '.join(f'{v:.4f}' for v in result.max_abs_error_m)
+        print(f"{out['controller']} on {out['trajectory']}, scenario {out['scenario']} "
+              f"({result.samples} samples, {result.duration_s:.2f} s), from {args.bag}")
+        print(f'ISE                    {result.ise:.4f} m^2 s')
+        print(f'ISCI                   {result.isci:.1f} N^2 s')
+        print(f'RMS error (x y z)      {rms} m')
+        print(f'max |error| (x y z)    {worst} m')
+    return 0
+
+
+def _label(reader, path: str) -> str:
+    run = reader.run_configuration().get('run', {})
+    parts = [run.get('controller'), run.get('scenario')]
+    return ' '.join(str(p) for p in parts if p) or Path(path).name
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from fmfc_ros.bag.analysis import time_series
+    from fmfc_ros.plots import plot_gains, plot_paths, plot_tracking
+    runs = []
+    for path in args.bags:
+        with _open(path) as reader:
+            runs.append((_label(reader, path), time_series(reader)))
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise BagError(f'--out {out} exists and is not a directory')
+    out.mkdir(parents=True, exist_ok=True)
+    name = args.name or ('comparison' if len(runs) > 1 else runs[0][0].replace(' ', '_'))
+    files = []
+    for suffix, plot in (('tracking', plot_tracking), ('gains', plot_gains), ('paths', plot_paths)):
+        target = out / f'{name}_{suffix}.png'
+        if target.exists() and not args.force:
+            raise BagError(f'{target} exists; pass --force to overwrite it')
+        files.append(plot(runs, target))
+    for f in files:
+        print(f)
+    return 0
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from fmfc_ros.bag.analysis import offline_metrics
+    rows = []
+    for path in args.bags:
+        with _open(path) as reader:
+            result, run = offline_metrics(reader)
+        rows.append({'bag': path, 'controller': run.get('controller', '?'),
+                     'trajectory': run.get('trajectory', '?'), 'scenario': run.get('scenario', '?'),
+                     **result.as_dict()})
+    if args.json:
+        print(json.dumps(rows))
+        return 0
+    print('| bag | controller | trajectory | scenario | ISE (m^2 s) | ISCI (N^2 s) | RMS x y z (m) | max x y z (m) |')
+    print('|---|---|---|---|---|---|---|---|')
+    for r in rows:
+        rms = ' '.join(f'{v:.4f}' for v in r['rms_error_m'])
+        worst = ' '.join(f'{v:.3f}' for v in r['max_abs_error_m'])
+        print(f"| {r['bag']} | {r['controller']} | {r['trajectory']} | {r['scenario']} | "
+              f"{r['ise']:.4f} | {r['isci']:.1f} | {rms} | {worst} |")
+    return 0
+
+
+def _cmd_recover(args: argparse.Namespace) -> int:
+    from fmfc_ros.bag.recover import recover
+    print(recover(args.bag).describe())
+    return 0
+
+
+def _cmd_play(args: argparse.Namespace) -> int:
+    import rclpy
+
+    from fmfc_ros.nodes.bag_player import BagPlayer, PlayOptions
+    if args.rate <= 0:
+        raise BagError(f'--rate {args.rate} must be positive')
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    options = PlayOptions(rate=args.rate, clock=args.clock, topics=tuple(args.topics or ()),
+                          exclude=tuple(args.exclude or ()), loop=args.loop,
+                          wait_for_subscribers_s=args.wait_for_subscribers)
+    rclpy.init(args=['fmfc', '--ros-args', *(args.ros_args or [])])
+    player = None
+    try:
+        player = BagPlayer(Path(args.bag), options)
+        published = player.play()
+        print(f'played {sum(published.values())} messages on {len(published)} topics', flush=True)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        if player is not None:
+            player.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+def add_bag_commands(sub) -> None:
+    bag = sub.add_parser('bag', help='read, replay and analyse bags')
+    bag_sub = bag.add_subparsers(dest='bag_command', metavar='BAG_COMMAND', required=True)
+
+    p = bag_sub.add_parser('info', help='topics, types, counts, rates, duration, configuration')
+    p.add_argument('bag')
+    p.add_argument('--json', action='store_true')
+    p.set_defaults(func=_cmd_info)
+
+    p = bag_sub.add_parser('play', help='republish with the original timing')
+    p.add_argument('bag')
+    p.add_argument('--rate', type=float, default=1.0, help='speed factor (default 1)')
+    p.add_argument('--clock', action='store_true', help='publish /clock from the bag\'s time')
+    p.add_argument('--topics', nargs='+', metavar='REGEX', help='topics to play (default all)')
+    p.add_argument('--exclude', nargs='+', metavar='REGEX', help='topics not to play')
+    p.add_argument('--loop', action='store_true', help='play again and again')
+    p.add_argument('--wait-for-subscribers', type=float, default=0.0, metavar='S',
+                   help='wait up to S seconds for every topic to have a subscriber')
+    p.add_argument('--ros-args', nargs=argparse.REMAINDER, help='ROS arguments for the player')
+    p.set_defaults(func=_cmd_play)
+
+    p = bag_sub.add_parser('metrics', help='ISE, ISCI, RMS and max errors recomputed offline')
+    p.add_argument('bag')
+    p.add_argument('--json', action='store_true')
+    p.set_defaults(func=_cmd_metrics)
+
+    p = bag_sub.add_parser('plot', help='figures like the paper\'s 9, 10 and 11')
+    p.add_argument('bags', nargs='+', metavar='BAG')
+    p.add_argument('--out', default='.', help='directory for the PNG files')
+    p.add_argument('--name', default=None, help='file name prefix')
+    p.add_argument('--force', action='store_true', help='overwrite existing figures')
+    p.set_defaults(func=_cmd_plot)
+
+    p = bag_sub.add_parser('compare', help='the metrics of several runs side by side')
+    p.add_argument('bags', nargs='+', metavar='BAG')
+    p.add_argument('--json', action='store_true')
+    p.set_defaults(func=_cmd_compare)
+
+    p = bag_sub.add_parser('recover', help='rebuild index and metadata.yaml after a crash')
+    p.add_argument('bag')
+    p.set_defaults(func=_cmd_recover)
+
+
+__all__ = ['add_bag_commands']
