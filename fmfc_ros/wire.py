@@ -111,12 +111,18 @@ def _xyz(v: Vector3) -> tuple[float, float, float]:
 def reference_samples(msg: MultiDOFJointTrajectory, receive_ns: int) -> list[ReferenceSample]:
     """The points of a (RotorS-style) trajectory at absolute times, in increasing time.
 
-    A zero header stamp means "now" (``receive_ns``), as RotorS treats it. Velocities and
-    accelerations may be omitted (zero).
+    The header stamp is the time of ``time_from_start = 0``. A zero stamp on a trajectory
+    whose points have offsets means "now" (``receive_ns``), as RotorS treats it; a zero
+    stamp on a set point (every offset zero) means time 0, i.e. in force at once and
+    replacing whatever was queued, which is what "now" does too, without depending on
+    when the message happens to be processed (a stream's first point, for t = 0, keeps
+    its time). Velocities and accelerations may be omitted (zero).
     """
     if not msg.points:
         raise MessageError('trajectory has no points')
-    base = from_time(msg.header.stamp) or receive_ns
+    base = from_time(msg.header.stamp)
+    if base == 0 and any(from_duration(p.time_from_start) != 0 for p in msg.points):
+        base = receive_ns
     out = []
     previous = None
     for i, point in enumerate(msg.points):
@@ -143,10 +149,10 @@ def reference_samples(msg: MultiDOFJointTrajectory, receive_ns: int) -> list[Ref
     return out
 
 
-def pose_reference(msg: PoseStamped, receive_ns: int) -> ReferenceSample:
-    """A set point: hold this pose from its stamp (or now) on, at rest."""
+def pose_reference(msg: PoseStamped, receive_ns: int) -> ReferenceSample:  # noqa: ARG001
+    """A set point: hold this pose from its stamp on, at rest (a zero stamp: at once)."""
     p, q = msg.pose.position, msg.pose.orientation
-    stamp = from_time(msg.header.stamp) or receive_ns
+    stamp = from_time(msg.header.stamp)
     zero = (0.0, 0.0, 0.0)
     return ReferenceSample(stamp, (p.x, p.y, p.z), (q.w, q.x, q.y, q.z), zero, zero, zero, zero)
 

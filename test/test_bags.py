@@ -1,0 +1,319 @@
+"""Bags: written by the recorder over DDS, read by an independent reader, analysed,
+replayed, recovered after crashes, and refused clearly when bad."""
+import errno
+import json
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+
+from fmfc_ros.bag.reader import BagReader
+from fmfc_ros.bag.writer import BagError, BagWriter, TopicInfo
+from graph_helpers import Probe, launch_command, run_graph
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+
+
+def fmfc(*args, timeout=120):
+    return subprocess.run([sys.executable, '-m', 'fmfc_ros.cli', *args], capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def independent_counts(bag: Path) -> dict[str, int]:
+    """Per-topic counts of messages the rosbags library reads and deserialises."""
+    counts: dict[str, int] = {}
+    with AnyReader([bag], default_typestore=TYPESTORE) as reader:
+        for connection, _, raw in reader.messages():
+            reader.deserialize(raw, connection.msgtype)
+            counts[connection.topic] = counts.get(connection.topic, 0) + 1
+    return counts
+
+
+@pytest.fixture(scope='module')
+def recorded_run(tmp_path_factory):
+    """One 20 s lockstep square (FiPD, wind) with its bag, shared by the tests below."""
+    from conftest import next_domain_id
+    import os
+    out = tmp_path_factory.mktemp('bagrun') / 'run'
+    env = dict(os.environ, ROS_DOMAIN_ID=str(next_domain_id()))
+    proc = subprocess.run(launch_command(out, '--scenario', 'wind', '--duration', '20'),
+                          capture_output=True, text=True, timeout=300, env=env)
+    assert proc.returncode == 0, proc.stderr
+    return out, json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.dds
+def test_bag_is_read_by_an_independent_reader_and_counts_match_the_summary(recorded_run):
+    out, report = recorded_run
+    bag = out / 'bag'
+    summary = json.loads((out / 'summary.json').read_text())
+    counts = independent_counts(bag)
+    recorded = {t: v['recorded'] for t, v in summary['topics'].items() if v['recorded']}
+    assert counts == recorded
+    assert all(v['received'] == v['recorded'] for t, v in summary['topics'].items()
+               if t in counts)
+    for topic in ('/clock', '/hummingbird/odometry_sensor1/odometry',
+                  '/hummingbird/ground_truth/odometry', '/hummingbird/wind_speed',
+                  '/hummingbird/command/motor_speed', '/hummingbird/command/attitude_thrust',
+                  '/hummingbird/position_controller/state', '/hummingbird/metrics',
+                  '/hummingbird/command/trajectory'):
+        assert counts.get(topic, 0) > 0, topic
+    assert counts['/hummingbird/ground_truth/odometry'] == 2000
+    meta = (bag / 'metadata.yaml').read_text()
+    assert 'storage_identifier: mcap' in meta and 'serialization_format: cdr' in meta
+
+
+@pytest.mark.dds
+def test_bag_schemas_and_channels_follow_the_ros2_profile(recorded_run):
+    out, _ = recorded_run
+    from mcap.reader import make_reader
+    with (out / 'bag' / 'bag_0.mcap').open('rb') as f:
+        reader = make_reader(f)
+        header = reader.get_header()
+        summary = reader.get_summary()
+    assert header.profile == 'ros2'
+    for channel in summary.channels.values():
+        schema = summary.schemas[channel.schema_id]
+        assert channel.message_encoding == 'cdr' and schema.encoding == 'ros2msg'
+        assert 'offered_qos_profiles' in channel.metadata
+    odometry = next(s for s in summary.schemas.values() if s.name == 'nav_msgs/msg/Odometry')
+    text = odometry.data.decode()
+    assert '=' * 80 + '\nMSG: geometry_msgs/msg/PoseWithCovariance' in text
+    assert 'MSG: builtin_interfaces/msg/Time' in text
+
+
+@pytest.mark.dds
+def test_bag_records_the_runs_configuration(recorded_run):
+    out, _ = recorded_run
+    with BagReader(out / 'bag') as reader:
+        config = reader.run_configuration()
+    run = config['run']
+    assert (run['controller'], run['scenario'], run['trajectory']) == ('fipd', 'wind', 'square')
+    assert run['package_version'] and run['git_commit']
+    position = config['parameters/hummingbird/position_controller']
+    assert position['controller_type'] == 'fipd' and position['ipd.kp'] == [0.65, 0.65, 8.3]
+    assert config['parameters/hummingbird/sim_node']['scenario'] == 'wind'
+
+
+@pytest.mark.dds
+def test_offline_metrics_equal_the_online_ones(recorded_run):
+    out, report = recorded_run
+    result = fmfc('bag', 'metrics', str(out / 'bag'), '--json')
+    assert result.returncode == 0, result.stderr
+    offline = json.loads(result.stdout)
+    for key in ('ise', 'isci', 'rms_error_m', 'max_abs_error_m', 'samples'):
+        assert offline[key] == report[key], key
+
+
+@pytest.mark.dds
+def test_plot_and_compare_read_the_bag(recorded_run, tmp_path):
+    out, report = recorded_run
+    result = fmfc('bag', 'plot', str(out / 'bag'), str(out / 'bag'), '--out', str(tmp_path))
+    assert result.returncode == 0, result.stderr
+    files = sorted(p.name for p in tmp_path.glob('*.png'))
+    assert files == ['comparison_gains.png', 'comparison_paths.png', 'comparison_tracking.png']
+    compare = fmfc('bag', 'compare', str(out / 'bag'), '--json')
+    assert json.loads(compare.stdout)[0]['ise'] == report['ise']
+
+
+@pytest.mark.dds
+def test_replaying_a_bag_into_a_fresh_recorder_gives_the_same_messages(recorded_run, ros_domain,
+                                                                       tmp_path):
+    out, report = recorded_run
+    new_bag, new_summary = tmp_path / 'replayed', tmp_path / 'summary.json'
+    recorder = subprocess.Popen([sys.executable, '-m', 'fmfc_ros.cli', 'run', 'metrics_recorder',
+                                 '--ros-args', '-r', '__ns:=/hummingbird',
+                                 '-p', f'bag_path:={new_bag}', '-p', f'summary_path:={new_summary}',
+                                 '-p', 'use_sim_time:=true'],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        time.sleep(3.0)
+        play = fmfc('bag', 'play', str(out / 'bag'), '--rate', '4', '--wait-for-subscribers', '30',
+                    '--exclude', '/hummingbird/metrics', '.*/lockstep/ready', timeout=300)
+        assert play.returncode == 0, play.stderr
+        time.sleep(1.0)
+        recorder.send_signal(signal.SIGINT)
+        recorder.communicate(timeout=60)
+    finally:
+        if recorder.poll() is None:
+            recorder.kill()
+    assert recorder.returncode == 0
+
+    def messages(bag):
+        with BagReader(bag) as reader:
+            per_topic: dict[str, list[bytes]] = {}
+            for topic, _, data in reader.messages():
+                per_topic.setdefault(topic, []).append(data)
+        return per_topic
+    original, replayed = messages(out / 'bag'), messages(new_bag)
+    skipped = {'/hummingbird/metrics', '/hummingbird/lockstep/ready'}
+    for topic, data in original.items():
+        if topic not in skipped:
+            assert replayed.get(topic) == data, topic
+    # The fresh recorder, fed the replay, computes the same metrics.
+    summary = json.loads(new_summary.read_text())
+    assert (summary['ise'], summary['isci'], summary['samples']) == \
+        (report['ise'], report['isci'], report['samples'])
+
+
+@pytest.mark.dds
+def test_sigterm_to_the_recorder_mid_run_leaves_a_complete_bag(ros_domain, tmp_path):
+    out = tmp_path / 'run'
+    launch = subprocess.Popen(launch_command(out, '--duration', '60', '--set',
+                                             'sim_node.lockstep.command_timeout_s=3'),
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        _wait_for_metrics(seconds=5.0)
+        _signal_recorder(out, 'TERM')
+        launch.communicate(timeout=120)
+    finally:
+        if launch.poll() is None:
+            launch.kill()
+    summary = json.loads((out / 'summary.json').read_text())
+    counts = independent_counts(out / 'bag')
+    assert counts == {t: v['recorded'] for t, v in summary['topics'].items() if v['recorded']}
+    assert 0 < counts['/hummingbird/ground_truth/odometry'] < 6000
+
+
+def _signal_recorder(out: Path, signal_name: str) -> None:
+    """Signal the recorder of the run whose outputs go to ``out`` (its params file is
+    under ``out``, so the pattern matches that run only)."""
+    import re
+    pattern = f'metrics_recorder .*{re.escape(str(out))}/params'
+    result = subprocess.run(['pkill', f'-{signal_name}', '-f', pattern], check=False)
+    assert result.returncode == 0, f'no recorder process matched {pattern}'
+
+
+def _wait_for_metrics(seconds: float, timeout: float = 120.0) -> float:
+    """Wait until the recorder's metrics report ``seconds`` of sim time; returns the last
+    stamp seen (s)."""
+    probe = Probe('metrics_probe')
+    try:
+        metrics = probe.subscribe(DiagnosticArray, '/hummingbird/metrics', latched=True)
+        assert probe.spin_until(lambda: metrics and metrics[-1].header.stamp.sec >= seconds,
+                                timeout)
+        last = metrics[-1].header.stamp
+        return last.sec + last.nanosec * 1e-9
+    finally:
+        probe.close()
+
+
+@pytest.mark.dds
+def test_sigkill_leaves_a_file_that_recover_restores_losing_only_the_last_flush(ros_domain,
+                                                                                tmp_path):
+    out = tmp_path / 'run'
+    launch = subprocess.Popen(launch_command(out, '--duration', '60', '--set',
+                                             'metrics_recorder.bag_flush_interval_s=0.2',
+                                             '--set', 'sim_node.lockstep.command_timeout_s=3'),
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        seen = _wait_for_metrics(seconds=8.0)
+        _signal_recorder(out, 'KILL')
+        launch.communicate(timeout=120)
+    finally:
+        if launch.poll() is None:
+            launch.kill()
+    bag = out / 'bag'
+    assert not (bag / 'metadata.yaml').exists()
+    info = fmfc('bag', 'info', str(bag))
+    assert info.returncode == 2 and 'fmfc bag recover' in info.stderr
+    recovered = fmfc('bag', 'recover', str(bag))
+    assert recovered.returncode == 0, recovered.stderr
+    counts = independent_counts(bag)
+    with BagReader(bag) as reader:
+        stamps = sorted(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+                        for _, _, msg in reader.decoded({'/hummingbird/ground_truth/odometry'}))
+    # Contiguous from t = 0, and at most the last flush interval (0.2 s wall, a few
+    # seconds of lockstep sim time) short of what the recorder had reported.
+    assert stamps[0] == 0.0 and len(stamps) == round(stamps[-1] * 100) + 1
+    assert stamps[-1] >= seen - 3.0
+    assert counts['/hummingbird/ground_truth/odometry'] == len(stamps)
+
+
+def test_bad_bags_give_one_clear_line_and_no_traceback(tmp_path, recorded_run):
+    out, _ = recorded_run
+    good = out / 'bag' / 'bag_0.mcap'
+    truncated = tmp_path / 'truncated'
+    truncated.mkdir()
+    data = good.read_bytes()
+    (truncated / 'truncated_0.mcap').write_bytes(data[:len(data) // 2])
+    not_mcap = tmp_path / 'notes.mcap'
+    not_mcap.write_text('hello')
+    only_clock = tmp_path / 'only_clock'
+    writer = BagWriter(only_clock)
+    channel = writer.add_topic(TopicInfo('/clock', 'rosgraph_msgs/msg/Clock'))
+    writer.write(channel, 0, b'\x00\x01\x00\x00' + bytes(8))
+    writer.close()
+    cases = [
+        (tmp_path / 'missing', 'no bag at'),
+        (truncated, 'is incomplete or damaged'),
+        (not_mcap, 'is not an MCAP file'),
+        (only_clock, 'lacks the topics the metrics need'),
+    ]
+    for path, message in cases:
+        result = fmfc('bag', 'metrics', str(path))
+        assert result.returncode == 2, (path, result.stderr)
+        assert message in result.stderr and 'Traceback' not in result.stderr
+
+
+def test_an_existing_bag_is_never_overwritten_unless_asked(tmp_path):
+    writer = BagWriter(tmp_path / 'bag')
+    writer.close()
+    with pytest.raises(BagError, match='exists; it is never overwritten unless asked'):
+        BagWriter(tmp_path / 'bag')
+    BagWriter(tmp_path / 'bag', overwrite=True).close()
+    (tmp_path / 'other').mkdir()
+    (tmp_path / 'other' / 'keep.txt').write_text('mine')
+    with pytest.raises(BagError, match='is not a bag directory; not overwriting it'):
+        BagWriter(tmp_path / 'other', overwrite=True)
+    with pytest.raises(BagError, match='cannot create bag'):
+        BagWriter(tmp_path / 'other' / 'keep.txt' / 'bag')
+
+
+def test_a_failing_write_says_so_and_keeps_what_was_flushed(tmp_path, monkeypatch):
+    import builtins
+    import fmfc_ros.bag.writer as writer_module
+
+    class FillsUp:
+        """A file that runs out of space after ``limit`` bytes."""
+
+        def __init__(self, path, limit):
+            self._f = builtins.open(path, 'wb')
+            self.limit = limit
+
+        def write(self, data):
+            if self._f.tell() + len(data) > self.limit:
+                raise OSError(errno.ENOSPC, 'No space left on device')
+            return self._f.write(data)
+
+        def __getattr__(self, name):
+            return getattr(self._f, name)
+
+    monkeypatch.setattr(writer_module, 'open', lambda path, mode: FillsUp(path, 60_000),
+                        raising=False)
+    writer = BagWriter(tmp_path / 'bag', chunk_size_bytes=2000, compression='none')
+    channel = writer.add_topic(TopicInfo('/clock', 'rosgraph_msgs/msg/Clock'))
+    payload = b'\x00\x01\x00\x00' + bytes(8)
+    written = 0
+    with pytest.raises(BagError, match='No space left on device'):
+        for i in range(100_000):
+            writer.write(channel, i, payload)
+            written += 1
+            if i % 100 == 99:
+                writer.flush()
+    with pytest.raises(BagError):
+        writer.close()
+    assert (tmp_path / 'bag' / 'metadata.yaml').exists()
+    monkeypatch.undo()
+    shutil.copytree(tmp_path / 'bag', tmp_path / 'copy')
+    result = fmfc('bag', 'recover', str(tmp_path / 'copy'))
+    assert result.returncode == 0, result.stderr
+    with BagReader(tmp_path / 'copy') as reader:
+        assert 0 < reader.message_count <= written
