@@ -16,5 +16,7 @@
     # Graph topics that must be subscribed before the recorder reports ready (lockstep).
     record_wait_for: [odometry, ground_truth, wind_speed, motor_speed, trajectory,
                       attitude_thrust, controller_state, metrics, /clock]
-    record_depth: 1000
+    # History of the recording subscriptions: ample for a lagging recorder (lockstep keeps
+    # it within lockstep.recorder_window_s; real time has no such brake).
+    record_depth: 10000
     run_config_path: ''            # JSON written by fmfc launch: how the run was made

@@ -20,6 +20,9 @@
       recorder_window_s: 0.5
     physics_rate_hz: 1000.0        # RK4 step rate; a whole number of ns per step and a
                                    # multiple of loop.control_rate_hz (loop.yaml)
+    # Odometry and ground truth messages per control period (RotorS's sensors can run
+    # faster than its controllers); the controllers use the one at each control instant.
+    odometry_rate_multiplier: 1
     initial_position_m: [0.0, 0.0, 0.06]   # paper Sec. 5.1: at rest on the ground
     initial_yaw_rad: 0.0
     # RotorS's odometry_sensor1 noise; the levels are RotorS's mav_generic_odometry_sensor

@@ -235,6 +235,13 @@ def write_run_config(path: Path, graph, extra, graph_args, duration: float) -> N
     path.write_text(json.dumps(config, indent=2, default=str) + '\n')
 
 
+def dropped_messages(summary: dict, stats: dict) -> dict[str, int]:
+    """Per simulator topic, how many published messages the recorder did not receive."""
+    topics = summary.get('topics', {})
+    return {t: n - topics[t]['received'] for t, n in stats.get('published', {}).items()
+            if t in topics and topics[t]['received'] < n}
+
+
 def _cmd_launch(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else default_run_directory(args.controller, args.trajectory,
                                                                  args.scenario)
@@ -259,7 +266,10 @@ def _cmd_launch(args: argparse.Namespace) -> int:
               'rejected_inputs': stats.get('commands_refused', 0)
               + sum(summary.get('refused', {}).values()),
               'mode': args.mode, 'out': str(out),
-              'bag': summary.get('bag')}
+              'bag': summary.get('bag'), 'dropped': dropped_messages(summary, stats)}
+    if report['dropped']:
+        print(f'fmfc launch: warning: the recorder missed messages the simulator published: '
+              f'{report["dropped"]}', file=sys.stderr)
     if args.json:
         print(json.dumps(report))
     else:

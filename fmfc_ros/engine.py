@@ -135,13 +135,22 @@ class Engine:
             self.metrics.add(stamp, truth.position_m, ref.position_m, command.thrust_n)
             if rows is not None:
                 rows.append(self._row(state, truth, ref, command, motors))
-            self.plant.advance(motors.rotor_speed_rad_s, self.period_ns)
+            self._advance(motors.rotor_speed_rad_s)
         wall = time.perf_counter() - start
         series = None
         if rows is not None:
             series = dict(zip(self.series_columns(), np.array(rows, dtype=np.float64).T))
         return RunResult(self.spec, self.metrics.result(), wall, self.steps * seconds(self.period_ns),
                          rejected, series, self._internal_names)
+
+    def _advance(self, rotor_speeds) -> None:
+        """One control period; with a faster odometry the sensor is read at every instant
+        in between, as sim_node publishes it, so the noise draws stay in step."""
+        step = self.sim_config.odometry_period_ns
+        for j in range(self.period_ns // step):
+            if j:
+                self.sensor.measure(self.plant.state().ground_truth())
+            self.plant.advance(rotor_speeds, step)
 
     def switch_controller(self, name: str) -> None:
         """Swap the position controller, continuing from the old one's applied inputs."""

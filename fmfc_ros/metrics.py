@@ -100,6 +100,7 @@ class StampedMetrics:
     def __init__(self, period_s: float, reference_stream: bool = True) -> None:
         from fmfc_ros.reference_queue import ReferenceQueue
         self.metrics = TrackingMetrics(period_s)
+        self._period_ns = int(round(period_s * 1e9))
         self.queue = ReferenceQueue()
         self.reference_stream = reference_stream
         self._truth: dict[int, tuple[float, float, float]] = {}
@@ -110,6 +111,8 @@ class StampedMetrics:
         self.final: dict[str, list[float]] = {}
 
     def ground_truth(self, stamp_ns: int, position_m) -> list[int]:
+        if stamp_ns % self._period_ns:
+            return []  # ground truth between control instants: no command goes with it
         self._truth[stamp_ns] = tuple(position_m)
         return self._advance()
 

@@ -21,6 +21,8 @@ SIM_SPECS = (
          length=3),
     Spec('initial_yaw_rad', 'float', 'start heading', 'rad', low=-10.0, high=10.0),
     Spec('scenario', 'str', 'scenario name from scenarios.names'),
+    Spec('odometry_rate_multiplier', 'int', 'odometry (and ground truth) messages per control '
+         'period; the controllers act on the one at each control instant', '', low=1, high=1000),
 )
 
 @dataclass(frozen=True)
@@ -30,6 +32,7 @@ class SimConfig:
     scenario: Scenario
     physics_rate_hz: float
     control_period_ns: int
+    odometry_period_ns: int
     initial_position_m: tuple[float, float, float]
     initial_yaw_rad: float
     noise: OdometryNoise
@@ -39,15 +42,19 @@ class SimConfig:
         v = read_params(SIM_SPECS, params, where, allow_unknown=True)
         period = control_period_ns(params, where)
         physics_ns = NS_PER_S / v['physics_rate_hz']
-        if physics_ns != int(physics_ns) or period % int(physics_ns):
-            raise ParameterError(f'{where}: physics_rate_hz = {v["physics_rate_hz"]} must give a whole '
-                             f'number of ns per step dividing the control period ({period} ns)')
+        odometry_ns, rest = divmod(period, v['odometry_rate_multiplier'])
+        if physics_ns != int(physics_ns) or rest or odometry_ns % int(physics_ns):
+            raise ParameterError(
+                f'{where}: physics_rate_hz = {v["physics_rate_hz"]} and odometry_rate_multiplier = '
+                f'{v["odometry_rate_multiplier"]} must give whole numbers of physics steps per '
+                f'odometry period and of odometry periods per control period ({period} ns)')
         return cls(
             nominal_vehicle=VehicleParams.from_params(params, where),
             world=World.from_params(params, where),
             scenario=scenario_from_params(v['scenario'], params, where),
             physics_rate_hz=v['physics_rate_hz'],
             control_period_ns=period,
+            odometry_period_ns=odometry_ns,
             initial_position_m=v['initial_position_m'],
             initial_yaw_rad=v['initial_yaw_rad'],
             noise=OdometryNoise.from_params(params, where),
@@ -70,5 +77,5 @@ class SimConfig:
         from dataclasses import replace
         plant = self.build_plant()
         hover = self.nominal_vehicle.hover_rotor_speed_rad_s(self.world.gravity_m_s2)
-        plant.advance([hover] * 4, self.control_period_ns)
+        plant.advance([hover] * 4, self.odometry_period_ns)
         OdometrySensor(replace(self.noise, enabled=True)).measure(plant.state().ground_truth())

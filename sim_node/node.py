@@ -160,10 +160,17 @@ class SimNode(FmfcNode):
         self._max_speed = self.config.plant_vehicle().max_rotor_speed_rad_s
         name = self.get_name()
         out = self.output_qos()
+        # The odometry topics carry odometry_rate_multiplier messages per control period:
+        # their histories scale with it, so they cover the same time as the others (the
+        # recorder's lockstep window is in time).
+        fast = self.output_qos()
+        fast.depth = out.depth * (self.period_ns // self.config.odometry_period_ns)
         self.clock_publisher = self.create_publisher(Clock, '/clock', out)
-        self.odometry_publisher = self.create_publisher(Odometry, self.topic('odometry'), out)
-        self.truth_publisher = self.create_publisher(Odometry, self.topic('ground_truth'), out)
+        self.odometry_publisher = self.create_publisher(Odometry, self.topic('odometry'), fast)
+        self.truth_publisher = self.create_publisher(Odometry, self.topic('ground_truth'), fast)
         self.wind_publisher = self.create_publisher(Vector3Stamped, self.topic('wind_speed'), out)
+        self.published = {'/clock': 0, self.odometry_publisher.topic_name: 0,
+                          self.truth_publisher.topic_name: 0, self.wind_publisher.topic_name: 0}
         self._odometry_frame = f'{self.get_namespace().strip("/") or name}/odometry_sensor1'
         self._truth_frame = f'{self.get_namespace().strip("/") or name}/base_link'
         self.command: MotorSpeedCommand | None = None
@@ -215,22 +222,39 @@ class SimNode(FmfcNode):
     # alone, the ground truth and wind follow once the motor command is in, and the clock
     # ticks as soon as the plant reaches the next instant (the trajectory generator then
     # has a whole step to publish the reference ahead).
+    def _send(self, publisher, msg) -> None:
+        publisher.publish(msg)
+        self.published[publisher.topic_name] += 1
+
     def _publish_clock(self) -> None:
-        self.clock_publisher.publish(clock_message(self.plant.stamp_ns))
+        self._send(self.clock_publisher, clock_message(self.plant.stamp_ns))
 
     def _publish_odometry(self) -> None:
         self._truth = self.plant.state().ground_truth()
-        self.odometry_publisher.publish(odometry_message(self.sensor.measure(self._truth),
-                                                         self._odometry_frame))
+        self._send(self.odometry_publisher, odometry_message(self.sensor.measure(self._truth),
+                                                             self._odometry_frame))
+
+    def _publish_truth(self) -> None:
+        self._send(self.truth_publisher, odometry_message(self._truth, self._truth_frame))
 
     def _publish_truth_and_wind(self) -> None:
-        stamp = self.plant.stamp_ns
-        self.truth_publisher.publish(odometry_message(self._truth, self._truth_frame))
-        self.wind_publisher.publish(wind_message(stamp, self.plant.air_velocity_m_s()))
+        self._publish_truth()
+        self._send(self.wind_publisher, wind_message(self.plant.stamp_ns,
+                                                     self.plant.air_velocity_m_s()))
 
-    def _advance(self) -> None:
+    def _advance(self, between=None) -> None:
+        """Advance one control period, holding the command; with an odometry rate above
+        the control rate, publish odometry and ground truth at each instant in between
+        (``between()`` is called before each, for real-time pacing)."""
         speeds = self.command.rotor_speed_rad_s if self.command is not None else (0.0,) * 4
-        self.plant.advance(speeds, self.period_ns)
+        step = self.config.odometry_period_ns
+        for j in range(self.period_ns // step):
+            if j:
+                if between is not None:
+                    between()
+                self._publish_odometry()
+                self._publish_truth()
+            self.plant.advance(speeds, step)
         self.stats['steps'] += 1
 
     # -- the loops -----------------------------------------------------------------------
@@ -252,6 +276,7 @@ class SimNode(FmfcNode):
         path = self.params['stats_path']
         if path:
             stats = {**self.stats, 'sim_s': seconds(self.plant.stamp_ns), 'mode': self.params['mode'],
+                     'published': self.published,
                      'lockstep': self.round_trips.summary(), 'realtime': self.realtime.summary()}
             with open(path, 'w') as f:
                 json.dump(stats, f, indent=2)
@@ -360,17 +385,23 @@ class SimNode(FmfcNode):
             return
         rate = self.params['real_time_factor']
         start = time.monotonic()
+        odometry_s = seconds(self.config.odometry_period_ns) / rate
+        instant = [0]   # odometry instants since the start
+
+        def wait_for_next_instant() -> None:
+            instant[0] += 1
+            deadline = start + instant[0] * odometry_s
+            if time.monotonic() > deadline:
+                self.stats['overruns'] += 1
+            self._spin_until(lambda: time.monotonic() >= deadline,
+                             max(0.0, deadline - time.monotonic()))
         while rclpy.ok() and (self.steps is None or self.stats['steps'] < self.steps):
             self.realtime.step_started(time.perf_counter())
             self._publish_clock()
             self._publish_odometry()
             self._publish_truth_and_wind()
-            deadline = start + (self.stats['steps'] + 1) * seconds(self.period_ns) / rate
-            if time.monotonic() > deadline:
-                self.stats['overruns'] += 1
-            self._spin_until(lambda: time.monotonic() >= deadline,
-                             max(0.0, deadline - time.monotonic()))
-            self._advance()
+            self._advance(between=wait_for_next_instant)
+            wait_for_next_instant()
 
 
 def main(args=None) -> int:

@@ -38,6 +38,20 @@ def test_single_threaded_executor_gives_the_same_numbers(ros_domain, tmp_path, m
     assert (report['ise'], report['isci']) == (engine['ise'], engine['isci'])
 
 
+def test_faster_odometry_keeps_lockstep_equal_to_the_engine_and_the_recorder_complete(
+        ros_domain, tmp_path):
+    args = ('--duration', '10', '--noise', '--seed', '3', '--set',
+            'sim_node.odometry_rate_multiplier=10')
+    report = run_graph(tmp_path / 'run', *args)
+    engine = simulate(RunSpec(duration_s=10.0, overrides={'sim_node': {
+        'odometry_rate_multiplier': 10, 'odometry_noise.enabled': True,
+        'odometry_noise.seed': 3}})).summary()
+    assert (report['ise'], report['isci']) == (engine['ise'], engine['isci'])
+    stats = json.loads((tmp_path / 'run' / 'sim_stats.json').read_text())
+    assert stats['published']['/hummingbird/ground_truth/odometry'] == 10_000
+    assert report['dropped'] == {}
+
+
 def test_two_lockstep_runs_give_identical_numbers(ros_domain, tmp_path):
     args = ('--scenario', 'wind', '--noise', '--seed', '4', '--duration', '20')
     a = run_graph(tmp_path / 'a', *args)
@@ -160,6 +174,17 @@ def test_each_node_runs_alone_shows_its_topics_and_stops_on_sigint(ros_domain, n
         probe.close()
     assert node.returncode == 0, err
     assert 'Traceback' not in err
+
+
+def test_recorder_keeps_up_with_1_khz_odometry_in_real_time(ros_domain, tmp_path):
+    report = run_graph(tmp_path / 'run', '--mode', 'realtime', '--trajectory', 'hover',
+                       '--duration', '5', '--set', 'sim_node.odometry_rate_multiplier=10')
+    summary = json.loads((tmp_path / 'run' / 'summary.json').read_text())
+    stats = json.loads((tmp_path / 'run' / 'sim_stats.json').read_text())
+    for topic in ('/hummingbird/odometry_sensor1/odometry', '/hummingbird/ground_truth/odometry'):
+        assert stats['published'][topic] == 5000
+        assert summary['topics'][topic] == {'received': 5000, 'recorded': 5000}
+    assert report['dropped'] == {}
 
 
 def test_realtime_mode_hovers_for_10_s_of_wall_time(ros_domain, tmp_path):

@@ -14,14 +14,15 @@ from sensor_msgs.msg import JointState
 from fmfc_ros.control.attitude import ATTITUDE_SPECS
 from fmfc_ros.control.factory import make_attitude_controller, warm_up_attitude_controller
 from fmfc_ros.control.position import InvalidInputError
-from fmfc_ros.loop import CONTROL_RATE_SPEC
+from fmfc_ros.loop import CONTROL_RATE_SPEC, control_period_ns
 from fmfc_ros.nodes.base import FmfcNode, run_node, spec_table
 from fmfc_ros.nodes.inputs import StampedPairing
 from fmfc_ros.nodes.position_controller import INPUT_TIMEOUT_SPEC
 from fmfc_ros.paramfile import ParameterError
 from fmfc_ros.samples import AttitudeThrustCommand
 from fmfc_ros.vehicle import VEHICLE_SPECS, WORLD_SPECS
-from fmfc_ros.wire import MessageError, attitude_thrust_command, motor_speed_message, odometry_sample
+from fmfc_ros.wire import (MessageError, attitude_thrust_command, from_time, motor_speed_message,
+                           odometry_sample)
 
 SPECS = {**spec_table(ATTITUDE_SPECS, (CONTROL_RATE_SPEC, INPUT_TIMEOUT_SPEC)),
          **spec_table(VEHICLE_SPECS, prefix='vehicle.'),
@@ -36,6 +37,7 @@ class AttitudeControllerNode(FmfcNode):
         super().__init__('attitude_controller', SPECS)
         self._where = f'node {self.get_fully_qualified_name()}'
         params = self.parameter_values()
+        self.period_ns = control_period_ns(params, self._where)
         warm_up_attitude_controller(params, self._where)
         self.controller = make_attitude_controller(params, self._where)
         self.command: AttitudeThrustCommand | None = None
@@ -66,6 +68,8 @@ class AttitudeControllerNode(FmfcNode):
         self._step()
 
     def _on_odometry(self, msg: Odometry) -> None:
+        if from_time(msg.header.stamp) % self.period_ns:
+            return  # odometry between control instants (a faster sensor): not for control
         reason = self.pairing.offer(odometry_sample(msg))
         if reason:
             self.rejections('odometry-stamp', f'odometry refused: {reason}')

@@ -113,12 +113,13 @@ class MetricsRecorderNode(FmfcNode):
                                                self.output_qos())
         # The metrics inputs are subscribed from the start; every other recorded topic as
         # its publishers are discovered.
+        inputs_qos, pose_qos = self.input_qos(), self.input_qos('volatile')
+        inputs_qos.depth = pose_qos.depth = params['record_depth']
         for topic, msg_type in ((self.topic('ground_truth'), Odometry),
                                 (self.topic('trajectory'), MultiDOFJointTrajectory),
                                 (self.topic('attitude_thrust'), JointState)):
-            self._subscribe(self.resolve_topic_name(topic), msg_type, self.input_qos())
-        self._subscribe(self.resolve_topic_name(self.topic('pose')), PoseStamped,
-                        self.input_qos('volatile'))
+            self._subscribe(self.resolve_topic_name(topic), msg_type, inputs_qos)
+        self._subscribe(self.resolve_topic_name(self.topic('pose')), PoseStamped, pose_qos)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.bag is not None:
             self._discover()

@@ -21,17 +21,17 @@ from fmfc_ros.control.factory import (CONTROLLER_TYPE_SPEC, make_position_contro
 from fmfc_ros.control.fuzzy_pid import FUZZY_PID_SPECS
 from fmfc_ros.control.model_free import FIPD_SPECS, IPD_SPECS, MODEL_FREE_SPECS
 from fmfc_ros.control.position import LIMIT_SPECS, InvalidInputError
-from fmfc_ros.loop import CONTROL_RATE_SPEC
+from fmfc_ros.loop import CONTROL_RATE_SPEC, control_period_ns
 from fmfc_ros.nodes.base import FmfcNode, run_node, spec_table
 from fmfc_ros.nodes.inputs import StampedPairing
 from fmfc_ros.paramfile import ParameterError
 from fmfc_ros.reference_queue import ReferenceQueue
+from fmfc_ros.rotation import yaw_of_quaternion, yaw_quaternion
 from fmfc_ros.samples import ReferenceSample
 from fmfc_ros.spec import Spec
 from fmfc_ros.vehicle import VEHICLE_SPECS, WORLD_SPECS
-from fmfc_ros.wire import (MessageError, attitude_thrust_message, odometry_sample, pose_reference,
-                           reference_samples, state_message)
-from fmfc_ros.rotation import yaw_quaternion, yaw_of_quaternion
+from fmfc_ros.wire import (MessageError, attitude_thrust_message, from_time, odometry_sample,
+                           pose_reference, reference_samples, state_message)
 
 REFERENCE_STREAM_SPEC = Spec('reference_stream', 'bool', 'a trajectory generator is part of the '
                              'graph: wait for it at start and for the reference of every stamp '
@@ -56,6 +56,7 @@ class PositionControllerNode(FmfcNode):
         super().__init__('position_controller', SPECS)
         self._where = f'node {self.get_fully_qualified_name()}'
         params = self.parameter_values()
+        self.period_ns = control_period_ns(params, self._where)
         warm_up_position_controllers(params, self._where)
         self.controller = make_position_controller(params, self._where)
         self._next_controller = None
@@ -96,6 +97,8 @@ class PositionControllerNode(FmfcNode):
         self._step()
 
     def _on_odometry(self, msg: Odometry) -> None:
+        if from_time(msg.header.stamp) % self.period_ns:
+            return  # odometry between control instants (a faster sensor): not for control
         reason = self.pairing.offer(odometry_sample(msg))
         if reason:
             self.rejections('odometry-stamp', f'odometry refused: {reason}')

@@ -1,0 +1,117 @@
+"""Recorder and replay throughput, in one run.
+
+1. The bag writer alone: messages/s for the graph's messages (an Odometry's CDR bytes).
+2. The recorder in the graph: the 50 s lockstep square with and without the bag, the
+   loop speed of both (their ratio is what recording costs), the recorder's share of
+   the graph's CPU time, and whether every message was recorded.
+3. Replay: ``fmfc bag play --rate 1000`` of that bag with no subscriber, messages/s.
+
+    python benchmarks/bench_recorder.py
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Sequence
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+
+
+def writer_throughput(messages: int = 100_000) -> float:
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import serialize_message
+
+    from fmfc_ros.bag.writer import BagWriter, TopicInfo
+    data = serialize_message(Odometry())
+    with tempfile.TemporaryDirectory() as tmp:
+        writer = BagWriter(Path(tmp) / 'bag')
+        channel = writer.add_topic(TopicInfo('/odometry', 'nav_msgs/msg/Odometry'))
+        start = time.perf_counter()
+        for i in range(messages):
+            writer.write(channel, i * 10_000_000, data)
+        writer.close()
+        return messages / (time.perf_counter() - start)
+
+
+def graph_cpu_share(*args: str) -> tuple[dict, dict, dict[str, float]]:
+    """Run the graph with the launcher API, sampling each node's CPU time from /proc."""
+    import threading
+
+    from fmfc_ros.cli import build_parser, launch_graph_run
+    out = Path(tempfile.mkdtemp(prefix='fmfc-bench-')) / 'run'
+    out.mkdir(parents=True)
+    parsed = build_parser().parse_args(['launch', '--quiet', *args])
+    cpu: dict[str, float] = {}
+    from fmfc_ros import launcher
+    original_wait = launcher.GraphProcesses.wait
+
+    def sampling_wait(self, timeout_s=None):
+        stop = threading.Event()
+
+        def sample():
+            tick = os.sysconf('SC_CLK_TCK')
+            while not stop.is_set():
+                for name, node in self.nodes.items():
+                    try:
+                        f = open(f'/proc/{node.process.pid}/stat').read().split()
+                        cpu[name] = (int(f[13]) + int(f[14])) / tick
+                    except OSError:
+                        pass
+                time.sleep(0.1)
+        thread = threading.Thread(target=sample, daemon=True)
+        thread.start()
+        try:
+            return original_wait(self, timeout_s)
+        finally:
+            stop.set()
+    launcher.GraphProcesses.wait = sampling_wait
+    try:
+        result, summary = launch_graph_run(parsed, out, quiet=True)
+    finally:
+        launcher.GraphProcesses.wait = original_wait
+    stats = json.loads((out / 'sim_stats.json').read_text())
+    return summary, stats, cpu
+
+
+def main(argv: Sequence[str] | None = None) -> dict:
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    os.environ.setdefault('ROS_DOMAIN_ID', '211')
+    figures = {'writer_messages_per_s': writer_throughput()}
+    print(f'bag writer alone: {figures["writer_messages_per_s"]:,.0f} Odometry messages/s (zstd chunks)')
+
+    with_bag, stats_bag, cpu = graph_cpu_share('--trajectory', 'square')
+    without, stats_plain, _ = graph_cpu_share('--trajectory', 'square', '--no-bag')
+    recorded = sum(v['recorded'] for v in with_bag['topics'].values())
+    received = sum(v['received'] for v in with_bag['topics'].values())
+    loop_bag = 10.0 / stats_bag['lockstep']['step_ms_mean']
+    loop_plain = 10.0 / stats_plain['lockstep']['step_ms_mean']
+    share = cpu.get('metrics_recorder', 0.0) / sum(cpu.values())
+    rate = recorded / (50.0 / loop_bag)
+    figures.update(recorded=recorded, received=received, loop_with_bag=loop_bag,
+                   loop_without_bag=loop_plain, recorder_cpu_share=share,
+                   recorder_messages_per_s=rate, cpu_s=cpu)
+    print(f'recorder in the graph: {recorded} of {received} messages recorded '
+          f'({received - recorded} dropped), {rate:,.0f} messages/s while the loop ran at '
+          f'{loop_bag:.2f}x real time ({loop_plain:.2f}x without the bag: ratio '
+          f'{loop_bag / loop_plain:.2f}); the recorder used {share:.0%} of the graph\'s CPU time')
+
+    bag = Path(with_bag['bag'])
+    start = time.perf_counter()
+    proc = subprocess.run([sys.executable, '-m', 'fmfc_ros.cli', 'bag', 'play', str(bag),
+                           '--rate', '1000'], capture_output=True, text=True, timeout=600)
+    replay_s = time.perf_counter() - start
+    figures['replay_messages_per_s'] = recorded / replay_s
+    print(f'replay (--rate 1000, no subscriber): {recorded} messages in {replay_s:.2f} s = '
+          f'{figures["replay_messages_per_s"]:,.0f} messages/s ({proc.stdout.strip()})')
+    return figures
+
+
+if __name__ == '__main__':
+    main()
