@@ -26,16 +26,22 @@
       kd: [1.3, 1.3, 4.6]            # Table 4
       ground_idle: true
     fipd:
-      error_scale_m: [0.5, 0.5, 0.5]
-      error_rate_scale_m_s: [1.0, 1.0, 1.0]
-      kp_scale: [0.709, 0.709, 9.05]
-      kd_scale: [0.311, 0.311, 1.10]
+      # Chosen by `fmfc tune` (docs/results.md, "The fuzzy scaling factors"): the inputs
+      # saturate at 0.5 m and 0.25 m/s horizontally, 1 m and 2 m/s vertically; the outputs
+      # are anchored to Table 4, i.e. at zero error FiPD has iPD's gains: kp_scale =
+      # kp_ipd / 0.9167 (PS), kd_scale = kd_ipd / 4.1833 (PL), the centroids of Table 1's
+      # and Table 2's ZE/ZE cells.
+      error_scale_m: [0.5, 0.5, 1.0]
+      error_rate_scale_m_s: [0.25, 0.25, 2.0]
+      kp_scale: [0.7091, 0.7091, 9.0545]
+      kd_scale: [0.3108, 0.3108, 1.0996]
       ground_idle: true
     fuzzy_pid:
-      error_scale_m: [0.5, 0.5, 0.5]
-      error_rate_scale_m_s: [1.0, 1.0, 1.0]
-      kp_scale: [0.709, 0.709, 9.05]
-      kd_scale: [0.311, 0.311, 1.10]
+      # The same scheduler scaling as FiPD (the same kind of scheduler, Sec. 5).
+      error_scale_m: [0.5, 0.5, 1.0]
+      error_rate_scale_m_s: [0.25, 0.25, 2.0]
+      kp_scale: [0.7091, 0.7091, 9.0545]
+      kd_scale: [0.3108, 0.3108, 1.0996]
       ki: [0.3, 0.3, 4.0]
       integral_limit_m_s: [5.0, 5.0, 5.0]
       ground_idle: false             # the paper's Fuzzy PID thrusts on the ground (Sec. 5.2)

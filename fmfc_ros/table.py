@@ -1,16 +1,31 @@
-"""The paper's protocol (Table 5): 4 scenarios x 3 controllers on the square, plus the
-aggressive trajectory, tabulated beside the paper's values.
+"""The paper's protocol (Table 5 and Sec. 5.3) over the node graph, or in-process.
 
-Runs are independent, so they go to a process pool (one run per process at a time).
+Four scenarios x three controllers on the square, and the aggressive trajectory in the
+nominal and wind scenarios. Over the graph each run is an `fmfc launch` in lockstep with
+its own output directory and bag, on its own DDS domain id, several at a time; a run
+whose bag and report are already there is read back instead of flown again (resume).
+``--engine`` flies them in-process on a process pool; both give the same numbers.
 """
 from __future__ import annotations
 
-from concurrent.futures import ProcessPoolExecutor
+import csv
+import json
+import os
+import random
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Iterable, Sequence
 
-from fmfc_ros.engine import RunSpec, simulate
+from fmfc_ros.engine import RunSpec
 from fmfc_ros.paper import CONTROLLER_TITLES, CONTROLLERS, SCENARIO_TITLES, SCENARIOS, TABLE_5
+from fmfc_ros.progress import Progress
+
+SUMMARY_KEYS = ('controller', 'trajectory', 'scenario', 'ise', 'isci', 'rms_error_m',
+                'max_abs_error_m', 'samples', 'sim_s', 'wall_s', 'real_time_factor',
+                'rejected_inputs')
 
 
 @dataclass(frozen=True)
@@ -18,49 +33,162 @@ class TableRun:
     trajectory: str
     scenario: str
     controller: str
+    duration_s: float | None = None
+
+    @property
+    def key(self) -> str:
+        return f'{self.trajectory}-{self.scenario}-{self.controller}'
 
     def spec(self) -> RunSpec:
         return RunSpec(controller=self.controller, trajectory=self.trajectory,
-                       scenario=self.scenario)
+                       scenario=self.scenario, duration_s=self.duration_s)
 
 
 def protocol_runs(square_scenarios: Sequence[str] = SCENARIOS,
                   aggressive_scenarios: Sequence[str] = ('nominal', 'wind'),
-                  controllers: Sequence[str] = CONTROLLERS) -> list[TableRun]:
-    runs = [TableRun('square', s, c) for s in square_scenarios for c in controllers]
-    runs += [TableRun('aggressive', s, c) for s in aggressive_scenarios for c in controllers]
+                  controllers: Sequence[str] = CONTROLLERS,
+                  duration_s: float | None = None,
+                  extra_trajectories: Sequence[str] = ()) -> list[TableRun]:
+    runs = [TableRun('square', s, c, duration_s) for s in square_scenarios for c in controllers]
+    runs += [TableRun('aggressive', s, c, duration_s) for s in aggressive_scenarios
+             for c in controllers]
+    runs += [TableRun(t, s, c, duration_s) for t in extra_trajectories
+             for s in ('nominal', 'wind') for c in controllers]
     return runs
 
 
-def _engine_summary(run: TableRun) -> dict[str, Any]:
-    return simulate(run.spec()).summary()
-
-
-def run_engine(runs: Iterable[TableRun], workers: int = 1) -> list[dict[str, Any]]:
+# -- in-process ------------------------------------------------------------------------
+def run_engine(runs: Iterable[TableRun], jobs: int | None = None, scheduler: str | None = None,
+               progress: Progress | None = None) -> list[dict[str, Any]]:
+    from fmfc_ros.experiments import run_specs
     runs = list(runs)
-    if workers <= 1:
-        return [_engine_summary(r) for r in runs]
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        return list(pool.map(_engine_summary, runs))
+
+    def done(i, summary):
+        if progress:
+            progress.finished(runs[i].key, f'ISE {summary["ise"]:.4f}')
+    return run_specs([r.spec() for r in runs], scheduler=scheduler, jobs=jobs, on_done=done)
 
 
-def markdown_table(results: Sequence[dict[str, Any]], trajectory: str = 'square',
-                   with_paper: bool = True) -> str:
-    """Rows scenarios, columns controllers, cells ``ours ISE / ISCI`` (paper's beside)."""
+# -- over the node graph -----------------------------------------------------------------
+def _completed(run_dir: Path) -> dict[str, Any] | None:
+    """The report of a finished run in ``run_dir``, if its bag is complete."""
+    report_path = run_dir / 'report.json'
+    if not report_path.is_file():
+        return None
+    from fmfc_ros.bag.analysis import offline_metrics
+    from fmfc_ros.bag.reader import BagReader
+    from fmfc_ros.bag.writer import BagError
+    try:
+        report = json.loads(report_path.read_text())
+        with BagReader(run_dir / 'bag') as reader:
+            metrics, _ = offline_metrics(reader)
+    except (BagError, ValueError, OSError):
+        return None
+    if (metrics.ise, metrics.isci) != (report.get('ise'), report.get('isci')):
+        return None
+    return report
+
+
+def run_graph(runs: Iterable[TableRun], out: Path, jobs: int | None = None,
+              progress: Progress | None = None, extra_args: Sequence[str] = ()) -> list[dict]:
+    """Fly each run with `fmfc launch` (lockstep); reuse runs already complete in ``out``."""
+    runs = list(runs)
+    out.mkdir(parents=True, exist_ok=True)
+    base = int(os.environ.get('ROS_DOMAIN_ID', random.randint(1, 150)))
+    results: list[dict | None] = [None] * len(runs)
+
+    def one(i: int) -> None:
+        run = runs[i]
+        run_dir = out / run.key
+        existing = _completed(run_dir)
+        if existing is not None:
+            results[i] = {**existing, 'resumed': True}
+            if progress:
+                progress.finished(run.key, '(already done)')
+            return
+        if progress:
+            progress.started(run.key)
+        env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+                   ROS_DOMAIN_ID=str(1 + (base + i) % 200))
+        args = [sys.executable, '-m', 'fmfc_ros.cli', 'launch', '--controller', run.controller,
+                '--trajectory', run.trajectory, '--scenario', run.scenario, '--out', str(run_dir),
+                '--force', '--json', '--quiet', *extra_args]
+        if run.duration_s is not None:
+            args += ['--duration', repr(run.duration_s)]
+        proc = subprocess.run(args, capture_output=True, text=True, env=env, timeout=3600)
+        if proc.returncode != 0:
+            raise RuntimeError(f'run {run.key} failed (exit code {proc.returncode}):\n'
+                               f'{proc.stderr[-3000:]}')
+        report = json.loads(proc.stdout.strip().splitlines()[-1])
+        (run_dir / 'report.json').write_text(json.dumps(report, indent=2) + '\n')
+        results[i] = report
+        if progress:
+            progress.finished(run.key, f'ISE {report["ise"]:.4f}')
+
+    with ThreadPoolExecutor(max_workers=jobs or os.cpu_count() or 1) as pool:
+        for future in [pool.submit(one, i) for i in range(len(runs))]:
+            future.result()
+    return results  # type: ignore[return-value]
+
+
+# -- output ------------------------------------------------------------------------------
+def table5_markdown(results: Sequence[dict[str, Any]], trajectory: str = 'square',
+                    with_paper: bool = True) -> str:
+    """The paper's Table 5 shape: scenario rows split into ISE and ISCI, ours (paper)."""
     by_key = {(r['scenario'], r['controller']): r for r in results if r['trajectory'] == trajectory}
     scenarios = [s for s in SCENARIOS if any((s, c) in by_key for c in CONTROLLERS)]
     scenarios += sorted({s for s, _ in by_key} - set(scenarios))
     controllers = [c for c in CONTROLLERS if any((s, c) in by_key for s in scenarios)]
-    header = ['scenario'] + [CONTROLLER_TITLES.get(c, c) + ' ISE / ISCI' for c in controllers]
+    show_paper = with_paper and trajectory == 'square'
+    header = ['scenario', 'metric'] + [CONTROLLER_TITLES.get(c, c) for c in controllers]
     lines = ['| ' + ' | '.join(header) + ' |', '|' + '---|' * len(header)]
     for s in scenarios:
-        cells = [SCENARIO_TITLES.get(s, s)]
-        for c in controllers:
-            r = by_key.get((s, c))
-            cell = '' if r is None else f"{r['ise']:.4f} / {r['isci']:.0f}"
-            paper = TABLE_5.get((s, c)) if trajectory == 'square' and with_paper else None
-            if paper is not None:
-                cell += f' (paper {paper[0]:.4f} / {paper[1]:.0f})'
-            cells.append(cell)
-        lines.append('| ' + ' | '.join(cells) + ' |')
+        for metric, fmt, index in (('ISE', '{:.4f}', 0), ('ISCI', '{:.0f}', 1)):
+            cells = [SCENARIO_TITLES.get(s, s) if metric == 'ISE' else '', metric]
+            for c in controllers:
+                r = by_key.get((s, c))
+                cell = '' if r is None else fmt.format(r[metric.lower()])
+                paper = TABLE_5.get((s, c)) if show_paper else None
+                if paper is not None and r is not None:
+                    cell += f' ({fmt.format(paper[index])})'
+                cells.append(cell)
+            lines.append('| ' + ' | '.join(cells) + ' |')
     return '\n'.join(lines)
+
+
+# Kept for the README's first table and older callers.
+markdown_table = table5_markdown
+
+
+def write_outputs(results: Sequence[dict[str, Any]], out: Path) -> list[Path]:
+    out.mkdir(parents=True, exist_ok=True)
+    md = out / 'table.md'
+    trajectories = sorted({r['trajectory'] for r in results}, key=lambda t: (t != 'square', t))
+    parts = []
+    for t in trajectories:
+        title = ('Square (Table 5)' if t == 'square' else f'{t.capitalize()} trajectory')
+        parts.append(f'### {title}: ISE (m^2 s) / ISCI (N^2 s)'
+                     + (', the paper\'s in brackets' if t == 'square' else '') + '\n\n'
+                     + table5_markdown(results, t))
+    md.write_text('\n\n'.join(parts) + '\n')
+    csv_path = out / 'table.csv'
+    with csv_path.open('w', newline='') as f:
+        writer = csv.writer(f)
+        writer.writerow(['trajectory', 'scenario', 'controller', 'ise', 'isci', 'paper_ise',
+                         'paper_isci', 'rms_x_m', 'rms_y_m', 'rms_z_m', 'max_x_m', 'max_y_m',
+                         'max_z_m', 'samples', 'sim_s', 'wall_s'])
+        for r in results:
+            paper = TABLE_5.get((r['scenario'], r['controller'])) if r['trajectory'] == 'square' \
+                else None
+            writer.writerow([r['trajectory'], r['scenario'], r['controller'], repr(r['ise']),
+                             repr(r['isci']), paper[0] if paper else '', paper[1] if paper else '',
+                             *r['rms_error_m'], *r['max_abs_error_m'], r['samples'], r['sim_s'],
+                             r.get('wall_s', '')])
+    runs_json = out / 'runs.json'
+    runs_json.write_text(json.dumps([{k: r.get(k) for k in SUMMARY_KEYS} for r in results],
+                                    indent=1) + '\n')
+    return [md, csv_path, runs_json]
+
+
+__all__ = ['TableRun', 'protocol_runs', 'run_engine', 'run_graph', 'table5_markdown',
+           'markdown_table', 'write_outputs']

@@ -9,6 +9,7 @@ from fmfc_ros.control.estimators import (LowPassFilter, ParabolicWindowFilter, P
                                          UltraLocalEstimator)
 from fmfc_ros.control.model_free import model_free_input
 from fmfc_ros.control.stability import AxisLoop, gain_margin, spectral_radius
+from fmfc_ros.control.stability import configured_loops as stability_loops
 from fmfc_ros.engine import RunSpec, node_parameters, simulate
 
 
@@ -82,21 +83,7 @@ def test_estimator_reset_puts_it_in_steady_state_for_the_applied_command():
 def configured_loops():
     params = node_parameters(RunSpec())
     pos, att = params['position_controller'], params['attitude_controller']
-    kwargs = dict(period_s=1.0 / pos['loop.control_rate_hz'], estimator=pos['model_free.estimator'],
-                  lowpass_order=pos['model_free.lowpass_order'])
-    horizontal = AxisLoop(kp=pos['ipd.kp'][0], kd=pos['ipd.kd'][0],
-                          gain_lambda=pos['model_free.lambda'][0],
-                          lowpass_time_constant_s=pos['model_free.lowpass_time_constant_s'][0],
-                          algebraic_window_s=pos['model_free.algebraic_window_s'][0],
-                          attitude_kp=att['attitude.kp'][1], attitude_ki=att['attitude.ki'][1],
-                          attitude_kd=att['attitude.kd'][1],
-                          inertia_kg_m2=pos['vehicle.inertia_kg_m2'][1],
-                          gravity_m_s2=pos['world.gravity_m_s2'], **kwargs)
-    vertical = AxisLoop(kp=pos['ipd.kp'][2], kd=pos['ipd.kd'][2],
-                        gain_lambda=pos['model_free.lambda'][2],
-                        lowpass_time_constant_s=pos['model_free.lowpass_time_constant_s'][2],
-                        algebraic_window_s=pos['model_free.algebraic_window_s'][2],
-                        mass_kg=pos['vehicle.mass_kg'], **kwargs)
+    horizontal, vertical = stability_loops(pos, att)
     return horizontal, vertical, pos
 
 
@@ -130,3 +117,17 @@ def test_linear_margin_predicts_the_nonlinear_engine(time_constant_s, stable):
         'position_controller': {'model_free.lowpass_time_constant_s': taus}}))
     flew = max(result.metrics.max_abs_error_m[:2]) < 0.1
     assert predicted is stable and flew is stable
+
+
+def test_scheduled_radii_match_the_frozen_loop_and_the_table_4_anchor():
+    from fmfc_ros.control.fuzzy import FuzzyGainScheduler, FuzzyScaling
+    from fmfc_ros.control.stability import scheduled_radii
+    _, vertical, pos = configured_loops()
+    constant = scheduled_radii(vertical, 'vertical', lambda e, de: (vertical.kp, vertical.kd), 5)[1]
+    assert np.allclose(constant, spectral_radius(vertical, 'vertical'))
+    # FiPD's scaling is anchored so that at zero error it has iPD's Table 4 gains.
+    z = FuzzyGainScheduler(FuzzyScaling(1.0, 1.0, pos['fipd.kp_scale'][2], pos['fipd.kd_scale'][2]))
+    grid, radii = scheduled_radii(vertical, 'vertical', z.gains, 5)
+    centre = int(np.argmin(np.abs(grid)))
+    assert radii[centre, centre] == pytest.approx(spectral_radius(vertical, 'vertical'), rel=1e-3)
+    assert radii.shape == (5, 5) and np.all(radii > 0)

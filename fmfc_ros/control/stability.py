@@ -177,3 +177,43 @@ def gain_margin(loop: AxisLoop, axis: str, kappa_max: float = 100.0, tol: float 
         else:
             hi = mid
     return lo
+
+
+def configured_loops(position: dict, attitude: dict) -> tuple[AxisLoop, AxisLoop]:
+    """(horizontal, vertical) loops from the position and attitude controllers' parameters
+    (the flat ``name: value`` dictionaries the nodes are given), with iPD's gains."""
+    common = dict(period_s=1.0 / position['loop.control_rate_hz'],
+                  estimator=position['model_free.estimator'],
+                  lowpass_order=position['model_free.lowpass_order'])
+
+    def axis(i: int) -> dict:
+        return dict(kp=position['ipd.kp'][i], kd=position['ipd.kd'][i],
+                    gain_lambda=position['model_free.lambda'][i],
+                    lowpass_time_constant_s=position['model_free.lowpass_time_constant_s'][i],
+                    algebraic_window_s=position['model_free.algebraic_window_s'][i])
+
+    horizontal = AxisLoop(**axis(0), **common,
+                          attitude_kp=attitude['attitude.kp'][1],
+                          attitude_ki=attitude['attitude.ki'][1],
+                          attitude_kd=attitude['attitude.kd'][1],
+                          inertia_kg_m2=position['vehicle.inertia_kg_m2'][1],
+                          gravity_m_s2=position['world.gravity_m_s2'])
+    vertical = AxisLoop(**axis(2), **common, mass_kg=position['vehicle.mass_kg'])
+    return horizontal, vertical
+
+
+def scheduled_radii(loop: AxisLoop, axis: str, gains, samples: int = 21
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Spectral radius of the loop frozen at each gain pair a scheduler can choose.
+
+    ``gains(e_n, de_n)`` -> (kp, kd) is evaluated on a ``samples`` x ``samples`` grid of
+    normalised inputs in [-1, 1]^2; returns (grid, radii) with ``radii[i, j]`` at
+    e_n = grid[i], de_n = grid[j]. All radii below 1 says every gain pair the scheduler can
+    pick is a stable linear loop (necessary, not sufficient, for the scheduled loop); a
+    radius above 1 says the scheduler can reach an unstable one, and where.
+    """
+    from dataclasses import replace
+    grid = np.linspace(-1.0, 1.0, samples)
+    radii = np.array([[spectral_radius(replace(loop, kp=kp, kd=kd), axis)
+                       for kp, kd in (gains(e, de) for de in grid)] for e in grid])
+    return grid, radii

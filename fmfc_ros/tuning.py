@@ -1,0 +1,194 @@
+"""The sweep behind FiPD's default fuzzy scaling factors (the paper's "hit and trial").
+
+Per axis group (horizontal x, y together; vertical z) three numbers shape the scheduler:
+the error and error-rate scales that normalise its inputs to [-1, 1], and a gain factor
+on its outputs. The outputs are anchored so that at zero error FiPD has iPD's Table 4
+gains (``kp_scale = g * kp_ipd / c(PS)``, ``kd_scale = g * kd_ipd / c(PL)``, with c the
+centroids of Table 1's and Table 2's ZE/ZE cells, PS and PL); g = 1 keeps that anchor.
+
+The grid is flown on the square in the four scenarios of Table 5 plus a stress case (a
+0.5 kg payload, the end of the payload sweep): a first grid tuned on the nominal and
+wind runs alone chose a vertical error-rate scale of 0.25 m/s that made the payload runs
+diverge, the trap of tuning on too narrow a set. The objective is the summed ISE. The
+vertical axis is tuned first (it dominates ISE), then the horizontal axes with it. The
+held-out check flies the chosen defaults on trajectories the sweep never saw
+(``fmfc table --held-out circle helix``).
+"""
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+from fmfc_ros.control.fuzzy import FuzzyGainScheduler, FuzzyScaling
+from fmfc_ros.engine import RunSpec, node_parameters
+from fmfc_ros.experiments import run_specs
+
+ERROR_SCALES_M = (0.25, 0.5, 1.0)
+RATE_SCALES_M_S = {'vertical': (0.5, 1.0, 2.0, 4.0), 'horizontal': (0.25, 0.5, 1.0, 2.0)}
+GAIN_FACTORS = (0.75, 1.0, 1.5)
+# (scenario, sim_node overrides): Table 5's four, and a heavier payload as a stress case.
+TUNING_CASES = (('nominal', {}), ('parameter_uncertainty', {}), ('payload', {}), ('wind', {}),
+                ('payload', {'scenarios.payload.payload_kg': 0.5}))
+GROUPS = {'vertical': (2,), 'horizontal': (0, 1)}
+
+
+def zero_error_centroids() -> tuple[float, float]:
+    """(kp, kd) of the unscaled scheduler at e = e' = 0: the centroids of PS and PL."""
+    return FuzzyGainScheduler(FuzzyScaling(1.0, 1.0, 1.0, 1.0)).normalized_gains(0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Candidate:
+    group: str
+    error_scale_m: float
+    rate_scale_m_s: float
+    gain_factor: float
+
+    def overrides(self, base: dict[str, Any]) -> dict[str, Any]:
+        """fipd.* values with this candidate on its axes and ``base`` elsewhere."""
+        kp0, kd0 = zero_error_centroids()
+        values = {k: list(base[f'fipd.{k}']) for k in
+                  ('error_scale_m', 'error_rate_scale_m_s', 'kp_scale', 'kd_scale')}
+        for axis in GROUPS[self.group]:
+            values['error_scale_m'][axis] = self.error_scale_m
+            values['error_rate_scale_m_s'][axis] = self.rate_scale_m_s
+            values['kp_scale'][axis] = self.gain_factor * base['ipd.kp'][axis] / kp0
+            values['kd_scale'][axis] = self.gain_factor * base['ipd.kd'][axis] / kd0
+        return {f'fipd.{k}': v for k, v in values.items()}
+
+
+def candidates(group: str) -> list[Candidate]:
+    return [Candidate(group, e, r, g) for e, r, g in
+            itertools.product(ERROR_SCALES_M, RATE_SCALES_M_S[group], GAIN_FACTORS)]
+
+
+def tuning_specs(group: str, duration_s: float | None = None,
+                 base_overrides: dict[str, Any] | None = None
+                 ) -> tuple[list[Candidate], list[RunSpec]]:
+    base = {**node_parameters(RunSpec())['position_controller'], **(base_overrides or {})}
+    cands = candidates(group)
+    specs = [RunSpec(controller='fipd', scenario=scenario, duration_s=duration_s,
+                     overrides={'position_controller': {**(base_overrides or {}),
+                                                        **c.overrides(base)},
+                                'sim_node': sim})
+             for c in cands for scenario, sim in TUNING_CASES]
+    return cands, specs
+
+
+def run_tuning(group: str, scheduler: str | None = None, jobs: int | None = None,
+               duration_s: float | None = None, progress=None,
+               base_overrides: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+    """One row per candidate: summed ISE and ISCI over the tuning cases."""
+    cands, specs = tuning_specs(group, duration_s=duration_s, base_overrides=base_overrides)
+    per = len(TUNING_CASES)
+    results = run_specs(specs, scheduler=scheduler, jobs=jobs,
+                        on_done=(lambda i, r: progress.finished(f'{group} {i // per}'))
+                        if progress else None)
+    rows = []
+    for i, c in enumerate(cands):
+        block = results[i * per:(i + 1) * per]
+        rows.append({'group': group, 'error_scale_m': c.error_scale_m,
+                     'rate_scale_m_s': c.rate_scale_m_s, 'gain_factor': c.gain_factor,
+                     'ise': sum(r['ise'] for r in block), 'isci': sum(r['isci'] for r in block),
+                     'max_error_m': max(max(r['max_abs_error_m']) for r in block),
+                     'ise_by_case': [r['ise'] for r in block],
+                     'overrides': c.overrides(
+                         {**node_parameters(RunSpec())['position_controller'],
+                          **(base_overrides or {})})})
+    return rows
+
+
+# The defaults keep FiPD's zero-error gains at Table 4's (g = 1), so that FiPD and iPD
+# are compared at equal nominal gains: a larger g lowers the ISE of both controllers (the
+# report's control experiment flies iPD with the same factor), which says nothing about
+# the fuzzy adaptation. The grid still shows g != 1 for information.
+ANCHOR_GAIN = 1.0
+
+
+def best(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """The lowest summed ISE among the candidates anchored to Table 4."""
+    return min((r for r in rows if r['gain_factor'] == ANCHOR_GAIN), key=lambda r: r['ise'])
+
+
+def tuning_run_count() -> int:
+    """Engine runs ``run_full_tuning`` makes (its progress total)."""
+    return sum(len(candidates(g)) for g in GROUPS) * len(TUNING_CASES)
+
+
+def run_full_tuning(scheduler: str | None = None, jobs: int | None = None,
+                    duration_s: float | None = None, progress=None) -> list[dict[str, Any]]:
+    """Vertical first, then horizontal with the best vertical candidate."""
+    vertical = run_tuning('vertical', scheduler, jobs, duration_s, progress)
+    chosen = best(vertical)['overrides']
+    horizontal = run_tuning('horizontal', scheduler, jobs, duration_s, progress,
+                            base_overrides=chosen)
+    return vertical + horizontal
+
+
+def tuning_markdown(rows: Sequence[dict[str, Any]], top: int = 8) -> str:
+    ranked = sorted(rows, key=lambda r: r['ise'])
+    lines = ['| rank | error scale (m) | error-rate scale (m/s) | output gain factor | '
+             'ISE, sum of 5 cases (m^2 s) | ISCI (N^2 s) | max error (m) |',
+             '|---|---|---|---|---|---|---|']
+    for i, r in enumerate(ranked[:top], 1):
+        lines.append(f"| {i} | {r['error_scale_m']:g} | {r['rate_scale_m_s']:g} | "
+                     f"{r['gain_factor']:g} | {r['ise']:.4f} | {r['isci']:.0f} | "
+                     f"{r['max_error_m']:.3f} |")
+    worst = ranked[-1]
+    lines.append(f"| {len(ranked)} (worst) | {worst['error_scale_m']:g} | "
+                 f"{worst['rate_scale_m_s']:g} | {worst['gain_factor']:g} | {worst['ise']:.4f} | "
+                 f"{worst['isci']:.0f} | {worst['max_error_m']:.3f} |")
+    return '\n'.join(lines)
+
+
+# The candidate a first grid, tuned on the nominal and wind runs alone, chose for z.
+NARROW_CANDIDATE = Candidate('vertical', error_scale_m=0.25, rate_scale_m_s=0.25, gain_factor=1.0)
+TRAP_PAYLOADS_KG = (0.3, 0.5)
+
+
+def narrow_tuning_trap() -> dict[str, Any]:
+    """Measure why the tuning set includes a heavy payload: the narrow candidate against the
+    defaults on the square with payloads (ISE, largest vertical kp, and the share of the run
+    spent where the frozen vertical loop is unstable), and that unstable region itself
+    (``stability.scheduled_radii`` over every gain pair the scheduler can choose)."""
+    from dataclasses import replace
+
+    from fmfc_ros.control.stability import configured_loops, scheduled_radii
+    from fmfc_ros.engine import simulate
+    params = node_parameters(RunSpec())
+    base = params['position_controller']
+
+    _, vertical = configured_loops(base, params['attitude_controller'])
+    z = FuzzyGainScheduler(FuzzyScaling(1.0, 1.0, base['fipd.kp_scale'][2],
+                                        base['fipd.kd_scale'][2]))
+    radius, unstable_rate_n = {}, {}
+    for kg in (0.0, *TRAP_PAYLOADS_KG):
+        grid, radii = scheduled_radii(replace(vertical, mass_kg=base['vehicle.mass_kg'] + kg),
+                                      'vertical', z.gains)
+        radius[kg] = float(radii.max())
+        unstable = np.nonzero(radii >= 1.0)[1]
+        unstable_rate_n[kg] = float(np.abs(grid[unstable]).min()) if unstable.size else None
+
+    variants = {'narrow': (NARROW_CANDIDATE.overrides(base), NARROW_CANDIDATE.rate_scale_m_s),
+                'defaults': ({}, base['fipd.error_rate_scale_m_s'][2])}
+    runs: dict[str, dict[float, dict[str, float]]] = {}
+    for name, (pos, rate_scale) in variants.items():
+        runs[name] = {}
+        for kg in TRAP_PAYLOADS_KG:
+            result = simulate(RunSpec(controller='fipd', scenario='payload', record=True,
+                                      overrides={'position_controller': pos,
+                                                 'sim_node': {'scenarios.payload.payload_kg': kg}}))
+            s = result.series
+            rate_m_s = np.gradient(s['z_ref_m'] - s['z_m'], s['t_s'])   # true vertical e'
+            threshold = unstable_rate_n[kg]
+            share = (float(np.mean(np.abs(rate_m_s) / rate_scale >= threshold))
+                     if threshold is not None else 0.0)
+            runs[name][kg] = {'ise': result.metrics.ise, 'kp_z_max': float(np.nanmax(s['kp_z'])),
+                              'unstable_share': share}
+    return {'runs': runs, 'radius': radius, 'unstable_rate_n': unstable_rate_n,
+            'rate_scale_m_s': {name: v[1] for name, v in variants.items()},
+            'mass_kg': base['vehicle.mass_kg'], 'kp_zero_error': z.gains(0.0, 0.0)[0],
+            'kp_max': float(max(z.gains(e, de)[0] for e in grid for de in grid))}
