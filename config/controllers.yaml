@@ -9,8 +9,19 @@
     reference_stream: true
     # Wall time to wait for the reference of an odometry stamp before using the last one.
     # Long for lockstep, where waiting keeps a run deterministic and the simulator judges
-    # a missing node; `fmfc launch --mode realtime` sets 0.05 s (five periods).
+    # a missing node; `fmfc launch --mode realtime` sets 1 ms (go on at the next message).
     input_timeout_s: 30.0
+    # Failsafe (fmfc_ros/control/failsafe.py, README "Failure behaviour"): no odometry for
+    # stale_after_s of sim time -> level, heading held, open-loop descent from the hover
+    # thrust (a low-pass of the commands); the thrust is cut landed_margin_s after the
+    # expected touch-down from the last known height. Odometry back -> bumpless resume.
+    failsafe:
+      stale_after_s: 0.5            # 50 periods: a loaded machine lags 0.1-0.3 s
+      descent_rate_m_s: 0.5
+      descent_accel_m_s2: 1.0
+      velocity_gain_1_s: 2.0         # unused here (no velocity without odometry)
+      hover_filter_s: 1.0
+      landed_margin_s: 2.0
     limits:
       max_tilt_rad: 0.6              # desired roll and pitch are clipped to +-this
       thrust_fraction: 1.0           # of the nominal 4 C_f omega_max^2 = 24.0 N
@@ -50,6 +61,16 @@
     # Wall time to wait for the attitude/thrust command of an odometry stamp before
     # holding the last one (as for the position controller).
     input_timeout_s: 30.0
+    # Failsafe: a command older than stale_after_s of sim time -> level, heading held,
+    # closed-loop descent on the measured vertical velocity, rotors stopped once landed;
+    # no odometry for stale_after_s -> equal rotor speeds for the open-loop descent.
+    failsafe:
+      stale_after_s: 0.5            # 50 periods: a loaded machine lags 0.1-0.3 s
+      descent_rate_m_s: 0.5
+      descent_accel_m_s2: 1.0
+      velocity_gain_1_s: 4.0
+      hover_filter_s: 1.0
+      landed_margin_s: 2.0
     attitude:
       kp: [2.8, 2.8, 0.43]
       ki: [0.5, 0.5, 0.1]

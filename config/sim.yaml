@@ -18,6 +18,12 @@
       # no queue overflows; '' disables the check.
       recorder: metrics_recorder
       recorder_window_s: 0.5
+    # The run ends, with the reason in the summary, when the true state leaves this box
+    # (world ENU, m) or tilts further than this from the vertical (sim_node/safety.py).
+    safety:
+      geofence_min_m: [-30.0, -30.0, -1.0]
+      geofence_max_m: [30.0, 30.0, 30.0]
+      max_tilt_rad: 1.4
     physics_rate_hz: 1000.0        # RK4 step rate; a whole number of ns per step and a
                                    # multiple of loop.control_rate_hz (loop.yaml)
     # Odometry and ground truth messages per control period (RotorS's sensors can run

@@ -12,6 +12,7 @@
       pose: command/pose                         # geometry_msgs/PoseStamped set point
       attitude_thrust: command/attitude_thrust   # sensor_msgs/JointState [roll, pitch, yaw, thrust]
       controller_state: position_controller/state  # sensor_msgs/JointState, named internals
+      attitude_state: attitude_controller/state  # sensor_msgs/JointState, named internals
       metrics: metrics                           # diagnostic_msgs/DiagnosticArray
       lockstep_ready: lockstep/ready             # std_msgs/String, lockstep start handshake
     qos:

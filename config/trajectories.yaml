@@ -3,7 +3,7 @@
 /**:
   ros__parameters:
     trajectories:
-      names: [square, aggressive, hover, circle, helix]
+      names: [square, aggressive, hover, circle, helix, soak]
       square:
         # 2 m x 2 m at 2 m: z_d = 2 s5(t-5) - 2 s5(t-40), x_d = 2 s5(t-10) - 2 s5(t-25),
         # y_d = 2 s5(t-15) - 2 s5(t-30); each leg a 5 s smooth step.
@@ -55,6 +55,22 @@
         ramp_s: 4.0
         circle_start_s: 8.0
         duration_s: 44.0
+      soak:
+        # The soak run (benchmarks/soak.py): take off to 1 m, hover until 20 s, then a 2 m
+        # square at 1 m, one 5 s leg after the other, lap after lap until duration_s.
+        type: waypoints
+        start_position_m: [0.0, 0.0, 0.0]
+        times_s: [2.0, 20.0, 25.0, 30.0, 35.0]
+        positions_m: [0.0, 0.0, 1.0,
+                      2.0, 0.0, 1.0,
+                      2.0, 2.0, 1.0,
+                      0.0, 2.0, 1.0,
+                      0.0, 0.0, 1.0]
+        yaws_rad: [0.0, 0.0, 0.0, 0.0, 0.0]
+        transition_s: 5.0
+        repeat_from_s: 20.0
+        repeat_period_s: 20.0
+        duration_s: 600.0
 /**/trajectory_generator:
   ros__parameters:
     trajectory: square             # a name from trajectories.names

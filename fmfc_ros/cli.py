@@ -17,9 +17,10 @@ import yaml
 EXIT_USAGE = 2
 # How long a controller waits for a late input before holding the last one (wall time):
 # in lockstep long (the run stays deterministic; the simulator names a missing node), in
-# real time five control periods.
+# real time only until the next message (1 ms): a controller that waited longer for its
+# partner would add that wait to its own loop's delay (docs/graph.md, "Time").
 LOCKSTEP_INPUT_TIMEOUT_S = '30.0'
-REALTIME_INPUT_TIMEOUT_S = '0.05'
+REALTIME_INPUT_TIMEOUT_S = '0.001'
 
 
 class CliError(Exception):
@@ -106,6 +107,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         print(json.dumps(summary))
     else:
         print(format_summary(summary))
+    if result.end_reason:
+        print(f'fmfc simulate: the run ended early: {result.end_reason}; the figures above '
+              'cover the run up to then', file=sys.stderr)
+        return 3
     return 0
 
 
@@ -260,6 +265,15 @@ def prepare_run_directory(path: Path, force: bool) -> Path:
 
 def launch_graph_run(args: argparse.Namespace, out: Path, quiet: bool):
     """Start the graph for ``args`` and wait for it; returns (LaunchResult, summary or None)."""
+    processes, summary_path = prepare_graph_run(args, out, quiet)
+    processes.start()
+    result = processes.wait()
+    summary = json.loads(summary_path.read_text()) if summary_path.is_file() else None
+    return result, summary
+
+
+def prepare_graph_run(args: argparse.Namespace, out: Path, quiet: bool, keep_lines: bool = False):
+    """The processes of the graph for ``args`` (not started) and the summary's path."""
     from fmfc_ros.graph import load_graph
     from fmfc_ros.launcher import GraphProcesses
     from fmfc_ros.trajectories import trajectory_from_params
@@ -298,11 +312,8 @@ def launch_graph_run(args: argparse.Namespace, out: Path, quiet: bool):
         sim_extra['odometry_noise.seed'] = args.seed
     write_run_config(config_path, graph, extra, graph_args, duration)
     processes = GraphProcesses(graph, out / 'params', extra, domain_id=args.domain_id,
-                               output=None if quiet else sys.stdout)
-    processes.start()
-    result = processes.wait()
-    summary = json.loads(summary_path.read_text()) if summary_path.is_file() else None
-    return result, summary
+                               output=None if quiet else sys.stdout, keep_lines=keep_lines)
+    return processes, summary_path
 
 
 def describe_exit(code: int) -> str:
@@ -359,7 +370,8 @@ def _cmd_launch(args: argparse.Namespace) -> int:
               'rejected_inputs': stats.get('commands_refused', 0)
               + sum(summary.get('refused', {}).values()),
               'mode': args.mode, 'out': str(out),
-              'bag': summary.get('bag'), 'dropped': dropped_messages(summary, stats)}
+              'bag': summary.get('bag'), 'dropped': dropped_messages(summary, stats),
+              'end_reason': stats.get('end_reason')}
     if report['dropped']:
         print(f'fmfc launch: warning: the recorder missed messages the simulator published: '
               f'{report["dropped"]}', file=sys.stderr)
@@ -371,6 +383,10 @@ def _cmd_launch(args: argparse.Namespace) -> int:
         print(f"ISE   {report['ise']:.4f} m^2 s")
         print(f"ISCI  {report['isci']:.1f} N^2 s")
         print(f'outputs in {out}' + (f"; bag {report['bag']}" if report['bag'] else ''))
+    if report['end_reason']:
+        print(f"fmfc launch: the run ended early: {report['end_reason']}; the figures above "
+              'cover the run up to then', file=sys.stderr)
+        return 3
     return 0
 
 

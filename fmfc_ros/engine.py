@@ -62,6 +62,8 @@ class RunResult:
     rejected_inputs: int
     series: dict[str, np.ndarray] | None = None
     internal_names: tuple[str, ...] = ()
+    #: Why the run ended before its duration (sim_node/safety.py), or None.
+    end_reason: str | None = None
 
     def summary(self) -> dict[str, Any]:
         """The figures ``fmfc simulate --json`` prints."""
@@ -71,7 +73,7 @@ class RunResult:
                 'rms_error_m': list(m.rms_error_m), 'max_abs_error_m': list(m.max_abs_error_m),
                 'samples': m.samples, 'sim_s': self.sim_s, 'wall_s': self.wall_s,
                 'real_time_factor': self.sim_s / self.wall_s if self.wall_s > 0 else None,
-                'rejected_inputs': self.rejected_inputs}
+                'rejected_inputs': self.rejected_inputs, 'end_reason': self.end_reason}
 
 
 def node_parameters(spec: RunSpec) -> dict[str, dict[str, Any]]:
@@ -112,10 +114,11 @@ class Engine:
     def run(self) -> RunResult:
         rows: list[list[float]] | None = [] if self.spec.record else None
         rejected = 0
+        end_reason, steps = None, self.steps
         start = time.perf_counter()
+        state = self.plant.state()
         for k in range(self.steps):
             stamp = k * self.period_ns
-            state = self.plant.state()
             truth = state.ground_truth()
             odom = self.sensor.measure(truth)
             self.queue.push([self.trajectory.sample(stamp)])
@@ -136,12 +139,21 @@ class Engine:
             if rows is not None:
                 rows.append(self._row(state, truth, ref, command, motors))
             self._advance(motors.rotor_speed_rad_s)
+            # The state after the step: checked against the safety limits, as sim_node does,
+            # and the next step's state.
+            state = self.plant.state()
+            after = state.ground_truth()
+            end_reason = self.sim_config.safety.violation(after.position_m, after.orientation_wxyz)
+            if end_reason:
+                end_reason = f'{end_reason} at t = {seconds(after.stamp_ns):.3f} s'
+                steps = k + 1
+                break
         wall = time.perf_counter() - start
         series = None
         if rows is not None:
             series = dict(zip(self.series_columns(), np.array(rows, dtype=np.float64).T))
-        return RunResult(self.spec, self.metrics.result(), wall, self.steps * seconds(self.period_ns),
-                         rejected, series, self._internal_names)
+        return RunResult(self.spec, self.metrics.result(), wall, steps * seconds(self.period_ns),
+                         rejected, series, self._internal_names, end_reason)
 
     def _advance(self, rotor_speeds) -> None:
         """One control period; with a faster odometry the sensor is read at every instant

@@ -7,6 +7,8 @@ from fmfc_ros.paramfile import ParameterError
 from fmfc_ros.samples import NS_PER_S
 from fmfc_ros.spec import Spec, read_params
 
+STAMP_LEAD_SPEC = Spec('loop.max_stamp_lead_s', 'float', 'largest lead of an input\'s stamp over '
+                       'the node\'s clock', 's', low=0.0, low_open=True, high=3600.0)
 CONTROL_RATE_SPEC = Spec('loop.control_rate_hz', 'float', 'odometry, reference, control and '
                          'metrics rate of the loop', 'Hz', low=1.0, high=1.0e4)
 

@@ -109,18 +109,31 @@ class StampedMetrics:
         self.last_stamp_ns = -1
         self.held_thrust_samples = 0
         self.final: dict[str, list[float]] = {}
+        #: Inputs refused for non-finite or absurd values (they would poison every later
+        #: figure: one 1e200 m error squared is already infinite).
+        self.refused = {'ground_truth': 0, 'reference': 0, 'thrust': 0}
 
     def ground_truth(self, stamp_ns: int, position_m) -> list[int]:
         if stamp_ns % self._period_ns:
             return []  # ground truth between control instants: no command goes with it
+        if not all(_plausible(v) for v in position_m):
+            self.refused['ground_truth'] += 1
+            return []
         self._truth[stamp_ns] = tuple(position_m)
         return self._advance()
 
     def references(self, samples) -> list[int]:
-        self.queue.push(list(samples))
+        samples = list(samples)
+        if not all(_plausible(v) for s in samples for v in s.position_m):
+            self.refused['reference'] += 1
+            return []
+        self.queue.push(samples)
         return self._advance()
 
     def thrust(self, stamp_ns: int, thrust_n: float) -> list[int]:
+        if not _plausible(thrust_n):
+            self.refused['thrust'] += 1
+            return []
         self._thrust[stamp_ns] = thrust_n
         return self._advance()
 
@@ -153,4 +166,13 @@ class StampedMetrics:
 
     def summary(self) -> dict[str, Any]:
         return {**self.metrics.result().as_dict(), **self.final,
-                'held_thrust_samples': self.held_thrust_samples}
+                'held_thrust_samples': self.held_thrust_samples,
+                'refused_non_finite': dict(self.refused)}
+
+
+#: Largest magnitude a position (m) or thrust (N) may have to enter the metrics.
+PLAUSIBLE_LIMIT = 1.0e6
+
+
+def _plausible(value: float) -> bool:
+    return math.isfinite(value) and abs(value) <= PLAUSIBLE_LIMIT

@@ -316,7 +316,9 @@ def tuning_section(rows: Sequence[dict], control, trap: dict | None = None) -> l
         for name, label in (('narrow', 'narrow grid'), ('defaults', 'defaults')):
             for kg in payloads:
                 r = runs[name][kg]
-                lines.append(f'| {scales[name]:g} m/s ({label}) | {kg:g} kg | {r["ise"]:.4f} | '
+                ise = f'{r["ise"]:.4f}' + (f' (run ended early: {r["end_reason"]})'
+                                           if r.get('end_reason') else '')
+                lines.append(f'| {scales[name]:g} m/s ({label}) | {kg:g} kg | {ise} | '
                              f'{r["kp_z_max"]:.1f} | {r["unstable_share"]:.1%} |')
         lines += ['', '(The share uses the true vertical error rate; a frozen-gain radius is a '
                   'guide, not a proof, for a scheduled loop.)', '']

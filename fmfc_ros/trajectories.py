@@ -84,9 +84,15 @@ class SmoothWaypoints(Trajectory):
     transition_s: float
     duration_s: float
     name: str = 'waypoints'
+    #: With a period > 0, the legs from ``repeat_from_s`` on repeat every period (a closed
+    #: circuit flown lap after lap: the soak run).
+    repeat_from_s: float = 0.0
+    repeat_period_s: float = 0.0
 
     def sample(self, stamp_ns: int) -> ReferenceSample:
         t = seconds(stamp_ns)
+        if self.repeat_period_s > 0.0 and t > self.repeat_from_s:
+            t = self.repeat_from_s + math.fmod(t - self.repeat_from_s, self.repeat_period_s)
         p = list(self.start_position_m)
         v = [0.0, 0.0, 0.0]
         a = [0.0, 0.0, 0.0]
@@ -224,6 +230,10 @@ _SPECS = {
         Spec('transition_s', 'float', 'duration of each smooth step', 's', low=0.0,
              low_open=True, high=1e6),
         Spec('duration_s', 'float', 'length of the run', 's', low=0.0, low_open=True, high=1e6),
+        Spec('repeat_from_s', 'float', 'start of the repeated part', 's', low=0.0, high=1e6,
+             default=0.0),
+        Spec('repeat_period_s', 'float', 'period of the repeated part (0: no repeat)', 's',
+             low=0.0, high=1e6, default=0.0),
     ),
     'aggressive': (
         Spec('altitude_m', 'float', 'altitude of the figure eight', 'm', low=0.0, high=1e3),
@@ -287,7 +297,9 @@ def trajectory_from_params(name: str, params: Mapping[str, Any], where: str) -> 
             raise ParameterError(f'{where}: {prefix}times_s must be increasing')
         legs = tuple(tuple(flat[3 * i:3 * i + 3]) for i in range(len(v['times_s'])))
         return SmoothWaypoints(v['start_position_m'], v['start_yaw_rad'], v['times_s'], legs,
-                               v['yaws_rad'], v['transition_s'], v['duration_s'], name=name)
+                               v['yaws_rad'], v['transition_s'], v['duration_s'], name=name,
+                               repeat_from_s=v['repeat_from_s'],
+                               repeat_period_s=v['repeat_period_s'])
     if kind == 'aggressive':
         return AggressiveTrajectory(name=name, **v)
     if kind == 'hover':

@@ -17,6 +17,7 @@ held-out check flies the chosen defaults on trajectories the sweep never saw
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass
 from typing import Any, Sequence
 
@@ -90,9 +91,13 @@ def run_tuning(group: str, scheduler: str | None = None, jobs: int | None = None
     rows = []
     for i, c in enumerate(cands):
         block = results[i * per:(i + 1) * per]
+        # A case that left the safety limits (sim_node/safety.py) ended early with a small,
+        # meaningless ISE: the candidate is disqualified (ISE inf).
+        ended = sum(1 for r in block if r.get('end_reason'))
         rows.append({'group': group, 'error_scale_m': c.error_scale_m,
                      'rate_scale_m_s': c.rate_scale_m_s, 'gain_factor': c.gain_factor,
-                     'ise': sum(r['ise'] for r in block), 'isci': sum(r['isci'] for r in block),
+                     'ise': math.inf if ended else sum(r['ise'] for r in block),
+                     'ended_early': ended, 'isci': sum(r['isci'] for r in block),
                      'max_error_m': max(max(r['max_abs_error_m']) for r in block),
                      'ise_by_case': [r['ise'] for r in block],
                      'overrides': c.overrides(
@@ -141,6 +146,10 @@ def tuning_markdown(rows: Sequence[dict[str, Any]], top: int = 8) -> str:
     lines.append(f"| {len(ranked)} (worst) | {worst['error_scale_m']:g} | "
                  f"{worst['rate_scale_m_s']:g} | {worst['gain_factor']:g} | {worst['ise']:.4f} | "
                  f"{worst['isci']:.0f} | {worst['max_error_m']:.3f} |")
+    crashed = sum(1 for r in rows if r.get('ended_early'))
+    if crashed:
+        lines.append(f'\n{crashed} of {len(rows)} candidates left the safety limits in some case '
+                     '(ISE inf: disqualified).')
     return '\n'.join(lines)
 
 
@@ -187,7 +196,7 @@ def narrow_tuning_trap() -> dict[str, Any]:
             share = (float(np.mean(np.abs(rate_m_s) / rate_scale >= threshold))
                      if threshold is not None else 0.0)
             runs[name][kg] = {'ise': result.metrics.ise, 'kp_z_max': float(np.nanmax(s['kp_z'])),
-                              'unstable_share': share}
+                              'unstable_share': share, 'end_reason': result.end_reason}
     return {'runs': runs, 'radius': radius, 'unstable_rate_n': unstable_rate_n,
             'rate_scale_m_s': {name: v[1] for name, v in variants.items()},
             'mass_kg': base['vehicle.mass_kg'], 'kp_zero_error': z.gains(0.0, 0.0)[0],

@@ -12,10 +12,11 @@ from fmfc_ros.samples import NS_PER_S
 from fmfc_ros.spec import Spec, read_params
 from fmfc_ros.vehicle import VehicleParams, World
 from sim_node.plant import Quadrotor
+from sim_node.safety import SAFETY_SPECS, SafetyLimits
 from sim_node.scenario import Scenario, scenario_from_params
 from sim_node.sensors import OdometryNoise, OdometrySensor
 
-SIM_SPECS = (
+SIM_SPECS = SAFETY_SPECS + (
     Spec('physics_rate_hz', 'float', 'RK4 step rate of the plant', 'Hz', low=1.0, high=1.0e6),
     Spec('initial_position_m', 'float[]', 'start position (at rest)', 'm', low=-1.0e4, high=1.0e4,
          length=3),
@@ -36,6 +37,7 @@ class SimConfig:
     initial_position_m: tuple[float, float, float]
     initial_yaw_rad: float
     noise: OdometryNoise
+    safety: SafetyLimits
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any], where: str) -> 'SimConfig':
@@ -58,6 +60,7 @@ class SimConfig:
             initial_position_m=v['initial_position_m'],
             initial_yaw_rad=v['initial_yaw_rad'],
             noise=OdometryNoise.from_params(params, where),
+            safety=SafetyLimits.from_params(params, where),
         )
 
     def plant_vehicle(self) -> VehicleParams:

@@ -19,6 +19,10 @@ Modes (``mode``):
   controller does.
 
 Motor commands of the wrong shape, non-finite or outside 0..max_rotor_speed are refused.
+After every control period the true state is checked against ``safety.*``
+(sim_node/safety.py): outside the geofence or past the tilt limit the run ends at once,
+with the reason in the log and in ``end_reason`` of the statistics (``stats_path``),
+which ``fmfc launch`` reports.
 """
 from __future__ import annotations
 
@@ -184,7 +188,8 @@ class SimNode(FmfcNode):
         self.recorder_stamp_ns = -1
         self.create_subscription(DiagnosticArray, self.topic('metrics'), self._on_metrics,
                                  self.input_qos())
-        self.stats = {'steps': 0, 'commands_refused': 0, 'command_timeouts': 0, 'overruns': 0}
+        self.stats = {'steps': 0, 'commands_refused': 0, 'command_timeouts': 0, 'overruns': 0,
+                      'end_reason': None}
         self.round_trips = StepTimes()
         self.realtime = PeriodJitter(seconds(self.period_ns) / params['real_time_factor'])
         self.get_logger().info(
@@ -339,12 +344,24 @@ class SimNode(FmfcNode):
                 raise NodeFailure(f'{recorder} fell {seconds(stamp - self.recorder_stamp_ns):.2f} s '
                                   f'behind (window {window_ns / NS_PER_S:g} s) for {timeout:g} s')
             self._advance()
+            if self._outside_limits():
+                break
             self._publish_clock()
         last = self.plant.stamp_ns - self.period_ns
         if recorder and not self._spin_until(lambda: last - self.recorder_stamp_ns <= window_ns,
                                              timeout):
             raise NodeFailure(f'{recorder} did not catch up with the last sample (t = '
                               f'{seconds(last):.3f} s) within {timeout:g} s')
+
+    def _outside_limits(self) -> bool:
+        """End the run if the true state left the safety limits (one error line)."""
+        truth = self.plant.state().ground_truth()
+        reason = self.config.safety.violation(truth.position_m, truth.orientation_wxyz)
+        if reason is None:
+            return False
+        self.stats['end_reason'] = f'{reason} at t = {seconds(truth.stamp_ns):.3f} s'
+        self.get_logger().error(f'run ended: {self.stats["end_reason"]}')
+        return True
 
     def _flush(self) -> None:
         """Make sure every subscriber got what was published before this node goes."""
@@ -393,6 +410,9 @@ class SimNode(FmfcNode):
             deadline = start + instant[0] * odometry_s
             if time.monotonic() > deadline:
                 self.stats['overruns'] += 1
+                # Late: catch up, but take the commands that have arrived first, or the
+                # plant would fly the catch-up steps on a stale command.
+                self._executor.spin_once(timeout_sec=0.0)
             self._spin_until(lambda: time.monotonic() >= deadline,
                              max(0.0, deadline - time.monotonic()))
         while rclpy.ok() and (self.steps is None or self.stats['steps'] < self.steps):
@@ -401,6 +421,8 @@ class SimNode(FmfcNode):
             self._publish_odometry()
             self._publish_truth_and_wind()
             self._advance(between=wait_for_next_instant)
+            if self._outside_limits():
+                break
             wait_for_next_instant()
 
 

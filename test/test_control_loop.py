@@ -70,10 +70,13 @@ def test_positive_yaw_step_turns_the_vehicle_counter_clockwise(controller):
 
 def test_impossible_reference_saturates_cleanly_and_recovers():
     # 100 m up in 1 s, then back to 1 m: thrust saturates, nothing diverges.
-    spec = RunSpec(controller='fipd', record=True,
-                   overrides=waypoint_overrides([2.0, 3.0], [(0.0, 0.0, 100.0), (0.0, 0.0, 1.0)],
-                                                [0.0, 0.0], 40.0, transition=1.0))
+    overrides = waypoint_overrides([2.0, 3.0], [(0.0, 0.0, 100.0), (0.0, 0.0, 1.0)],
+                                   [0.0, 0.0], 40.0, transition=1.0)
+    # The default geofence ends a run at 30 m; this one is about saturation, so fence high.
+    overrides['sim_node'] = {'safety.geofence_max_m': [30.0, 30.0, 200.0]}
+    spec = RunSpec(controller='fipd', record=True, overrides=overrides)
     result = simulate(spec)
+    assert result.end_reason is None
     s = result.series
     params = node_parameters(spec)['position_controller']
     controller = make_position_controller(params, 'test')

@@ -52,3 +52,38 @@ def test_same_domain_hears_and_other_domain_does_not(ros_domain):
         talker.wait(timeout=10)
     assert 'heard:hello' in same.stdout, same.stderr
     assert apart.stdout.strip() == 'heard:', apart.stdout
+
+
+def test_the_entry_script_keeps_a_chosen_discovery_range_and_defaults_to_localhost(monkeypatch):
+    from fmfc_ros.launcher import launch_environment
+    monkeypatch.delenv('ROS_AUTOMATIC_DISCOVERY_RANGE', raising=False)
+    assert launch_environment(7)['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
+    assert launch_environment(7)['ROS_DOMAIN_ID'] == '7'
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'SUBNET')
+    assert launch_environment(None)['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'SUBNET'
+
+
+@pytest.mark.dds
+def test_two_graphs_at_once_on_their_own_domains_do_not_hear_each_other(ros_domain, tmp_path):
+    """Same namespace, same topics, different controllers, run together: each gives the
+    engine's numbers for its own controller, which crosstalk would make impossible."""
+    import json
+
+    from fmfc_ros.engine import RunSpec, simulate
+    from graph_helpers import launch_command
+    runs = {}
+    for controller in ('fipd', 'ipd'):
+        cmd = launch_command(tmp_path / controller, '--controller', controller, '--duration', '12',
+                             '--domain-id', str(next_domain_id()))
+        runs[controller] = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                            text=True)
+    reports = {}
+    for controller, proc in runs.items():
+        out, err = proc.communicate(timeout=400)
+        assert proc.returncode == 0, err[-3000:]
+        reports[controller] = json.loads(out.strip().splitlines()[-1])
+    for controller, report in reports.items():
+        engine = simulate(RunSpec(controller=controller, duration_s=12.0)).summary()
+        assert report['samples'] == engine['samples'] == 1200
+        assert report['ise'] == engine['ise'] and report['isci'] == engine['isci']
+    assert reports['fipd']['ise'] != reports['ipd']['ise']

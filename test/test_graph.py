@@ -8,7 +8,7 @@ import time
 
 import pytest
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-from rcl_interfaces.srv import SetParameters
+from rcl_interfaces.srv import GetParameters, SetParameters
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
@@ -63,11 +63,22 @@ def test_two_lockstep_runs_give_identical_numbers(ros_domain, tmp_path):
 def _set_parameter(probe, name, value):
     client = probe.node.create_client(SetParameters, '/hummingbird/position_controller/set_parameters')
     assert client.wait_for_service(timeout_sec=30.0)
-    request = SetParameters.Request(parameters=[Parameter(name=name, value=ParameterValue(
-        type=ParameterType.PARAMETER_STRING, string_value=value))])
+    if isinstance(value, float):
+        typed = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+    else:
+        typed = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
+    request = SetParameters.Request(parameters=[Parameter(name=name, value=typed)])
     future = client.call_async(request)
     assert probe.spin_until(future.done, 30.0)
     return future.result().results[0]
+
+
+def _get_parameters(probe, names):
+    client = probe.node.create_client(GetParameters, '/hummingbird/position_controller/get_parameters')
+    assert client.wait_for_service(timeout_sec=30.0)
+    future = client.call_async(GetParameters.Request(names=list(names)))
+    assert probe.spin_until(future.done, 30.0)
+    return future.result().values
 
 
 def test_runtime_swap_fipd_to_ipd_is_bumpless_and_invalid_types_are_refused(ros_domain, tmp_path):
@@ -85,6 +96,10 @@ def test_runtime_swap_fipd_to_ipd_is_bumpless_and_invalid_types_are_refused(ros_
         try:
             assert probe.spin_until(lambda: clock and clock[-1].clock.sec >= 18, 120.0)
             refused = _set_parameter(probe, 'controller_type', 'lqr')
+            out_of_range = _set_parameter(probe, 'limits.max_tilt_rad', 5.0)
+            wrong_type = _set_parameter(probe, 'limits.max_tilt_rad', 'steep')
+            bad_failsafe = _set_parameter(probe, 'failsafe.descent_rate_m_s', -1.0)
+            kept = _get_parameters(probe, ['limits.max_tilt_rad', 'failsafe.descent_rate_m_s'])
             accepted = _set_parameter(probe, 'controller_type', 'ipd')
             # Keep reading while the run goes on: a reader that stops taking samples makes
             # the writers' keep-last histories drop them.
@@ -100,6 +115,10 @@ def test_runtime_swap_fipd_to_ipd_is_bumpless_and_invalid_types_are_refused(ros_
         probe.close()
     assert not refused.successful
     assert "'lqr'" in refused.reason and 'fipd, ipd, fuzzy_pid' in refused.reason
+    for result, fragment in ((out_of_range, 'limits.max_tilt_rad'), (wrong_type, 'type'),
+                             (bad_failsafe, 'failsafe.descent_rate_m_s')):
+        assert not result.successful and fragment in result.reason, result.reason
+    assert [v.double_value for v in kept] == [0.6, 0.5]   # the old values stay
     assert accepted.successful, accepted.reason
     thrust = [m.position[3] for m in commands]
     stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in commands]
@@ -132,7 +151,8 @@ EXPECTED_TOPICS = {
          '/hummingbird/command/trajectory': 'trajectory_msgs/msg/MultiDOFJointTrajectory',
          '/hummingbird/command/pose': 'geometry_msgs/msg/PoseStamped'}),
     'attitude_controller': (
-        {'/hummingbird/command/motor_speed': 'sensor_msgs/msg/JointState'},
+        {'/hummingbird/command/motor_speed': 'sensor_msgs/msg/JointState',
+         '/hummingbird/attitude_controller/state': 'sensor_msgs/msg/JointState'},
         {'/hummingbird/command/attitude_thrust': 'sensor_msgs/msg/JointState',
          '/hummingbird/odometry_sensor1/odometry': 'nav_msgs/msg/Odometry'}),
     'metrics_recorder': (

@@ -97,7 +97,10 @@ def test_the_narrow_tuning_candidate_fails_with_a_payload_and_the_defaults_do_no
     trap = narrow_tuning_trap()
     narrow, defaults = trap['runs']['narrow'], trap['runs']['defaults']
     for kg in narrow:
-        assert narrow[kg]['ise'] > 5.0 * defaults[kg]['ise']
+        # Failing: an ISE far above the defaults', or a crash that ends the run early
+        # (sim_node/safety.py), which the defaults never do.
+        assert narrow[kg]['end_reason'] or narrow[kg]['ise'] > 5.0 * defaults[kg]['ise']
+        assert defaults[kg]['end_reason'] is None
         assert narrow[kg]['unstable_share'] > 5.0 * defaults[kg]['unstable_share']
     # Some gain pair the scheduler can choose makes the frozen vertical loop unstable.
     assert trap['radius'][0.0] > 1.0 and trap['kp_max'] > 4.0 * trap['kp_zero_error']

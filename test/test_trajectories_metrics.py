@@ -124,3 +124,20 @@ def test_reference_queue_holds_latest_point_and_new_trajectory_replaces_the_futu
     assert q.at(170).position_m[0] == 1.0
     assert q.at(1000).position_m[0] == 5.0
     assert q.covers(180) and not q.covers(181)
+
+
+def test_soak_trajectory_repeats_its_square_lap_continuously():
+    soak = load_trajectory('soak')
+    ns = 1_000_000_000
+    assert soak.duration_s == 600.0
+    for t_s in (21.3, 27.0, 33.9, 39.99):
+        a, b = soak.sample(int(t_s * ns)), soak.sample(int((t_s + 200.0) * ns))
+        assert a.position_m == pytest.approx(b.position_m, abs=1e-9)
+        assert a.velocity_m_s == pytest.approx(b.velocity_m_s, abs=1e-9)
+    corners = [soak.sample(int(t * ns)).position_m for t in (60.0, 65.0, 70.0, 75.0, 80.0)]
+    assert corners == [pytest.approx(c, abs=1e-9) for c in
+                       [(0, 0, 1), (2, 0, 1), (2, 2, 1), (0, 2, 1), (0, 0, 1)]]
+    # No jump where one lap ends and the next begins.
+    before, after = soak.sample(int(59.99 * ns)), soak.sample(int(60.01 * ns))
+    assert max(abs(x - y) for x, y in zip(before.position_m, after.position_m)) < 1e-3
+    assert max(abs(x - y) for x, y in zip(before.acceleration_m_s2, after.acceleration_m_s2)) < 0.1

@@ -218,6 +218,14 @@ class PositionController(ABC):
         self.idle = previous.idle
         self._reset_state(previous.applied)
 
+    def resume_from(self, command: AttitudeThrustCommand) -> None:
+        """Bumpless return from a failsafe that last sent ``command`` (level, thrust T):
+        continue as if (0, 0, T) had been applied in steady flight."""
+        self._last_command = command
+        self.applied = self.commanded = (0.0, 0.0, command.thrust_n)
+        self.idle = False
+        self._reset_state(self.applied)
+
     def common_internals(self) -> dict[str, float]:
         ux, uy, u1 = self.applied
         cx, cy, c1 = self.commanded

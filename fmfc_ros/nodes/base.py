@@ -26,6 +26,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 ParameterType, SetParametersResult)
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -65,6 +66,7 @@ TOPIC_DESCRIPTIONS = {
     'pose': 'set point (geometry_msgs/PoseStamped)',
     'attitude_thrust': 'roll, pitch, yaw, thrust command (sensor_msgs/JointState)',
     'controller_state': 'position controller internals (sensor_msgs/JointState)',
+    'attitude_state': 'attitude controller internals (sensor_msgs/JointState)',
     'metrics': 'online ISE / ISCI (diagnostic_msgs/DiagnosticArray)',
     'lockstep_ready': 'lockstep start handshake (std_msgs/String)',
 }
@@ -254,6 +256,16 @@ class FmfcNode(Node):
                                       if durability == 'transient_local'
                                       else DurabilityPolicy.VOLATILE))
 
+    def stamp_too_far_ahead(self, stamp_ns: int) -> str | None:
+        """Why an input stamped ``stamp_ns`` is refused as from the future, or None
+        (``loop.max_stamp_lead_s``; not checked before the clock has started)."""
+        now = self.get_clock().now().nanoseconds
+        lead_s = self.get_parameter('loop.max_stamp_lead_s').value
+        if now > 0 and stamp_ns > now + lead_s * 1e9:
+            return (f'stamp {stamp_ns / 1e9:.3f} s is more than {lead_s:g} s ahead of the clock '
+                    f'({now / 1e9:.3f} s; loop.max_stamp_lead_s)')
+        return None
+
     def shutdown(self) -> None:
         """Hook for nodes to flush files before they are destroyed."""
 
@@ -313,17 +325,22 @@ def run_node(factory: Callable[[], FmfcNode], args: list[str] | None = None,
     already in flight have been processed (see ``spin_and_drain``), so a recorder loses
     nothing that was sent before it was told to stop.
     """
-    if drain_on_signal:
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    else:
-        rclpy.init(args=args)
+    name = getattr(factory, 'executable', '') or 'node'
+    try:
+        check_params_files(sys.argv if args is None else args)
+        if drain_on_signal:
+            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        else:
+            rclpy.init(args=args)
+    except (ParameterError, _rclpy.RCLError) as exc:
+        print(f'[{name}] error: {exc}', file=sys.stderr, flush=True)
+        return 2
     node = None
     code = 0
     try:
         try:
             node = factory()
         except ParameterError as exc:
-            name = getattr(factory, 'executable', '') or 'node'
             print(f'[{name}] error: {exc}', file=sys.stderr, flush=True)
             return 2
         if drain_on_signal:
@@ -342,6 +359,17 @@ def run_node(factory: Callable[[], FmfcNode], args: list[str] | None = None,
         if rclpy.ok():
             rclpy.shutdown()
     return code
+
+
+def check_params_files(argv: Iterable[str]) -> None:
+    """Refuse ``--params-file`` files that are missing, empty or malformed before rcl reads
+    them (rcl takes an empty file or a bare string silently, and a parse error comes out as
+    a traceback)."""
+    from fmfc_ros.paramfile import load_param_file
+    argv = list(argv)
+    for flag, path in zip(argv, argv[1:]):
+        if flag == '--params-file':
+            load_param_file(path)
 
 
 def spin_and_drain(node: FmfcNode, quiet_s: float = 0.3, limit_s: float = 10.0) -> None:

@@ -32,8 +32,11 @@ class StampedPairing(Generic[T]):
                     f'({self.last_stamp_ns} ns)')
         if self.pending is not None and odom.stamp_ns <= self.pending.stamp_ns:
             return f'odometry stamp {odom.stamp_ns} ns is not after the pending one'
+        if self.pending is None:
+            # The wait counts from the oldest unprocessed sample: a newer one replacing it
+            # (real time, partner dead) must not restart the wait, or it never ends.
+            self._since = time.monotonic()
         self.pending = odom
-        self._since = time.monotonic()
         return None
 
     def take(self) -> tuple[OdometrySample | None, bool]:

@@ -1,0 +1,161 @@
+"""Soak: the node graph in real time for 10 minutes (hover, then the 2 m square lap after
+lap: trajectory ``soak``), wind scenario, odometry noise on, recording a bag; memory and
+CPU of every node sampled over time.
+
+Checks, each reported and turned into the exit code (0 = all hold):
+- the run reaches its duration and ends for no other reason;
+- the recorder received every message the simulator published (no drops);
+- the bag is valid: an independent reader (rosbags) deserialises every message, and its
+  counts equal the recorder's;
+- no node's resident memory grows by more than ``--memory-bound-mb`` from the end of the
+  warm-up (``--warm-up-s``, when the caches are full) to the end of the run.
+
+    python benchmarks/soak.py                 # 600 s, writes runs/soak/soak.json
+    python benchmarks/soak.py --duration 30   # the short variant CI runs
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Sequence
+
+NODES = ('sim_node', 'trajectory_generator', 'position_controller', 'attitude_controller',
+         'metrics_recorder')
+
+
+def node_processes(launch_pid: int) -> dict:
+    """The node processes under ``fmfc launch``, by node name."""
+    import psutil
+    found = {}
+    try:
+        children = psutil.Process(launch_pid).children(recursive=True)
+    except psutil.NoSuchProcess:
+        return found
+    for child in children:
+        try:
+            cmdline = ' '.join(child.cmdline())
+        except psutil.Error:
+            continue
+        for name in NODES:
+            if f'/{name} ' in cmdline + ' ' and name not in found:
+                found[name] = child
+    return found
+
+
+def sample(processes: dict) -> dict:
+    import psutil
+    out = {}
+    for name, proc in processes.items():
+        try:
+            with proc.oneshot():
+                if proc.status() == psutil.STATUS_ZOMBIE:
+                    continue
+                rss = proc.memory_info().rss / 2**20
+                cpu = proc.cpu_percent(None)
+        except psutil.Error:
+            continue
+        if rss > 0.0:
+            out[name] = {'rss_mb': rss, 'cpu_percent': cpu}
+    return out
+
+
+def validate_bag(bag: Path) -> dict[str, int]:
+    from rosbags.highlevel import AnyReader
+    counts: dict[str, int] = {}
+    with AnyReader([bag]) as reader:
+        for connection, _, raw in reader.messages():
+            reader.deserialize(raw, connection.msgtype)
+            counts[connection.topic] = counts.get(connection.topic, 0) + 1
+    return counts
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--duration', type=float, default=600.0, help='sim seconds (default 600)')
+    parser.add_argument('--out', default='runs/soak', help='output directory (replaced)')
+    parser.add_argument('--sample-s', type=float, default=5.0, help='wall seconds between samples')
+    parser.add_argument('--warm-up-s', type=float, default=None,
+                        help='memory baseline time (default: 20 %% of the duration)')
+    parser.add_argument('--memory-bound-mb', type=float, default=25.0,
+                        help='largest allowed RSS growth per node after the warm-up')
+    args = parser.parse_args(argv)
+    out = Path(args.out)
+    if out.exists():
+        import shutil
+        shutil.rmtree(out)
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    env.setdefault('ROS_DOMAIN_ID', str(random.randint(150, 230)))
+    cmd = [sys.executable, '-m', 'fmfc_ros.cli', 'launch', '--mode', 'realtime', '--trajectory',
+           'soak', '--scenario', 'wind', '--noise', '--duration', repr(args.duration),
+           '--out', str(out), '--json', '--quiet']
+    warm_up_s = args.warm_up_s if args.warm_up_s is not None else 0.2 * args.duration
+    started = time.monotonic()
+    launch = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              env=env)
+    timeline: list[dict] = []
+    processes: dict = {}   # node name -> psutil.Process
+    while launch.poll() is None:
+        time.sleep(args.sample_s)
+        for name, proc in node_processes(launch.pid).items():
+            if name not in processes or processes[name].pid != proc.pid:
+                processes[name] = proc   # keep the object: cpu_percent counts from its last call
+        now = sample(processes)
+        if now:
+            timeline.append({'wall_s': time.monotonic() - started, 'nodes': now})
+    stdout, stderr = launch.communicate()
+    checks: dict[str, bool] = {}
+    result: dict = {'command': cmd, 'duration_s': args.duration, 'exit_code': launch.returncode,
+                    'timeline': timeline}
+    if launch.returncode != 0:
+        print(stderr[-3000:], file=sys.stderr)
+        checks['run completed'] = False
+    else:
+        report = json.loads(stdout.strip().splitlines()[-1])
+        summary = json.loads((out / 'summary.json').read_text())
+        result['report'] = report
+        checks['run completed'] = (report['end_reason'] is None
+                                   and abs(report['sim_s'] - args.duration) < 0.05)
+        checks['no dropped messages'] = report['dropped'] == {}
+        counts = validate_bag(Path(report['bag']))
+        recorded = {t: v['recorded'] for t, v in summary['topics'].items() if v['recorded']}
+        result['bag_counts'] = counts
+        checks['bag valid, counts = recorder'] = counts == recorded
+    # Memory: per node, its first sample after the warm-up against its last one.
+    growth, first, last = {}, {}, {}
+    for name in NODES:
+        mine = [s for s in timeline if name in s['nodes']]
+        after = [s for s in mine if s['wall_s'] >= warm_up_s]
+        if after:
+            first[name], last[name] = after[0]['nodes'][name], mine[-1]['nodes'][name]
+            growth[name] = last[name]['rss_mb'] - first[name]['rss_mb']
+    result['rss_growth_mb'] = growth
+    checks[f'memory growth <= {args.memory_bound_mb:g} MB per node'] = (
+        len(growth) == len(NODES) and all(g <= args.memory_bound_mb for g in growth.values()))
+    result['checks'] = checks
+    out.mkdir(parents=True, exist_ok=True)
+    (out / 'soak.json').write_text(json.dumps(result, indent=2, default=str) + '\n')
+
+    print(f'soak: {args.duration:g} s real time, {len(timeline)} samples, in '
+          f'{time.monotonic() - started:.0f} s wall')
+    print('| node | RSS at warm-up (MB) | RSS at end (MB) | growth (MB) | mean CPU (%) | peak CPU (%) |')
+    print('|---|---|---|---|---|---|')
+    for name in NODES:
+        cpu = [s['nodes'][name]['cpu_percent'] for s in timeline[1:] if name in s['nodes']]
+        if name in growth:
+            print(f"| {name} | {first[name]['rss_mb']:.1f} | "
+                  f"{last[name]['rss_mb']:.1f} | {growth[name]:+.1f} | "
+                  f"{sum(cpu) / max(1, len(cpu)):.1f} | {max(cpu, default=0.0):.1f} |")
+    for check, ok in checks.items():
+        print(f'{"ok  " if ok else "FAIL"} {check}')
+    print(f'details: {out / "soak.json"}')
+    return 0 if all(checks.values()) else 1
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,43 @@
+"""A faulty odometry link for the failsafe tests, as its own process (so it adds no more
+latency than any other hop): relays nav_msgs/Odometry from one topic to another and
+drops the messages stamped within [drop_from_s, drop_until_s) of sim time.
+
+    python test/odometry_relay.py IN_TOPIC OUT_TOPIC DROP_FROM_S DROP_UNTIL_S
+"""
+import sys
+
+import rclpy
+from nav_msgs.msg import Odometry
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+
+from fmfc_ros.nodes.base import make_executor
+from fmfc_ros.wire import from_time
+
+
+def main() -> int:
+    in_topic, out_topic = sys.argv[1], sys.argv[2]
+    drop_from_ns, drop_until_ns = (int(float(v) * 1e9) for v in sys.argv[3:5])
+    rclpy.init()
+    node = rclpy.create_node('odometry_relay')
+    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    publisher = node.create_publisher(Odometry, out_topic, qos)
+
+    def relay(raw: bytes) -> None:
+        stamp = from_time(deserialize_message(raw, Odometry).header.stamp)
+        if not drop_from_ns <= stamp < drop_until_ns:
+            publisher.publish(raw)
+    node.create_subscription(Odometry, in_topic, relay, qos, raw=True)
+    executor = make_executor()
+    executor.add_node(node)
+    try:
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except KeyboardInterrupt:
+        pass
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

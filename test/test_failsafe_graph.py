@@ -1,0 +1,217 @@
+"""Failsafes over DDS, in real time: odometry lost at the position controller, the position
+controller SIGKILLed and restarted, the vehicle leaving the geofence."""
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from nav_msgs.msg import Odometry
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+
+from fmfc_ros.cli import build_parser, prepare_graph_run, prepare_run_directory
+from fmfc_ros.wire import from_time
+from graph_helpers import Probe, launch_command
+
+pytestmark = pytest.mark.dds
+NS = '/hummingbird'
+DESCENT_RATE_M_S = 0.5     # failsafe.descent_rate_m_s in config/controllers.yaml
+HOVER_HEIGHT_M = 1.0       # the soak trajectory's height (config/trajectories.yaml)
+
+
+def start_graph(out, *argv):
+    args = build_parser().parse_args(['launch', '--out', str(out), '--quiet', *argv])
+    prepare_run_directory(out, False)
+    processes, summary_path = prepare_graph_run(args, out, quiet=True, keep_lines=True)
+    processes.start()
+    return processes, summary_path
+
+
+def stamp_s(msg) -> float:
+    return from_time(msg.header.stamp) / 1e9
+
+
+def named(msg: JointState, name: str) -> float:
+    return msg.position[list(msg.name).index(name)]
+
+
+def lines_of(processes, node: str, text: str) -> list[str]:
+    return [line for line in processes.lines if line.startswith(f'[{node}]') and text in line]
+
+
+def bag_messages(summary_path, topics) -> dict[str, list]:
+    """Every message of ``topics`` in the run's bag, read with an independent reader."""
+    from rosbags.highlevel import AnyReader
+    bag = Path(json.loads(summary_path.read_text())['bag'])
+    out = {t: [] for t in topics}
+    with AnyReader([bag]) as reader:
+        for connection, _, raw in reader.messages():
+            msg = reader.deserialize(raw, connection.msgtype)   # every message must parse
+            if connection.topic in out:
+                out[connection.topic].append(msg)
+    return out
+
+
+def rb_stamp_s(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def rb_named(msg, name: str) -> float:
+    return float(msg.position[list(msg.name).index(name)])
+
+
+def wait_for_clock(probe, clock, t_s: float, timeout_s: float) -> bool:
+    return probe.spin_until(lambda: clock and clock[-1].clock.sec + clock[-1].clock.nanosec * 1e-9 >= t_s,
+                            timeout_s)
+
+
+def test_position_controller_without_odometry_descends_level_and_resumes(ros_domain, tmp_path):
+    # The soak trajectory climbs smoothly to 1 m by 7 s and hovers until 20 s (a step to
+    # 1 m, like the hover trajectory's, makes FiPD's vertical gain saturate).
+    t_block, t_release = 10.0, 11.5   # sim time: the position controller's odometry link fails
+    relay = subprocess.Popen([sys.executable, str(Path(__file__).with_name('odometry_relay.py')),
+                              f'{NS}/odometry_sensor1/odometry', f'{NS}/relay/odometry',
+                              str(t_block), str(t_release)])
+    try:
+        processes, summary_path = start_graph(
+            tmp_path / 'run', '--mode', 'realtime', '--trajectory', 'soak', '--duration', '19',
+            '--set', 'position_controller.topics.odometry=relay/odometry')
+        result = processes.wait(timeout_s=180.0)
+    finally:
+        relay.terminate()
+        relay.wait(timeout=10)
+    assert result.ok, result.lines[-30:]
+    topics = bag_messages(summary_path, [f'{NS}/command/attitude_thrust',
+                                         f'{NS}/position_controller/state',
+                                         f'{NS}/ground_truth/odometry'])
+    commands = topics[f'{NS}/command/attitude_thrust']
+    states = topics[f'{NS}/position_controller/state']
+    truth = topics[f'{NS}/ground_truth/odometry']
+
+    hover = [rb_named(c, 'thrust') for c in commands if t_block - 2.0 <= rb_stamp_s(c) < t_block]
+    hover_thrust = sum(hover) / len(hover)
+    during = [c for c in commands if t_block + 0.6 <= rb_stamp_s(c) < t_release - 0.01]
+    assert len(during) >= 45   # about one per control period (a late tick may be skipped)
+    for c in during:
+        assert rb_named(c, 'roll') == 0.0 and rb_named(c, 'pitch') == 0.0
+        assert 0.85 * hover_thrust <= rb_named(c, 'thrust') <= 1.05 * hover_thrust
+    flags = [(rb_stamp_s(m), rb_named(m, 'failsafe')) for m in states]
+    assert all(v == 0.0 for t, v in flags if t < t_block)
+    assert all(v == 1.0 for t, v in flags if t_block + 0.6 <= t < t_release - 0.01)
+    assert all(v == 0.0 for t, v in flags if t > t_release + 0.3)
+    # Descending at the failsafe's rate when the odometry came back; at the hover at the end.
+    near_release = [m.twist.twist.linear.z for m in truth if t_release - 0.3 <= rb_stamp_s(m) < t_release]
+    assert sum(near_release) / len(near_release) == pytest.approx(-DESCENT_RATE_M_S, abs=0.2)
+    assert abs(truth[-1].pose.pose.position.z - HOVER_HEIGHT_M) < 0.1
+    assert len(lines_of(processes, 'position_controller', 'odometry stale')) == 1
+    assert len(lines_of(processes, 'position_controller', 'odometry back')) == 1
+
+
+def test_killed_position_controller_the_vehicle_lands_and_a_restart_resumes(ros_domain, tmp_path):
+    from rosgraph_msgs.msg import Clock
+    processes, summary_path = start_graph(
+        tmp_path / 'run', '--mode', 'realtime', '--trajectory', 'soak', '--duration', '26')
+    probe = Probe()
+    try:
+        clock = probe.subscribe(Clock, '/clock', depth=10)
+
+        def now_s() -> float:
+            return clock[-1].clock.sec + clock[-1].clock.nanosec * 1e-9 if clock else -1.0
+        assert wait_for_clock(probe, clock, 9.0, 120.0), processes.lines[-20:]
+        victim = processes.nodes['position_controller']
+        os.killpg(victim.process.pid, signal.SIGKILL)
+        t_kill = now_s()
+        assert wait_for_clock(probe, clock, t_kill + 4.0, 30.0)
+        processes.start_node(victim.launch)
+        t_restart = now_s()
+    finally:
+        probe.close()
+    result = processes.wait(timeout_s=120.0)
+    assert victim.process.wait(timeout=10) == -signal.SIGKILL
+    assert result.exit_codes['sim_node'] == 0, result.lines[-30:]
+    topics = bag_messages(summary_path, [f'{NS}/attitude_controller/state',
+                                         f'{NS}/command/motor_speed', f'{NS}/ground_truth/odometry',
+                                         f'{NS}/position_controller/state'])
+    states = topics[f'{NS}/attitude_controller/state']
+    truth = topics[f'{NS}/ground_truth/odometry']
+    flags = [(rb_stamp_s(s), rb_named(s, 'failsafe')) for s in states]
+    assert all(v == 0.0 for t, v in flags if t < t_kill)
+    assert all(v == 1.0 for t, v in flags if t_kill + 0.6 <= t <= t_restart)
+    assert flags[-1][1] == 0.0
+    # The controlled descent: level, at the failsafe's rate, then the rotors stop on the ground.
+    window = [m for m in truth if t_kill + 1.3 <= rb_stamp_s(m) <= t_kill + 1.8]
+    vz = sorted(m.twist.twist.linear.z for m in window)
+    assert vz[len(vz) // 2] == pytest.approx(-DESCENT_RATE_M_S, abs=0.15)
+    for m in window:
+        q = m.pose.pose.orientation
+        assert 1.0 - 2.0 * (q.x * q.x + q.y * q.y) > math.cos(0.1)   # within 0.1 rad of level
+    stopped = [m for m in topics[f'{NS}/command/motor_speed']
+               if t_kill < rb_stamp_s(m) < t_restart and not any(m.velocity)]
+    assert stopped, 'the rotors never stopped after the descent'
+    on_ground = [m.pose.pose.position.z for m in truth if abs(rb_stamp_s(m) - t_restart) < 0.006]
+    assert on_ground and on_ground[0] < 0.1
+    # The restarted controller re-joined and flew back to the hover; the bag has it all.
+    assert abs(truth[-1].pose.pose.position.z - HOVER_HEIGHT_M) < 0.1
+    assert len(lines_of(processes, 'attitude_controller', 'command stale')) == 1
+    controller_stamps = [rb_stamp_s(m) for m in topics[f'{NS}/position_controller/state']]
+    assert min(controller_stamps) < t_kill and max(controller_stamps) > t_restart + 4.0
+
+
+def test_leaving_the_geofence_ends_the_run_with_the_reason(ros_domain, tmp_path):
+    # A fence at 1.5 m on the square's way up to 2 m.
+    proc = subprocess.run(launch_command(tmp_path / 'run', '--duration', '10', '--set',
+                                         'sim_node.safety.geofence_max_m=[30.0,30.0,1.5]'),
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 3, proc.stderr
+    report = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert report['end_reason'].startswith('left the geofence: z = 1.5')
+    assert 'safety.geofence_max_m' in report['end_reason']
+    assert 'the run ended early' in proc.stderr and 'Traceback' not in proc.stderr
+    assert 5.0 < report['sim_s'] < 10.0
+    # The engine ends the same run at the same instant, for the same reason.
+    engine = subprocess.run([sys.executable, '-m', 'fmfc_ros.cli', 'simulate', '--json',
+                             '--duration', '10', '--set',
+                             'sim_node.safety.geofence_max_m=[30.0,30.0,1.5]'],
+                            capture_output=True, text=True, timeout=300)
+    assert engine.returncode == 3, engine.stderr
+    summary = json.loads(engine.stdout)
+    assert summary['end_reason'] == report['end_reason']
+    assert summary['ise'] == report['ise']
+
+
+def test_killed_controller_in_lockstep_stops_the_run_naming_it_and_the_bag_is_intact(
+        ros_domain, tmp_path):
+    from pathlib import Path
+
+    from rosbags.highlevel import AnyReader
+    processes, summary_path = start_graph(tmp_path / 'run', '--trajectory', 'square')
+    probe = Probe()
+    try:
+        truth = probe.subscribe(Odometry, f'{NS}/ground_truth/odometry')
+        assert probe.spin_until(lambda: truth and stamp_s(truth[-1]) >= 5.0, 120.0), \
+            processes.lines[-20:]
+        os.killpg(processes.nodes['position_controller'].process.pid, signal.SIGKILL)
+        t_kill = stamp_s(truth[-1])
+        assert probe.spin_until(lambda: processes.required().process.poll() is not None, 60.0)
+    finally:
+        probe.close()
+        result = processes.wait(timeout_s=60.0)
+    assert result.exit_codes['sim_node'] == 1
+    errors = lines_of(processes, 'sim_node', 'gone from the graph')
+    assert errors and errors[-1].endswith('position_controller'), processes.lines[-10:]
+    assert not [line for line in processes.lines if 'Traceback' in line]
+    summary = json.loads(summary_path.read_text())
+    assert t_kill - 0.5 < summary['duration_s'] < t_kill + 2.0
+    with AnyReader([Path(summary['bag'])]) as reader:
+        counts = {}
+        for connection, _, raw in reader.messages():
+            reader.deserialize(raw, connection.msgtype)
+            counts[connection.topic] = counts.get(connection.topic, 0) + 1
+    assert counts[f'{NS}/ground_truth/odometry'] == summary['topics'][f'{NS}/ground_truth/odometry']['recorded']
+    assert counts[f'{NS}/ground_truth/odometry'] >= int(t_kill * 100)

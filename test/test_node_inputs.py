@@ -1,0 +1,277 @@
+"""Every node's message handlers fed random and extreme messages (hypothesis): nothing
+raises, every published value is finite and within its limits, bad messages are counted.
+
+The nodes are built in this process and never spin: the tests call their callbacks
+directly, as the executor would, and capture what they publish.
+"""
+from __future__ import annotations
+
+import math
+
+import pytest
+import rclpy
+from geometry_msgs.msg import PoseStamped, Transform, Twist
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from nav_msgs.msg import Odometry
+from rclpy.serialization import serialize_message
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+from conftest import next_domain_id
+from fmfc_ros.vehicle import VehicleParams
+from fmfc_ros.wire import ATTITUDE_THRUST_NAMES, ROTOR_NAMES, to_time
+
+PERIOD_NS = 10_000_000
+SETTINGS = settings(max_examples=150, deadline=None,
+                    suppress_health_check=[HealthCheck.function_scoped_fixture,
+                                           HealthCheck.too_slow])
+
+any_float = st.one_of(st.floats(allow_nan=True, allow_infinity=True),
+                      st.floats(-1e3, 1e3), st.sampled_from([0.0, -0.0, 1e308, -1e308, 5e-324]))
+sane_float = st.floats(-5.0, 5.0)
+value = st.one_of(sane_float, any_float)
+stamp = st.one_of(st.integers(0, 2000).map(lambda k: k * PERIOD_NS),       # control instants
+                  st.integers(0, 2**62),                                   # anything, far future
+                  st.just(0))
+
+
+def unit_or_not():
+    def normalised(q):
+        n = math.sqrt(sum(c * c for c in q))
+        return tuple(c / n for c in q) if n > 1e-3 and math.isfinite(n) else q
+    raw = st.tuples(value, value, value, value)
+    return st.one_of(raw.map(normalised), raw, st.just((0.0, 0.0, 0.0, 0.0)),
+                     st.just((1.0, 0.0, 0.0, 0.0)))
+
+
+def set_time(header, stamp_ns: int) -> None:
+    header.stamp = to_time(min(stamp_ns, (2**31 - 1) * 10**9))
+
+
+@st.composite
+def odometry(draw):
+    msg = Odometry()
+    set_time(msg.header, draw(stamp))
+    p = msg.pose.pose.position
+    p.x, p.y, p.z = draw(value), draw(value), draw(value)
+    q = msg.pose.pose.orientation
+    q.w, q.x, q.y, q.z = draw(unit_or_not())
+    v, w = msg.twist.twist.linear, msg.twist.twist.angular
+    v.x, v.y, v.z, w.x, w.y, w.z = (draw(value) for _ in range(6))
+    return msg
+
+
+@st.composite
+def trajectory(draw):
+    msg = MultiDOFJointTrajectory()
+    set_time(msg.header, draw(stamp))
+    for _ in range(draw(st.integers(0, 4))):
+        point = MultiDOFJointTrajectoryPoint()
+        for _ in range(draw(st.integers(0, 2))):
+            t = Transform()
+            t.translation.x, t.translation.y, t.translation.z = draw(value), draw(value), draw(value)
+            t.rotation.w, t.rotation.x, t.rotation.y, t.rotation.z = draw(unit_or_not())
+            point.transforms.append(t)
+            twist = Twist()
+            twist.linear.x, twist.linear.y, twist.linear.z = draw(value), draw(value), draw(value)
+            point.velocities.append(twist)
+            point.accelerations.append(twist)
+        point.time_from_start.sec = draw(st.integers(-5, 100))
+        point.time_from_start.nanosec = draw(st.integers(0, 999_999_999))
+        msg.points.append(point)
+    return msg
+
+
+@st.composite
+def pose(draw):
+    msg = PoseStamped()
+    set_time(msg.header, draw(stamp))
+    p, q = msg.pose.position, msg.pose.orientation
+    p.x, p.y, p.z = draw(value), draw(value), draw(value)
+    q.w, q.x, q.y, q.z = draw(unit_or_not())
+    return msg
+
+
+def joint_state(names):
+    @st.composite
+    def build(draw):
+        msg = JointState()
+        set_time(msg.header, draw(stamp))
+        msg.name = draw(st.one_of(st.just(list(names)), st.lists(st.sampled_from(
+            list(names) + ['x', '']), max_size=6)))
+        n = draw(st.one_of(st.just(len(names)), st.integers(0, 6)))
+        values = [draw(value) for _ in range(n)]
+        field = draw(st.sampled_from(['position', 'velocity', 'effort']))
+        setattr(msg, field, values)
+        if names is ROTOR_NAMES and draw(st.booleans()):
+            msg.velocity = [draw(st.floats(0.0, 838.0)) for _ in range(4)]
+        return msg
+    return build()
+
+
+@pytest.fixture(scope='module')
+def nodes():
+    """One of each node, in this process, on a domain of its own; nothing spins."""
+    from fmfc_ros.nodes.attitude_controller import AttitudeControllerNode
+    from fmfc_ros.nodes.metrics_recorder import MetricsRecorderNode
+    from fmfc_ros.nodes.position_controller import PositionControllerNode
+    from sim_node.node import SimNode
+    rclpy.init(args=['--ros-args', '-p', 'reference_stream:=false'], domain_id=next_domain_id())
+    built = {'position': PositionControllerNode(), 'attitude': AttitudeControllerNode(),
+             'sim': SimNode(), 'recorder': MetricsRecorderNode()}
+    sent = {}
+    for key, node in built.items():
+        for attr in ('command_publisher', 'state_publisher', 'publisher'):
+            publisher = getattr(node, attr, None)
+            if publisher is not None:
+                sent[(key, attr)] = []
+                publisher.publish = sent[(key, attr)].append
+    yield built, sent
+    for node in built.values():
+        node.destroy_node()
+    rclpy.shutdown()
+
+
+def check_attitude_thrust(msgs, loop) -> None:
+    for m in msgs:
+        assert list(m.name) == list(ATTITUDE_THRUST_NAMES)
+        roll, pitch, yaw, thrust = m.position
+        assert all(math.isfinite(v) for v in m.position), list(m.position)
+        assert abs(roll) <= loop.max_tilt_rad and abs(pitch) <= loop.max_tilt_rad
+        assert 0.0 <= thrust <= loop.max_thrust_n
+
+
+def check_finite_state(msgs) -> None:
+    for m in msgs:
+        assert len(m.name) == len(m.position)
+        assert all(math.isfinite(v) for v in m.position), dict(zip(m.name, m.position))
+
+
+@SETTINGS
+@given(events=st.lists(st.one_of(odometry(), trajectory(), pose(), st.just('watchdog')),
+                       min_size=1, max_size=12))
+def test_position_controller_handlers(nodes, events):
+    built, sent = nodes
+    node = built['position']
+    for event in events:
+        if event == 'watchdog':
+            node._watch_odometry()
+        elif isinstance(event, Odometry):
+            node._on_odometry(event)
+        elif isinstance(event, PoseStamped):
+            node._on_pose(event)
+        else:
+            node._on_trajectory(event)
+    check_attitude_thrust(sent[('position', 'command_publisher')], node.controller.loop)
+    check_finite_state(sent[('position', 'state_publisher')])
+    sent[('position', 'command_publisher')].clear()
+    sent[('position', 'state_publisher')].clear()
+
+
+@SETTINGS
+@given(events=st.lists(st.one_of(odometry(), joint_state(ATTITUDE_THRUST_NAMES),
+                                 st.just('watchdog')), min_size=1, max_size=12))
+def test_attitude_controller_handlers(nodes, events):
+    built, sent = nodes
+    node = built['attitude']
+    limit = VehicleParams.from_params(node.parameter_values(), 'test').max_rotor_speed_rad_s
+    for event in events:
+        if event == 'watchdog':
+            node._watch_odometry()
+        elif isinstance(event, Odometry):
+            node._on_odometry(event)
+        else:
+            node._on_command(event)
+    for m in sent[('attitude', 'publisher')]:
+        assert list(m.name) == list(ROTOR_NAMES)
+        assert len(m.velocity) == 4
+        assert all(math.isfinite(v) and 0.0 <= v <= limit for v in m.velocity), list(m.velocity)
+    check_finite_state(sent[('attitude', 'state_publisher')])
+    sent[('attitude', 'publisher')].clear()
+    sent[('attitude', 'state_publisher')].clear()
+
+
+@SETTINGS
+@given(commands=st.lists(joint_state(ROTOR_NAMES), min_size=1, max_size=12))
+def test_simulator_accepts_only_motor_commands_of_the_documented_shape_and_range(nodes, commands):
+    built, _ = nodes
+    node = built['sim']
+    for msg in commands:
+        before = node.stats['commands_refused']
+        node._on_motor_speed(msg)
+        accepted = node.command is not None and node.stats['commands_refused'] == before
+        if accepted:
+            assert list(msg.name) == list(ROTOR_NAMES) and len(msg.velocity) == 4
+        if node.command is not None:
+            assert all(math.isfinite(s) and 0.0 <= s <= node._max_speed
+                       for s in node.command.rotor_speed_rad_s)
+            assert node.command.stamp_ns <= node.plant.stamp_ns
+
+
+@SETTINGS
+@given(events=st.lists(st.one_of(odometry(), trajectory(), pose(),
+                                 joint_state(ATTITUDE_THRUST_NAMES)), min_size=1, max_size=12))
+def test_recorder_metrics_stay_finite_whatever_arrives(nodes, events):
+    built, _ = nodes
+    node = built['recorder']
+    topics = {Odometry: 'ground_truth', MultiDOFJointTrajectory: 'trajectory',
+              PoseStamped: 'pose', JointState: 'attitude_thrust'}
+    for msg in events:
+        topic = node.resolve_topic_name(node.topic(topics[type(msg)]))
+        node._on_raw(topic, serialize_message(msg))
+    result = node.stamped.metrics.result()
+    assert math.isfinite(result.ise) and math.isfinite(result.isci)
+    assert all(math.isfinite(v) for v in result.rms_error_m)
+
+
+def test_each_kind_of_bad_message_is_refused_counted_and_the_last_safe_output_kept(nodes):
+    """The cases of the issue one by one, on the attitude controller (commands, odometry)
+    and the position controller (trajectories)."""
+    built, sent = nodes
+    att, pos = built['attitude'], built['position']
+    now = att.get_clock().now().nanoseconds // PERIOD_NS * PERIOD_NS
+
+    def command(stamp_ns, names=ATTITUDE_THRUST_NAMES, values=(0.0, 0.0, 0.0, 7.0)):
+        msg = JointState(name=list(names), position=list(values))
+        set_time(msg.header, stamp_ns)
+        return msg
+
+    def count(node, key):
+        return node.rejections.counts.get(key, 0)
+    att._on_command(command(now))
+    good = att.command
+    cases = [
+        (command(now + PERIOD_NS, names=('roll', 'pitch', 'yaw')), 'command-shape'),        # names
+        (command(now + PERIOD_NS, values=(0.0, 0.0, 7.0)), 'command-shape'),                # length
+        (command(now), 'command-stamp'),                                                      # duplicate
+        (command(now - PERIOD_NS), 'command-stamp'),                                          # past
+        (command(now + 3600 * 10**9), 'command-stamp'),                                       # future
+    ]
+    for msg, key in cases:
+        before = count(att, key)
+        att._on_command(msg)
+        assert count(att, key) == before + 1, key
+        assert att.command is good          # the last valid command is kept
+    # Odometry: zero quaternion, non-unit quaternion, NaN: refused, last rotor speeds held.
+    sent[('attitude', 'publisher')].clear()
+    for q in ((0.0, 0.0, 0.0, 0.0), (2.0, 0.0, 0.0, 0.0), (math.nan, 0.0, 0.0, 0.0)):
+        msg = Odometry()
+        now += PERIOD_NS
+        set_time(msg.header, now)
+        msg.pose.pose.orientation.w, msg.pose.pose.orientation.x = q[0], q[1]
+        att._on_command(command(now))       # the command for this instant is in
+        before = count(att, 'input')
+        att._on_odometry(msg)
+        assert count(att, 'input') == before + 1
+    for m in sent[('attitude', 'publisher')]:
+        assert all(math.isfinite(v) and 0.0 <= v <= 838.0 for v in m.velocity)
+    # A trajectory point with a negative time_from_start.
+    traj = MultiDOFJointTrajectory()
+    point = MultiDOFJointTrajectoryPoint(transforms=[Transform()])
+    point.transforms[0].rotation.w = 1.0
+    point.time_from_start.sec = -1
+    traj.points = [point]
+    before = count(pos, 'trajectory')
+    pos._on_trajectory(traj)
+    assert count(pos, 'trajectory') == before + 1
