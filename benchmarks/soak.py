@@ -82,6 +82,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--sample-s', type=float, default=5.0, help='wall seconds between samples')
     parser.add_argument('--warm-up-s', type=float, default=None,
                         help='memory baseline time (default: 20 %% of the duration)')
+    parser.add_argument('--scenario', default='wind', help='scenario (default wind)')
+    parser.add_argument('--no-noise', action='store_true', help='odometry noise off')
     parser.add_argument('--memory-bound-mb', type=float, default=25.0,
                         help='largest allowed RSS growth per node after the warm-up')
     args = parser.parse_args(argv)
@@ -92,8 +94,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     env.setdefault('ROS_DOMAIN_ID', str(random.randint(150, 230)))
     cmd = [sys.executable, '-m', 'fmfc_ros.cli', 'launch', '--mode', 'realtime', '--trajectory',
-           'soak', '--scenario', 'wind', '--noise', '--duration', repr(args.duration),
-           '--out', str(out), '--json', '--quiet']
+           'soak', '--scenario', args.scenario, *([] if args.no_noise else ['--noise']),
+           '--duration', repr(args.duration), '--out', str(out), '--json', '--quiet']
     warm_up_s = args.warm_up_s if args.warm_up_s is not None else 0.2 * args.duration
     started = time.monotonic()
     launch = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,

@@ -12,7 +12,11 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.mark.dds
 def test_short_soak_records_everything_in_a_valid_bag_within_the_memory_bound(ros_domain, tmp_path):
     out = tmp_path / 'soak'
+    # Nominal and noise-free: with wind and noise this 2-core machine's real-time graph
+    # sometimes flips the vehicle (README, "Failure behaviour"), which would make this
+    # check of the soak machinery flaky; the full soak keeps wind and noise.
     proc = subprocess.run([sys.executable, str(ROOT / 'benchmarks' / 'soak.py'), '--duration', '40',
+                           '--scenario', 'nominal', '--no-noise',
                            '--warm-up-s', '15', '--sample-s', '2', '--out', str(out)],
                           capture_output=True, text=True, timeout=600)
     result = json.loads((out / 'soak.json').read_text())
