@@ -23,6 +23,11 @@ pytestmark = pytest.mark.dds
 NS = '/hummingbird'
 DESCENT_RATE_M_S = 0.5     # failsafe.descent_rate_m_s in config/controllers.yaml
 HOVER_HEIGHT_M = 1.0       # the soak trajectory's height (config/trajectories.yaml)
+# The soak trajectory with its laps moved past the end of these runs: a smooth take-off
+# and a hover only, since real-time flight of the laps is not reliable on a 2-core
+# machine (docs/graph.md, "Time") and these tests are about the failsafes.
+HOVER_ONLY = ('--set', 'trajectory_generator.trajectories.soak.times_s=[2.0, 100.0, 105.0, 110.0, 115.0]',
+              '--set', 'trajectory_generator.trajectories.soak.repeat_from_s=100.0')
 
 
 def start_graph(out, *argv):
@@ -81,7 +86,7 @@ def test_position_controller_without_odometry_descends_level_and_resumes(ros_dom
     try:
         processes, summary_path = start_graph(
             tmp_path / 'run', '--mode', 'realtime', '--trajectory', 'soak', '--duration', '19',
-            '--set', 'position_controller.topics.odometry=relay/odometry')
+            '--set', 'position_controller.topics.odometry=relay/odometry', *HOVER_ONLY)
         result = processes.wait(timeout_s=180.0)
     finally:
         relay.terminate()
@@ -116,7 +121,8 @@ def test_position_controller_without_odometry_descends_level_and_resumes(ros_dom
 def test_killed_position_controller_the_vehicle_lands_and_a_restart_resumes(ros_domain, tmp_path):
     from rosgraph_msgs.msg import Clock
     processes, summary_path = start_graph(
-        tmp_path / 'run', '--mode', 'realtime', '--trajectory', 'soak', '--duration', '26')
+        tmp_path / 'run', '--mode', 'realtime', '--trajectory', 'soak', '--duration', '26',
+        *HOVER_ONLY)
     probe = Probe()
     try:
         clock = probe.subscribe(Clock, '/clock', depth=10)
