@@ -117,9 +117,9 @@ class Engine:
         end_reason, steps = None, self.steps
         start = time.perf_counter()
         state = self.plant.state()
+        truth = state.ground_truth()
         for k in range(self.steps):
             stamp = k * self.period_ns
-            truth = state.ground_truth()
             odom = self.sensor.measure(truth)
             self.queue.push([self.trajectory.sample(stamp)])
             ref = self.queue.at(stamp)
@@ -142,10 +142,10 @@ class Engine:
             # The state after the step: checked against the safety limits, as sim_node does,
             # and the next step's state.
             state = self.plant.state()
-            after = state.ground_truth()
-            end_reason = self.sim_config.safety.violation(after.position_m, after.orientation_wxyz)
+            truth = state.ground_truth()
+            end_reason = self.sim_config.safety.violation(truth.position_m, truth.orientation_wxyz)
             if end_reason:
-                end_reason = f'{end_reason} at t = {seconds(after.stamp_ns):.3f} s'
+                end_reason = f'{end_reason} at t = {seconds(truth.stamp_ns):.3f} s'
                 steps = k + 1
                 break
         wall = time.perf_counter() - start

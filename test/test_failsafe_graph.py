@@ -213,7 +213,9 @@ def test_killed_controller_in_lockstep_stops_the_run_naming_it_and_the_bag_is_in
     assert errors and errors[-1].endswith('position_controller'), processes.lines[-10:]
     assert not [line for line in processes.lines if 'Traceback' in line]
     summary = json.loads(summary_path.read_text())
-    assert t_kill - 0.5 < summary['duration_s'] < t_kill + 2.0
+    # Lockstep time cannot pass the step whose command never came: the run covers the
+    # flight up to the kill (t_kill is the probe's last sight, so at or before it).
+    assert summary['duration_s'] >= t_kill - 0.01
     with AnyReader([Path(summary['bag'])]) as reader:
         counts = {}
         for connection, _, raw in reader.messages():

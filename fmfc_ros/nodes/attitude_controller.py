@@ -16,6 +16,8 @@ equal rotor speeds for the open-loop descent (no attitude feedback is left).
 """
 from __future__ import annotations
 
+import math
+
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -32,7 +34,6 @@ from fmfc_ros.nodes.base import FmfcNode, run_node, spec_table
 from fmfc_ros.nodes.inputs import StampedPairing
 from fmfc_ros.nodes.position_controller import INPUT_TIMEOUT_SPEC
 from fmfc_ros.paramfile import ParameterError
-from fmfc_ros.rotation import rotation_matrix
 from fmfc_ros.samples import AttitudeThrustCommand, MotorSpeedCommand, OdometrySample
 from fmfc_ros.vehicle import VEHICLE_SPECS, WORLD_SPECS, VehicleParams, World
 from fmfc_ros.wire import (MessageError, attitude_thrust_command, from_time, motor_speed_message,
@@ -181,10 +182,12 @@ class AttitudeControllerNode(FmfcNode):
 
     def _failsafe_command(self, odom: OdometrySample) -> AttitudeThrustCommand:
         """Level, closed-loop descent on this odometry's vertical velocity."""
-        q = odom.orientation_wxyz
-        r = rotation_matrix(q[0], q[1], q[2], q[3])
-        u, v, w = odom.linear_velocity_body_m_s
-        vertical_velocity = r[2, 0] * u + r[2, 1] * v + r[2, 2] * w
+        try:
+            est = estimate_from_odometry(odom)
+            vertical_velocity = est.velocity_m_s[2]
+            tilt_cos = math.cos(est.roll_rad) * math.cos(est.pitch_rad)
+        except InvalidInputError:
+            vertical_velocity, tilt_cos = None, 1.0   # open loop; update() refuses it anyway
         if not self.failsafe.engaged:
             self.failsafe.engage(odom.stamp_ns)
             self.get_logger().error(
@@ -194,7 +197,7 @@ class AttitudeControllerNode(FmfcNode):
                 f'failsafe: level, descending at {self.failsafe.config.descent_rate_m_s:g} m/s '
                 f'from the hover thrust {self.failsafe.hover_thrust_n:.2f} N')
         return self.failsafe.command(odom.stamp_ns, vertical_velocity, odom.position_m[2],
-                                     float(r[2, 2]))
+                                     tilt_cos)
 
     def _publish_state(self, stamp_ns: int) -> None:
         values = {**self.controller.internals(), **self.failsafe.internals()}

@@ -259,8 +259,10 @@ class FmfcNode(Node):
     def stamp_too_far_ahead(self, stamp_ns: int) -> str | None:
         """Why an input stamped ``stamp_ns`` is refused as from the future, or None
         (``loop.max_stamp_lead_s``; not checked before the clock has started)."""
+        if not hasattr(self, '_stamp_lead_s'):   # read-only: read once, not per message
+            self._stamp_lead_s = self.get_parameter('loop.max_stamp_lead_s').value
+        lead_s = self._stamp_lead_s
         now = self.get_clock().now().nanoseconds
-        lead_s = self.get_parameter('loop.max_stamp_lead_s').value
         if now > 0 and stamp_ns > now + lead_s * 1e9:
             return (f'stamp {stamp_ns / 1e9:.3f} s is more than {lead_s:g} s ahead of the clock '
                     f'({now / 1e9:.3f} s; loop.max_stamp_lead_s)')
