@@ -16,12 +16,17 @@ launch:
 # lockstep (determinism; the simulator names a missing node), short in real time.
 - arg: {name: input_timeout, default: '30.0'}
 - arg: {name: config, default: $(find-pkg-share fmfc_ros)/config}
+# The command the control loop's nodes (simulator, position and attitude controllers) run
+# under: `fmfc launch --mode realtime` sets `chrt --fifo 20` where permitted, so that the
+# loop pre-empts the recorder and the trajectory generator (docs/graph.md, "Time").
+- arg: {name: loop_prefix, default: ''}
 
 - node:
     pkg: fmfc_ros
     exec: sim_node
     name: sim_node
     namespace: $(var namespace)
+    launch-prefix: $(var loop_prefix)
     param:
     - from: $(var config)/topics.yaml
     - from: $(var config)/hummingbird.yaml
@@ -51,6 +56,7 @@ launch:
     exec: position_controller
     name: position_controller
     namespace: $(var namespace)
+    launch-prefix: $(var loop_prefix)
     param:
     - from: $(var config)/topics.yaml
     - from: $(var config)/hummingbird.yaml
@@ -66,6 +72,7 @@ launch:
     exec: attitude_controller
     name: attitude_controller
     namespace: $(var namespace)
+    launch-prefix: $(var loop_prefix)
     param:
     - from: $(var config)/topics.yaml
     - from: $(var config)/hummingbird.yaml

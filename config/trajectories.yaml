@@ -74,6 +74,8 @@
 /**/trajectory_generator:
   ros__parameters:
     trajectory: square             # a name from trajectories.names
-    # Each /clock tick at t publishes the point for t + lookahead (and t itself once), so
-    # the reference is there before the odometry it goes with.
-    lookahead_periods: 1
+    # Each /clock tick at t publishes the points up to t + lookahead (each once), so the
+    # reference is there before the odometry it goes with. In real time the simulator
+    # ticks the clock after the instant's motor command (sim_node/node.py), up to a period
+    # late: five periods ahead leave room for a late tick.
+    lookahead_periods: 5

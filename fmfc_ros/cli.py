@@ -82,7 +82,7 @@ def run_spec_from_args(args: argparse.Namespace):
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from fmfc_ros.engine import simulate
+    from fmfc_ros.engine import CommandDelayError, simulate
     from fmfc_ros.plots import plot_tracking
     from fmfc_ros.timeseries import write_series
 
@@ -95,8 +95,12 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if plot_path is not None and plot_path.suffix != '.png':
         raise CliError(f'--plot {plot_path}: the file must end in .png')
     spec = run_spec_from_args(args)
-    spec = replace(spec, record=bool(series_path or plot_path))
-    result = simulate(spec)
+    spec = replace(spec, record=bool(series_path or plot_path),
+                   command_delay_s=args.command_delay_ms / 1e3)
+    try:
+        result = simulate(spec)
+    except CommandDelayError as exc:
+        raise CliError(f'--command-delay-ms {args.command_delay_ms:g}: {exc}') from None
     summary = result.summary()
     if series_path is not None:
         write_series(series_path, result.series)
@@ -272,6 +276,25 @@ def launch_graph_run(args: argparse.Namespace, out: Path, quiet: bool):
     return result, summary
 
 
+def loop_prefix(args: argparse.Namespace) -> str:
+    """Real time: run the loop nodes under SCHED_FIFO (``--rt-priority``) where the OS
+    permits it; otherwise say once why not and run them at normal priority."""
+    from fmfc_ros.launcher import fifo_priority_problem
+
+    priority = getattr(args, 'rt_priority', 0)
+    if not 0 <= priority <= 99:
+        raise CliError(f'--rt-priority {priority}: must be 0 (normal scheduling) or 1-99')
+    if args.mode != 'realtime' or not priority:
+        return ''
+    problem = fifo_priority_problem(priority)
+    if problem:
+        print(f'fmfc launch: the control loop runs at normal priority: chrt --fifo {priority} '
+              f'is not permitted here ({problem}); expect a longer and more variable loop '
+              f'delay (docs/graph.md, "Time"); --rt-priority 0 silences this', file=sys.stderr)
+        return ''
+    return f'chrt --fifo {priority}'
+
+
 def prepare_graph_run(args: argparse.Namespace, out: Path, quiet: bool, keep_lines: bool = False):
     """The processes of the graph for ``args`` (not started) and the summary's path."""
     from fmfc_ros.graph import load_graph
@@ -281,7 +304,8 @@ def prepare_graph_run(args: argparse.Namespace, out: Path, quiet: bool, keep_lin
     graph_args = {'controller': args.controller, 'trajectory': args.trajectory,
                   'scenario': args.scenario, 'mode': args.mode, 'namespace': args.namespace,
                   'input_timeout': REALTIME_INPUT_TIMEOUT_S if args.mode == 'realtime'
-                  else LOCKSTEP_INPUT_TIMEOUT_S}
+                  else LOCKSTEP_INPUT_TIMEOUT_S,
+                  'loop_prefix': loop_prefix(args)}
     if args.graph is not None and not Path(args.graph).is_file():
         raise CliError(f'graph file {args.graph} not found')
     graph = load_graph(args.graph, graph_args)
@@ -439,11 +463,18 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument('--series', metavar='FILE', help='write the time series (.csv or .parquet)')
     sim.add_argument('--plot', metavar='FILE.png', help='write a figure like the paper\'s 9 and 10')
     sim.add_argument('--force', action='store_true', help='overwrite existing output files')
+    sim.add_argument('--command-delay-ms', type=float, default=0.0, metavar='MS',
+                     help='rotor commands take effect this long after their odometry, as '
+                          'over a real-time graph (default 0: lockstep)')
     sim.set_defaults(func=_cmd_simulate)
 
     launch = sub.add_parser('launch', help='run the node graph as separate processes over DDS')
     _add_run_options(launch, engine=False)
     launch.add_argument('--mode', default='lockstep', choices=('lockstep', 'realtime'))
+    launch.add_argument('--rt-priority', type=int, default=20, metavar='N',
+                        help='realtime mode: SCHED_FIFO priority (1-99) of the simulator and '
+                             'the controllers, where permitted; 0 for normal scheduling '
+                             '(default 20)')
     launch.add_argument('--real-time-factor', type=float, default=None,
                         help='realtime mode: sim seconds per wall second')
     launch.add_argument('--namespace', default='hummingbird')

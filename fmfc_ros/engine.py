@@ -12,11 +12,18 @@ node graph does it over DDS:
 5. the metrics take ground truth, reference and thrust at t_k (metrics_recorder);
 6. the plant holds the rotor speeds for T and integrates to t_{k+1}.
 
+``RunSpec.command_delay_s`` delays step 6: each rotor-speed command takes effect that
+much sim time after the odometry it was computed from, as over a real-time graph, where
+the delay is the graph's latency (sim_node reports it as ``command_delay_ms_*``). It
+measures how much latency the loop tolerates (``benchmarks/delay_margin.py``); at 0, the
+default, the engine is the lockstep graph bit for bit.
+
 The parameters come from the same graph file (``config/graph.yaml``) as ``fmfc launch``,
 node by node, so the two give the same numbers.
 """
 from __future__ import annotations
 
+import collections
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,6 +42,10 @@ from fmfc_ros.trajectories import trajectory_from_params
 from sim_node.config import SimConfig
 
 
+class CommandDelayError(ValueError):
+    """``RunSpec.command_delay_s`` is not a delay the engine can fly."""
+
+
 @dataclass(frozen=True)
 class RunSpec:
     """What to fly. ``overrides`` maps node names to parameter values set last."""
@@ -47,6 +58,7 @@ class RunSpec:
     overrides: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     record: bool = False                      # keep the time series
     switches: tuple[tuple[float, str], ...] = ()  # (time_s, controller): bumpless swaps
+    command_delay_s: float = 0.0              # sim time from odometry to rotor command effect
 
     def graph_args(self) -> dict[str, str]:
         return {'controller': self.controller, 'trajectory': self.trajectory,
@@ -110,6 +122,19 @@ class Engine:
         self.steps = int(round(duration * NS_PER_S / self.period_ns))
         self.metrics = TrackingMetrics(seconds(self.period_ns))
         self.queue = ReferenceQueue()
+        self.command_delay_ns = self._delay_ns(spec.command_delay_s)
+        # Rotor commands not yet in effect, (from_ns, speeds), and the one held now.
+        self._commands: collections.deque = collections.deque()
+        self._held_speeds: tuple[float, ...] = (0.0,) * 4
+
+    def _delay_ns(self, delay_s: float) -> int:
+        physics_ns = self.plant.physics_period_ns
+        delay_ns = round(delay_s * NS_PER_S) if np.isfinite(delay_s) else -1
+        if not 0 <= delay_ns <= 10 * NS_PER_S or delay_ns % physics_ns \
+                or abs(delay_ns - delay_s * NS_PER_S) > 1.0:
+            raise CommandDelayError(f'command_delay_s = {delay_s!r}: must be in [0, 10] s and a whole '
+                             f'number of physics periods ({physics_ns / 1e6:g} ms)')
+        return delay_ns
 
     def run(self) -> RunResult:
         rows: list[list[float]] | None = [] if self.spec.record else None
@@ -158,11 +183,20 @@ class Engine:
     def _advance(self, rotor_speeds) -> None:
         """One control period; with a faster odometry the sensor is read at every instant
         in between, as sim_node publishes it, so the noise draws stay in step."""
+        self._commands.append((self.plant.stamp_ns + self.command_delay_ns, tuple(rotor_speeds)))
         step = self.sim_config.odometry_period_ns
         for j in range(self.period_ns // step):
             if j:
                 self.sensor.measure(self.plant.state().ground_truth())
-            self.plant.advance(rotor_speeds, step)
+            self._fly_to(self.plant.stamp_ns + step)
+
+    def _fly_to(self, end_ns: int) -> None:
+        """Integrate to ``end_ns``, each command taking over at its ``from_ns``."""
+        while self.plant.stamp_ns < end_ns:
+            while self._commands and self._commands[0][0] <= self.plant.stamp_ns:
+                self._held_speeds = self._commands.popleft()[1]
+            until = min(end_ns, self._commands[0][0]) if self._commands else end_ns
+            self.plant.advance(self._held_speeds, until - self.plant.stamp_ns)
 
     def switch_controller(self, name: str) -> None:
         """Swap the position controller, continuing from the old one's applied inputs."""

@@ -2,7 +2,7 @@
 
 The file uses the ROS 2 launch YAML format (``launch:`` with ``arg`` and ``node``
 entries, ``param`` lists of ``from:`` files and ``name``/``value`` pairs, ``remap``
-lists), restricted to what this project needs, so the same file also works with
+lists, ``launch-prefix`` commands the node is started under), restricted to what this project needs, so the same file also works with
 ``ros2 launch`` on a full ROS 2 install. Substitutions: ``$(var NAME)``,
 ``$(find-pkg-share fmfc_ros)`` and ``$(env NAME [DEFAULT])``.
 
@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import os
 import re
+import shlex
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
@@ -41,6 +42,8 @@ class NodeLaunch:
     namespace: str
     params: tuple[ParamEntry, ...] = ()
     remaps: tuple[tuple[str, str], ...] = ()
+    #: Command words the executable runs under (``launch-prefix``, e.g. ``chrt --fifo 20``).
+    launch_prefix: tuple[str, ...] = ()
 
     @property
     def fqn(self) -> str:
@@ -214,5 +217,10 @@ def _node(body: Mapping[str, Any], args: Mapping[str, str], where: str) -> NodeL
         else:
             raise ParameterError(f'{where}: a param entry needs "from" or "name" and "value"')
     remaps = tuple((sub(r['from']), sub(r['to'])) for r in body.get('remap', []) or [])
+    prefix = sub(body.get('launch-prefix', '')) or ''
+    try:
+        prefix_words = tuple(shlex.split(str(prefix)))
+    except ValueError as exc:
+        raise ParameterError(f'{where}: launch-prefix {prefix!r}: {exc}') from exc
     return NodeLaunch(sub(body['pkg']), sub(body['exec']), sub(body['name']),
-                      sub(body.get('namespace', '')), tuple(params), remaps)
+                      sub(body.get('namespace', '')), tuple(params), remaps, prefix_words)

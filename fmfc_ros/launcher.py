@@ -13,6 +13,7 @@ reaches only the launcher, which orchestrates the shutdown.
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -39,6 +40,23 @@ def resolve_executable(name: str) -> str:
         if path.is_file() and os.access(path, os.X_OK):
             return str(path)
     raise FileNotFoundError(f'executable {name!r} not found in {", ".join(map(str, candidates))}')
+
+
+def fifo_priority_problem(priority: int) -> str | None:
+    """Why the loop nodes cannot run under ``chrt --fifo priority`` here, or None.
+
+    Tried, not guessed: root in a container without CAP_SYS_NICE is refused too."""
+    chrt = shutil.which('chrt')
+    if chrt is None:
+        return 'chrt (util-linux) is not installed'
+    try:
+        done = subprocess.run([chrt, '--fifo', str(priority), 'true'], capture_output=True,
+                              text=True, timeout=10)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        return f'chrt failed: {exc}'
+    if done.returncode != 0:
+        return (done.stderr.strip().splitlines() or [f'exit code {done.returncode}'])[-1]
+    return None
 
 
 def launch_environment(domain_id: int | None = None) -> dict[str, str]:
@@ -104,7 +122,8 @@ class GraphProcesses:
 
     def command(self, node: NodeLaunch) -> list[str]:
         inline = node.write_inline_parameters(self.params_dir, self.extra.get(node.name))
-        return [resolve_executable(node.executable), *node.ros_arguments(inline)]
+        return [*node.launch_prefix, resolve_executable(node.executable),
+                *node.ros_arguments(inline)]
 
     def _emit(self, line: str) -> None:
         with self._lock:

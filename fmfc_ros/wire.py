@@ -7,6 +7,7 @@ the core. Invalid messages raise ``MessageError`` with the field at fault.
 """
 from __future__ import annotations
 
+import struct
 from typing import Sequence
 
 from builtin_interfaces.msg import Duration, Time
@@ -33,6 +34,17 @@ class MessageError(ValueError):
 def to_time(stamp_ns: int) -> Time:
     sec, nanosec = divmod(int(stamp_ns), NS_PER_S)
     return Time(sec=sec, nanosec=nanosec)
+
+
+def cdr_header_stamp_ns(data: bytes) -> int:
+    """The header stamp (ns) of a serialised message whose first field is a
+    std_msgs/Header, read without deserialising it: after the 4-byte CDR encapsulation
+    (``00 01`` little endian, ``00 00`` big endian) come int32 sec and uint32 nanosec."""
+    if len(data) < 12 or data[0] != 0 or data[1] not in (0, 1):
+        raise MessageError(f'not a CDR message with a header ({len(data)} bytes, '
+                           f'encapsulation {bytes(data[:2]).hex() or "none"})')
+    sec, nanosec = struct.unpack_from('<iI' if data[1] else '>iI', data, 4)
+    return sec * NS_PER_S + nanosec
 
 
 def from_time(t: Time) -> int:

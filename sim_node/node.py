@@ -15,8 +15,9 @@ Modes (``mode``):
   nodes that have left the graph (or, with ``lockstep.on_timeout: hold``, keeps the last
   command and warns). It also keeps the recorder within ``lockstep.recorder_window_s``.
 - ``realtime``: after the same start handshake, paced by the wall clock (times
-  ``real_time_factor``); the last valid command is held between arrivals, as a motor
-  controller does.
+  ``real_time_factor``); each motor command takes effect when it arrives (at the physics
+  rate's resolution) and is held until the next, as a motor controller does; a simulator
+  more than one odometry period late gives up the lost time (sim_node/pacing.py).
 
 Motor commands of the wrong shape, non-finite or outside 0..max_rotor_speed are refused.
 After every control period the true state is checked against ``safety.*``
@@ -48,6 +49,8 @@ from fmfc_ros.vehicle import VEHICLE_SPECS, WORLD_SPECS
 from fmfc_ros.wire import (MessageError, clock_message, from_time, motor_speed_command,
                            odometry_message, wind_message)
 from sim_node.config import SIM_SPECS, SimConfig
+from sim_node.pacing import WallClockPacer
+from sim_node.timing import PeriodJitter, StepTimes
 from sim_node.sensors import NOISE_SPECS
 
 NODE_SPECS = (
@@ -75,75 +78,6 @@ SPECS = {**spec_table(NODE_SPECS, SIM_SPECS, (CONTROL_RATE_SPEC,)),
          **spec_table(NOISE_SPECS, prefix='odometry_noise.'),
          **spec_table(VEHICLE_SPECS, prefix='vehicle.'),
          **spec_table(WORLD_SPECS, prefix='world.')}
-
-
-class StepTimes:
-    """Wall time per lockstep step: publishing the state, and waiting for the motor
-    command (the round trip through the graph)."""
-
-    def __init__(self) -> None:
-        self.publish_s: list[float] = []
-        self.wait_s: list[float] = []
-        self.starts: list[float] = []
-
-    def record(self, start: float, publish_s: float, wait_s: float) -> None:
-        self.starts.append(start)
-        self.publish_s.append(publish_s)
-        self.wait_s.append(wait_s)
-
-    def summary(self) -> dict[str, float]:
-        """Medians and percentiles in ms, and the mean step time, without the first step."""
-        if len(self.wait_s) < 3:
-            return {}
-        wait = sorted(self.wait_s[1:])
-        pub = sorted(self.publish_s[1:])
-        step = sorted(b - a for a, b in zip(self.starts[1:], self.starts[2:]))
-
-        def q(values, f):
-            return values[min(len(values) - 1, int(f * len(values)))] * 1e3
-        return {'publish_ms_median': q(pub, 0.5), 'round_trip_ms_median': q(wait, 0.5),
-                'round_trip_ms_p99': q(wait, 0.99), 'round_trip_ms_max': wait[-1] * 1e3,
-                'step_ms_median': q(step, 0.5), 'step_ms_mean': 1e3 * sum(step) / len(step)}
-
-    def describe(self) -> str:
-        t = self.summary()
-        if not t:
-            return 'no lockstep steps timed'
-        return (f"per step: {t['step_ms_mean']:.3f} ms mean ({1e3 / t['step_ms_mean']:.0f} steps/s), "
-                f"odometry publish {t['publish_ms_median']:.3f} ms median, round trip to the "
-                f"motor command {t['round_trip_ms_median']:.3f} ms median, "
-                f"{t['round_trip_ms_p99']:.3f} ms p99, {t['round_trip_ms_max']:.1f} ms max")
-
-
-class PeriodJitter:
-    """Real-time mode: how regular the loop is, in wall time. ``step`` intervals are the
-    simulator's own pacing; ``command`` intervals are those between motor command
-    arrivals, i.e. the period of the control loop as the vehicle sees it."""
-
-    def __init__(self, period_s: float) -> None:
-        self.period_s = period_s
-        self.step_times: list[float] = []
-        self.command_times: list[float] = []
-
-    def step_started(self, now: float) -> None:
-        self.step_times.append(now)
-
-    def command_arrived(self, now: float) -> None:
-        self.command_times.append(now)
-
-    def summary(self) -> dict[str, float]:
-        out = {}
-        for name, times in (('step', self.step_times), ('command', self.command_times)):
-            intervals = sorted(b - a for a, b in zip(times[1:], times[2:]))
-            if not intervals:
-                continue
-            jitter = sorted(abs(i - self.period_s) for i in intervals)
-            n = len(jitter)
-            out[f'{name}_period_ms_median'] = intervals[n // 2] * 1e3
-            out[f'{name}_jitter_ms_median'] = jitter[n // 2] * 1e3
-            out[f'{name}_jitter_ms_p99'] = jitter[min(n - 1, int(0.99 * n))] * 1e3
-            out[f'{name}_jitter_ms_max'] = jitter[-1] * 1e3
-        return out
 
 
 class SimNode(FmfcNode):
@@ -191,7 +125,9 @@ class SimNode(FmfcNode):
         self.stats = {'steps': 0, 'commands_refused': 0, 'command_timeouts': 0, 'overruns': 0,
                       'end_reason': None}
         self.round_trips = StepTimes()
-        self.realtime = PeriodJitter(seconds(self.period_ns) / params['real_time_factor'])
+        self.realtime = PeriodJitter(round(self.period_ns / params['real_time_factor']))
+        self._pacer: WallClockPacer | None = None   # real-time mode only
+        self._hold_until_ns = 0
         self.get_logger().info(
             f'scenario {self.config.scenario.name!r}, mode {params["mode"]}, '
             f'{"until stopped" if self.steps is None else f"{duration:g} s"}')
@@ -212,8 +148,14 @@ class SimNode(FmfcNode):
         if command.stamp_ns > self.plant.stamp_ns:
             return self._refuse(f'motor command refused: stamp {command.stamp_ns} ns is in the '
                                 f'future (sim time {self.plant.stamp_ns} ns)')
+        if self._pacer is not None:
+            # Real time: the plant flies the held command up to now; this one applies
+            # from here (never past the next instant still to be published).
+            self._advance_plant_to(min(self._pacer.sim_now_ns(time.monotonic()),
+                                       self._hold_until_ns))
+            self.realtime.command_applied(self.plant.stamp_ns - command.stamp_ns)
         self.command = command
-        self.realtime.command_arrived(time.perf_counter())
+        self.realtime.command_arrived(time.perf_counter_ns())
 
     def _refuse(self, message: str) -> None:
         self.stats['commands_refused'] += 1
@@ -224,15 +166,19 @@ class SimNode(FmfcNode):
 
     # -- outputs -------------------------------------------------------------------------
     # The controllers' step is the loop's critical path: each instant's odometry goes out
-    # alone, the ground truth and wind follow once the motor command is in, and the clock
-    # ticks as soon as the plant reaches the next instant (the trajectory generator then
-    # has a whole step to publish the reference ahead).
+    # alone, the ground truth and wind follow once the motor command is in. In lockstep
+    # the clock ticks as soon as the plant reaches the next instant (the trajectory
+    # generator then has a whole step to publish the reference ahead); in real time it
+    # follows the motor command too, so that the nodes woken by /clock do not compete with
+    # the controllers for the CPU (the trajectory generator publishes
+    # ``lookahead_periods`` ahead).
     def _send(self, publisher, msg) -> None:
         publisher.publish(msg)
         self.published[publisher.topic_name] += 1
 
-    def _publish_clock(self) -> None:
-        self._send(self.clock_publisher, clock_message(self.plant.stamp_ns))
+    def _publish_clock(self, stamp_ns: int | None = None) -> None:
+        self._send(self.clock_publisher, clock_message(
+            self.plant.stamp_ns if stamp_ns is None else stamp_ns))
 
     def _publish_odometry(self) -> None:
         self._truth = self.plant.state().ground_truth()
@@ -243,24 +189,28 @@ class SimNode(FmfcNode):
         self._send(self.truth_publisher, odometry_message(self._truth, self._truth_frame))
 
     def _publish_truth_and_wind(self) -> None:
+        """Ground truth and wind of the instant of the last odometry."""
         self._publish_truth()
-        self._send(self.wind_publisher, wind_message(self.plant.stamp_ns,
-                                                     self.plant.air_velocity_m_s()))
+        stamp = self._truth.stamp_ns
+        self._send(self.wind_publisher, wind_message(stamp, self.plant.air_velocity_m_s(stamp)))
 
-    def _advance(self, between=None) -> None:
-        """Advance one control period, holding the command; with an odometry rate above
-        the control rate, publish odometry and ground truth at each instant in between
-        (``between()`` is called before each, for real-time pacing)."""
-        speeds = self.command.rotor_speed_rad_s if self.command is not None else (0.0,) * 4
+    def _advance(self) -> None:
+        """Lockstep: advance one control period, holding the command; with an odometry
+        rate above the control rate, publish odometry and ground truth at each instant in
+        between."""
         step = self.config.odometry_period_ns
         for j in range(self.period_ns // step):
             if j:
-                if between is not None:
-                    between()
                 self._publish_odometry()
                 self._publish_truth()
-            self.plant.advance(speeds, step)
+            self._advance_plant_to(self.plant.stamp_ns + step)
         self.stats['steps'] += 1
+
+    def _advance_plant_to(self, stamp_ns: int) -> None:
+        """Integrate up to ``stamp_ns`` holding the current command (no-op if there)."""
+        if stamp_ns > self.plant.stamp_ns:
+            speeds = self.command.rotor_speed_rad_s if self.command is not None else (0.0,) * 4
+            self.plant.advance(speeds, stamp_ns - self.plant.stamp_ns)
 
     # -- the loops -----------------------------------------------------------------------
     def run(self) -> None:
@@ -329,11 +279,11 @@ class SimNode(FmfcNode):
         self._publish_clock()
         while self.steps is None or self.stats['steps'] < self.steps:
             stamp = self.plant.stamp_ns
-            started = time.perf_counter()
+            started = time.perf_counter_ns()
             self._publish_odometry()
-            published = time.perf_counter()
+            published = time.perf_counter_ns()
             got = self._wait_for_command(stamp, timeout)
-            self.round_trips.record(started, published - started, time.perf_counter() - published)
+            self.round_trips.record(started, published - started, time.perf_counter_ns() - published)
             if not rclpy.ok():
                 return  # shut down (SIGINT / SIGTERM) while waiting
             if not got:
@@ -397,33 +347,67 @@ class SimNode(FmfcNode):
         self.rejections('timeout', message + '; holding the last command')
 
     def _run_realtime(self) -> None:
+        """Paced by the wall clock; commands apply when they arrive (sim_node/pacing.py)."""
         self._wait_for_participants()
         if not rclpy.ok():
             return
-        rate = self.params['real_time_factor']
-        start = time.monotonic()
-        odometry_s = seconds(self.config.odometry_period_ns) / rate
-        instant = [0]   # odometry instants since the start
+        odometry_ns = self.config.odometry_period_ns
+        self._pacer = WallClockPacer(time.monotonic(), self.params['real_time_factor'],
+                                     self.plant.physics_period_ns, max_lag_ns=odometry_ns)
+        try:
+            while rclpy.ok() and (self.steps is None or self.stats['steps'] < self.steps):
+                instant = self.plant.stamp_ns
+                self._hold_until_ns = instant + odometry_ns
+                self._publish_odometry()
+                if instant % self.period_ns == 0:
+                    self.realtime.step_started(time.perf_counter_ns())
+                    self._wait_for_realtime_command(instant, self._pacer.deadline_s(
+                        instant + self.COMMAND_WAIT_FRACTION * odometry_ns))
+                    self._publish_clock(instant)
+                    self._publish_truth_and_wind()
+                else:
+                    self._publish_truth()
+                self._wait_until_due(self._hold_until_ns)
+                self._advance_plant_to(self._hold_until_ns)
+                if self._hold_until_ns % self.period_ns == 0:
+                    self.stats['steps'] += 1
+                    if self._outside_limits():
+                        break
+        finally:
+            self.stats['slipped_s'] = seconds(self._pacer.slipped_ns)
+            self.stats['slips'] = self._pacer.slips
+            self._pacer = None
 
-        def wait_for_next_instant() -> None:
-            instant[0] += 1
-            deadline = start + instant[0] * odometry_s
-            if time.monotonic() > deadline:
-                self.stats['overruns'] += 1
-                # Late: catch up, but take the commands that have arrived first, or the
-                # plant would fly the catch-up steps on a stale command.
+    def _wait_for_realtime_command(self, stamp_ns: int, until_wall_s: float) -> None:
+        """Real time: spin until the motor command of ``stamp_ns`` is in or the wall clock reaches
+        ``until_wall_s``."""
+        def done() -> bool:
+            return ((self.command is not None and self.command.stamp_ns >= stamp_ns)
+                    or time.monotonic() >= until_wall_s)
+        self._spin_until(done, max(0.0, until_wall_s - time.monotonic()))
+
+    def _wait_until_due(self, stamp_ns: int) -> None:
+        """Spin (taking motor commands as they come) until the wall clock reaches
+        ``stamp_ns``; if it already has, take what has arrived and go on at once,
+        slipping the sim clock when it is more than one odometry period late."""
+        now = time.monotonic()
+        deadline = self._pacer.deadline_s(stamp_ns)
+        if now >= deadline:
+            self.stats['overruns'] += 1
+            self._pacer.slip_if_late(stamp_ns, now)
+            for _ in range(self.READY_CALLBACKS):
                 self._executor.spin_once(timeout_sec=0.0)
-            self._spin_until(lambda: time.monotonic() >= deadline,
-                             max(0.0, deadline - time.monotonic()))
-        while rclpy.ok() and (self.steps is None or self.stats['steps'] < self.steps):
-            self.realtime.step_started(time.perf_counter())
-            self._publish_clock()
-            self._publish_odometry()
-            self._publish_truth_and_wind()
-            self._advance(between=wait_for_next_instant)
-            if self._outside_limits():
-                break
-            wait_for_next_instant()
+            return
+        self._spin_until(lambda: time.monotonic() >= deadline, deadline - now)
+
+    #: Real time: the clock, ground truth and wind of an instant go out when its motor
+    #: command is in, or this far into the period at the latest (what is left is time to
+    #: publish them before the next instant is due).
+    COMMAND_WAIT_FRACTION = 0.75
+
+    #: How many ready callbacks a late step takes before going on (the motor command,
+    #: the recorder's metrics and a ready announcement can all be waiting).
+    READY_CALLBACKS = 3
 
 
 def main(args=None) -> int:

@@ -113,9 +113,10 @@ class Quadrotor:
                                self._dt_s, self._lag, self._constants)
         self.stamp_ns += n_steps * self.physics_period_ns
 
-    def air_velocity_m_s(self) -> np.ndarray:
-        """Air velocity (world) at the current time."""
-        air, _ = self.wind.sample(np.array([self.stamp_ns / NS_PER_S]))
+    def air_velocity_m_s(self, stamp_ns: int | None = None) -> np.ndarray:
+        """Air velocity (world) at ``stamp_ns`` (default: the current time)."""
+        stamp_ns = self.stamp_ns if stamp_ns is None else stamp_ns
+        air, _ = self.wind.sample(np.array([stamp_ns / NS_PER_S]))
         return air[0]
 
     def state(self) -> PlantState:

@@ -56,6 +56,9 @@ def test_parquet_series_round_trips(tmp_path):
      "'ipd.kp' = [1, 2] has 2 entries"),
     (('simulate', '--set', 'nodot=3'), 'expected NODE.PARAM=VALUE'),
     (('simulate', '--series', '/nonexistent/dir/x.csv'), 'directory /nonexistent/dir does not exist'),
+    (('simulate', '--command-delay-ms', '1.5'),
+     '--command-delay-ms 1.5: command_delay_s = 0.0015: must be in [0, 10] s and a whole number '
+     'of physics periods (1 ms)'),
 ])
 def test_bad_input_gives_one_clear_line_and_exit_code_2(args, message):
     result = fmfc(*args)

@@ -196,8 +196,12 @@ def test_each_node_runs_alone_shows_its_topics_and_stops_on_sigint(ros_domain, n
 
 
 def test_recorder_keeps_up_with_1_khz_odometry_in_real_time(ros_domain, tmp_path):
-    report = run_graph(tmp_path / 'run', '--mode', 'realtime', '--trajectory', 'hover',
-                       '--duration', '5', '--set', 'sim_node.odometry_rate_multiplier=10')
+    # The recorder's throughput at normal priority: 1 kHz odometry is more than this
+    # 2-core machine carries in real time, and with the loop under SCHED_FIFO (the
+    # default) the recorder, below it, is what falls behind (and reports the drops).
+    report = run_graph(tmp_path / 'run', '--mode', 'realtime', '--rt-priority', '0',
+                       '--trajectory', 'hover', '--duration', '5',
+                       '--set', 'sim_node.odometry_rate_multiplier=10')
     summary = json.loads((tmp_path / 'run' / 'summary.json').read_text())
     stats = json.loads((tmp_path / 'run' / 'sim_stats.json').read_text())
     for topic in ('/hummingbird/odometry_sensor1/odometry', '/hummingbird/ground_truth/odometry'):

@@ -275,3 +275,41 @@ def test_each_kind_of_bad_message_is_refused_counted_and_the_last_safe_output_ke
     before = count(pos, 'trajectory')
     pos._on_trajectory(traj)
     assert count(pos, 'trajectory') == before + 1
+
+
+def test_the_header_stamp_is_read_from_cdr_bytes_without_deserialising():
+    from fmfc_ros.wire import MessageError, cdr_header_stamp_ns
+    msg = Odometry()
+    set_time(msg.header, 12 * 10**9 + 345_000_000)
+    assert cdr_header_stamp_ns(serialize_message(msg)) == 12_345_000_000
+    big_endian = b'\x00\x00\x00\x00' + (7).to_bytes(4, 'big') + (5).to_bytes(4, 'big')
+    assert cdr_header_stamp_ns(big_endian) == 7 * 10**9 + 5
+    for bad in (b'', b'\x00\x01\x00\x00', b'\x07\x01' + bytes(10)):
+        with pytest.raises(MessageError, match='not a CDR message'):
+            cdr_header_stamp_ns(bad)
+
+
+def test_controllers_deserialise_only_the_odometry_of_control_instants(nodes):
+    """A faster sensor's samples between control instants are dropped from the bytes;
+    bytes that are not an Odometry are refused and counted; nothing raises."""
+    built, _ = nodes
+    for key in ('position', 'attitude'):
+        node = built[key]
+        sub = next(s for s in node.subscriptions if s.topic_name.endswith('odometry_sensor1/odometry'))
+        seen = []
+        offer = node.pairing.offer
+        node.pairing.offer = lambda odom: seen.append(odom.stamp_ns)   # what reaches control
+        try:
+            stamps = [k * 1_000_000 for k in range(1000, 1021)]   # 1 kHz around t = 1 s
+            for stamp in stamps:
+                msg = Odometry()
+                msg.pose.pose.orientation.w = 1.0
+                set_time(msg.header, stamp)
+                sub.callback(serialize_message(msg))
+            before = node.rejections.counts.get('odometry-shape', 0)
+            sub.callback(b'\x00\x01\x00\x00' + bytes(8) + b'\xff')   # control instant, truncated
+            sub.callback(b'junk')
+        finally:
+            node.pairing.offer = offer
+        assert seen == [1_000_000_000, 1_010_000_000, 1_020_000_000]
+        assert node.rejections.counts.get('odometry-shape', 0) == before + 2

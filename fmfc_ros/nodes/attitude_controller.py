@@ -66,8 +66,7 @@ class AttitudeControllerNode(FmfcNode):
                                                self.output_qos())
         self.create_subscription(JointState, self.topic('attitude_thrust'), self._on_command,
                                  self.input_qos())
-        self.create_subscription(Odometry, self.topic('odometry'), self._on_odometry,
-                                 self.input_qos())
+        self.subscribe_control_odometry(self._on_odometry, self.period_ns)
         self.state_publisher = self.create_publisher(JointState, self.topic('attitude_state'),
                                                      self.output_qos())
         self.create_timer(0.05, self._step, clock=Clock(clock_type=ClockType.STEADY_TIME))

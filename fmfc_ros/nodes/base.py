@@ -247,6 +247,34 @@ class FmfcNode(Node):
                           history=HistoryPolicy.KEEP_LAST,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
+    def subscribe_control_odometry(self, callback: Callable[[Any], None], period_ns: int):
+        """Subscribe ``topics.odometry`` for control: only the samples at control instants
+        (multiples of ``period_ns``) are deserialised and passed on. A faster sensor
+        (``odometry_rate_multiplier``) would otherwise cost a full deserialisation per
+        sample that is then dropped (a third of a core per controller at 1 kHz here)."""
+        from nav_msgs.msg import Odometry
+        from rclpy.serialization import deserialize_message
+
+        from fmfc_ros.wire import MessageError, cdr_header_stamp_ns
+
+        def on_cdr(data: bytes) -> None:
+            try:
+                stamp_ns = cdr_header_stamp_ns(data)
+            except MessageError as exc:
+                self.rejections('odometry-shape', f'odometry refused: {exc}')
+                return
+            if stamp_ns % period_ns:
+                return
+            try:
+                msg = deserialize_message(data, Odometry)
+            except Exception as exc:   # rclpy raises its own RCLError/RuntimeError types
+                self.rejections('odometry-shape', f'odometry refused: not a valid '
+                                f'nav_msgs/Odometry ({exc})')
+                return
+            callback(msg)
+        return self.create_subscription(Odometry, self.topic('odometry'), on_cdr,
+                                        self.input_qos(), raw=True)
+
     def input_qos(self, durability: str | None = None) -> QoSProfile:
         durability = durability or self.get_parameter('qos.input_durability').value
         return QoSProfile(depth=self.get_parameter('qos.depth').value,

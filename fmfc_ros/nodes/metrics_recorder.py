@@ -181,6 +181,8 @@ class MetricsRecorderNode(FmfcNode):
 
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
+            if topic in self._channels and topic in self._subscribed:
+                continue   # recording already (the publisher query costs ~1/8 of the node)
             if not self._wanted(topic) or len(types) != 1:
                 continue
             publishers = self.get_publishers_info_by_topic(topic)

@@ -83,8 +83,7 @@ class PositionControllerNode(FmfcNode):
                                                        self.output_qos())
         self.state_publisher = self.create_publisher(JointState, self.topic('controller_state'),
                                                      self.output_qos())
-        self.create_subscription(Odometry, self.topic('odometry'), self._on_odometry,
-                                 self.input_qos())
+        self.subscribe_control_odometry(self._on_odometry, self.period_ns)
         self.create_subscription(MultiDOFJointTrajectory, self.topic('trajectory'),
                                  self._on_trajectory, self.input_qos())
         self.create_subscription(PoseStamped, self.topic('pose'), self._on_pose,

@@ -1,0 +1,88 @@
+"""Real-time scheduling of the control loop: ``launch-prefix`` in the graph file and
+``fmfc launch --rt-priority`` (chrt --fifo where the OS permits it)."""
+import argparse
+import subprocess
+import sys
+
+import pytest
+
+from fmfc_ros import cli, launcher
+from fmfc_ros.graph import load_graph
+from fmfc_ros.launcher import GraphProcesses, fifo_priority_problem
+from fmfc_ros.paramfile import ParameterError
+
+LOOP_NODES = {'sim_node', 'position_controller', 'attitude_controller'}
+
+
+def test_launch_prefix_is_substituted_split_and_put_before_the_executable(tmp_path):
+    graph_file = tmp_path / 'graph.yaml'
+    graph_file.write_text(
+        "launch:\n- arg: {name: prefix, default: ''}\n"
+        "- node: {pkg: fmfc_ros, exec: sim_node, name: sim_node, 'launch-prefix': $(var prefix)}\n")
+    assert load_graph(graph_file).nodes[0].launch_prefix == ()
+    graph = load_graph(graph_file, {'prefix': "nice -n '5'"})
+    node = graph.nodes[0]
+    assert node.launch_prefix == ('nice', '-n', '5')
+    command = GraphProcesses(graph, tmp_path / 'params', output=None).command(node)
+    assert command[:3] == ['nice', '-n', '5'] and command[3].endswith('sim_node')
+    assert command[4] == '--ros-args'
+
+
+def test_a_malformed_launch_prefix_is_refused_naming_it(tmp_path):
+    graph_file = tmp_path / 'graph.yaml'
+    graph_file.write_text("launch:\n- node: {pkg: fmfc_ros, exec: sim_node, name: sim_node, "
+                          "'launch-prefix': 'chrt \"--fifo'}\n")
+    with pytest.raises(ParameterError, match='launch-prefix'):
+        load_graph(graph_file)
+
+
+def test_the_graph_puts_only_the_loop_nodes_under_the_loop_prefix():
+    assert all(n.launch_prefix == () for n in load_graph().nodes)
+    graph = load_graph(None, {'loop_prefix': 'chrt --fifo 20'})
+    prefixed = {n.name for n in graph.nodes if n.launch_prefix == ('chrt', '--fifo', '20')}
+    assert prefixed == LOOP_NODES
+    assert all(n.launch_prefix == () for n in graph.nodes if n.name not in LOOP_NODES)
+
+
+def _args(mode, priority=20):
+    return argparse.Namespace(mode=mode, rt_priority=priority)
+
+
+def test_realtime_runs_the_loop_under_sched_fifo_where_permitted(monkeypatch, capsys):
+    asked = []
+    monkeypatch.setattr(launcher, 'fifo_priority_problem', lambda p: asked.append(p))
+    assert cli.loop_prefix(_args('realtime', 30)) == 'chrt --fifo 30'
+    assert cli.loop_prefix(_args('lockstep')) == ''
+    assert cli.loop_prefix(_args('realtime', 0)) == ''
+    assert asked == [30] and capsys.readouterr().err == ''
+
+
+def test_realtime_without_permission_says_why_and_runs_at_normal_priority(monkeypatch, capsys):
+    monkeypatch.setattr(launcher, 'fifo_priority_problem',
+                        lambda p: 'chrt: failed to set pid 0\'s policy: Operation not permitted')
+    assert cli.loop_prefix(_args('realtime')) == ''
+    err = capsys.readouterr().err
+    assert 'normal priority' in err and 'Operation not permitted' in err and '--rt-priority 0' in err
+
+
+def test_the_priority_check_names_a_missing_chrt(monkeypatch):
+    monkeypatch.setattr(launcher.shutil, 'which', lambda name: None)
+    assert fifo_priority_problem(20) == 'chrt (util-linux) is not installed'
+
+
+def test_the_priority_check_agrees_with_chrt_itself():
+    chrt = launcher.shutil.which('chrt')
+    if chrt is None:
+        pytest.skip('no chrt on this machine')
+    permitted = subprocess.run([chrt, '--fifo', '20', 'true'], capture_output=True).returncode == 0
+    assert (fifo_priority_problem(20) is None) == permitted
+
+
+@pytest.mark.parametrize('priority', ['100', '-1'])
+def test_an_out_of_range_priority_is_refused(tmp_path, priority):
+    result = subprocess.run([sys.executable, '-m', 'fmfc_ros.cli', 'launch', '--mode', 'realtime',
+                             '--rt-priority', priority, '--out', str(tmp_path / 'run')],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2
+    assert f'--rt-priority {priority}: must be 0 (normal scheduling) or 1-99' in result.stderr
+    assert not (tmp_path / 'run' / 'bag').exists()
