@@ -18,8 +18,11 @@ launch:
 - arg: {name: config, default: $(find-pkg-share fmfc_ros)/config}
 # The command the control loop's nodes (simulator, position and attitude controllers) run
 # under: `fmfc launch --mode realtime` sets `chrt --fifo 20` where permitted, so that the
-# loop pre-empts the recorder and the trajectory generator (docs/graph.md, "Time").
+# loop pre-empts everything else (docs/graph.md, "Time").
 - arg: {name: loop_prefix, default: ''}
+# The same for the trajectory generator and the recorder, 10 below the loop: above every
+# other process, so that the bag keeps up, but never in the loop's way.
+- arg: {name: support_prefix, default: ''}
 
 - node:
     pkg: fmfc_ros
@@ -44,6 +47,7 @@ launch:
     exec: trajectory_generator
     name: trajectory_generator
     namespace: $(var namespace)
+    launch-prefix: $(var support_prefix)
     param:
     - from: $(var config)/topics.yaml
     - from: $(var config)/loop.yaml
@@ -87,6 +91,7 @@ launch:
     exec: metrics_recorder
     name: metrics_recorder
     namespace: $(var namespace)
+    launch-prefix: $(var support_prefix)
     param:
     - from: $(var config)/topics.yaml
     - from: $(var config)/loop.yaml

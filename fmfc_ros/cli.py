@@ -276,23 +276,26 @@ def launch_graph_run(args: argparse.Namespace, out: Path, quiet: bool):
     return result, summary
 
 
-def loop_prefix(args: argparse.Namespace) -> str:
-    """Real time: run the loop nodes under SCHED_FIFO (``--rt-priority``) where the OS
-    permits it; otherwise say once why not and run them at normal priority."""
+def scheduling_prefixes(args: argparse.Namespace) -> dict[str, str]:
+    """Real time: the graph args that run the loop nodes under SCHED_FIFO at
+    ``--rt-priority`` and the trajectory generator and recorder 10 below it (at least 1),
+    where the OS permits it; otherwise say once why not and run them at normal priority."""
     from fmfc_ros.launcher import fifo_priority_problem
 
+    none = {'loop_prefix': '', 'support_prefix': ''}
     priority = getattr(args, 'rt_priority', 0)
     if not 0 <= priority <= 99:
         raise CliError(f'--rt-priority {priority}: must be 0 (normal scheduling) or 1-99')
     if args.mode != 'realtime' or not priority:
-        return ''
+        return none
     problem = fifo_priority_problem(priority)
     if problem:
         print(f'fmfc launch: the control loop runs at normal priority: chrt --fifo {priority} '
               f'is not permitted here ({problem}); expect a longer and more variable loop '
               f'delay (docs/graph.md, "Time"); --rt-priority 0 silences this', file=sys.stderr)
-        return ''
-    return f'chrt --fifo {priority}'
+        return none
+    return {'loop_prefix': f'chrt --fifo {priority}',
+            'support_prefix': f'chrt --fifo {max(1, priority - 10)}'}
 
 
 def prepare_graph_run(args: argparse.Namespace, out: Path, quiet: bool, keep_lines: bool = False):
@@ -305,7 +308,7 @@ def prepare_graph_run(args: argparse.Namespace, out: Path, quiet: bool, keep_lin
                   'scenario': args.scenario, 'mode': args.mode, 'namespace': args.namespace,
                   'input_timeout': REALTIME_INPUT_TIMEOUT_S if args.mode == 'realtime'
                   else LOCKSTEP_INPUT_TIMEOUT_S,
-                  'loop_prefix': loop_prefix(args)}
+                  **scheduling_prefixes(args)}
     if args.graph is not None and not Path(args.graph).is_file():
         raise CliError(f'graph file {args.graph} not found')
     graph = load_graph(args.graph, graph_args)

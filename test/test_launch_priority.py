@@ -36,12 +36,13 @@ def test_a_malformed_launch_prefix_is_refused_naming_it(tmp_path):
         load_graph(graph_file)
 
 
-def test_the_graph_puts_only_the_loop_nodes_under_the_loop_prefix():
+def test_the_graph_puts_the_loop_and_the_other_nodes_under_their_prefixes():
     assert all(n.launch_prefix == () for n in load_graph().nodes)
-    graph = load_graph(None, {'loop_prefix': 'chrt --fifo 20'})
-    prefixed = {n.name for n in graph.nodes if n.launch_prefix == ('chrt', '--fifo', '20')}
-    assert prefixed == LOOP_NODES
-    assert all(n.launch_prefix == () for n in graph.nodes if n.name not in LOOP_NODES)
+    graph = load_graph(None, {'loop_prefix': 'chrt --fifo 20', 'support_prefix': 'chrt --fifo 10'})
+    prefixes = {n.name: n.launch_prefix for n in graph.nodes}
+    assert {n for n, p in prefixes.items() if p == ('chrt', '--fifo', '20')} == LOOP_NODES
+    assert {n for n, p in prefixes.items() if p == ('chrt', '--fifo', '10')} == \
+        {'trajectory_generator', 'metrics_recorder'}
 
 
 def _args(mode, priority=20):
@@ -51,16 +52,19 @@ def _args(mode, priority=20):
 def test_realtime_runs_the_loop_under_sched_fifo_where_permitted(monkeypatch, capsys):
     asked = []
     monkeypatch.setattr(launcher, 'fifo_priority_problem', lambda p: asked.append(p))
-    assert cli.loop_prefix(_args('realtime', 30)) == 'chrt --fifo 30'
-    assert cli.loop_prefix(_args('lockstep')) == ''
-    assert cli.loop_prefix(_args('realtime', 0)) == ''
-    assert asked == [30] and capsys.readouterr().err == ''
+    assert cli.scheduling_prefixes(_args('realtime', 30)) == {
+        'loop_prefix': 'chrt --fifo 30', 'support_prefix': 'chrt --fifo 20'}
+    assert cli.scheduling_prefixes(_args('realtime', 5))['support_prefix'] == 'chrt --fifo 1'
+    none = {'loop_prefix': '', 'support_prefix': ''}
+    assert cli.scheduling_prefixes(_args('lockstep')) == none
+    assert cli.scheduling_prefixes(_args('realtime', 0)) == none
+    assert asked == [30, 5] and capsys.readouterr().err == ''
 
 
 def test_realtime_without_permission_says_why_and_runs_at_normal_priority(monkeypatch, capsys):
     monkeypatch.setattr(launcher, 'fifo_priority_problem',
                         lambda p: 'chrt: failed to set pid 0\'s policy: Operation not permitted')
-    assert cli.loop_prefix(_args('realtime')) == ''
+    assert cli.scheduling_prefixes(_args('realtime')) == {'loop_prefix': '', 'support_prefix': ''}
     err = capsys.readouterr().err
     assert 'normal priority' in err and 'Operation not permitted' in err and '--rt-priority 0' in err
 
