@@ -11,7 +11,7 @@ Checks, each reported and turned into the exit code (0 = all hold):
   warm-up (``--warm-up-s``, when the caches are full) to the end of the run.
 
     python benchmarks/soak.py                 # 600 s, writes runs/soak/soak.json
-    python benchmarks/soak.py --duration 30   # the short variant CI runs
+    python benchmarks/soak.py --duration 45 --warm-up-s 12   # the short variant CI runs
 """
 from __future__ import annotations
 

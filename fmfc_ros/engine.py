@@ -130,10 +130,9 @@ class Engine:
     def _delay_ns(self, delay_s: float) -> int:
         physics_ns = self.plant.physics_period_ns
         delay_ns = round(delay_s * NS_PER_S) if np.isfinite(delay_s) else -1
-        if not 0 <= delay_ns <= 10 * NS_PER_S or delay_ns % physics_ns \
-                or abs(delay_ns - delay_s * NS_PER_S) > 1.0:
-            raise CommandDelayError(f'command_delay_s = {delay_s!r}: must be in [0, 10] s and a whole '
-                             f'number of physics periods ({physics_ns / 1e6:g} ms)')
+        if not 0 <= delay_ns <= 10 * NS_PER_S or delay_ns % physics_ns:
+            raise CommandDelayError(f'command_delay_s = {delay_s!r}: must be in [0, 10] s and a '
+                                    f'whole number of physics periods ({physics_ns / 1e6:g} ms)')
         return delay_ns
 
     def run(self) -> RunResult:
