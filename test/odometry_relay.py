@@ -1,6 +1,8 @@
 """A faulty odometry link for the failsafe tests, as its own process (so it adds no more
 latency than any other hop): relays nav_msgs/Odometry from one topic to another and
-drops the messages stamped within [drop_from_s, drop_until_s) of sim time.
+drops the messages stamped within [drop_from_s, drop_until_s) of sim time. It is a hop
+of the control loop, so the tests start it under the loop's scheduling prefix; it reads
+only the stamp of each message (wire.cdr_header_stamp_ns), as the controllers do.
 
     python test/odometry_relay.py IN_TOPIC OUT_TOPIC DROP_FROM_S DROP_UNTIL_S
 """
@@ -9,10 +11,10 @@ import sys
 import rclpy
 from nav_msgs.msg import Odometry
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.serialization import deserialize_message
+from rclpy.executors import ExternalShutdownException
 
 from fmfc_ros.nodes.base import make_executor
-from fmfc_ros.wire import from_time
+from fmfc_ros.wire import cdr_header_stamp_ns
 
 
 def main() -> int:
@@ -25,7 +27,7 @@ def main() -> int:
     publisher = node.create_publisher(Odometry, out_topic, qos)
 
     def relay(raw: bytes) -> None:
-        stamp = from_time(deserialize_message(raw, Odometry).header.stamp)
+        stamp = cdr_header_stamp_ns(raw)
         if not drop_from_ns <= stamp < drop_until_ns:
             publisher.publish(raw)
     node.create_subscription(Odometry, in_topic, relay, qos, raw=True)
@@ -34,8 +36,8 @@ def main() -> int:
     try:
         while rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
-    except KeyboardInterrupt:
-        pass
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass   # SIGTERM / SIGINT from the test: a normal end
     return 0
 
 

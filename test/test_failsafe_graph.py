@@ -15,7 +15,7 @@ from nav_msgs.msg import Odometry
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from fmfc_ros.cli import build_parser, prepare_graph_run, prepare_run_directory
+from fmfc_ros.cli import build_parser, prepare_graph_run, prepare_run_directory, scheduling_prefixes
 from fmfc_ros.wire import from_time
 from graph_helpers import Probe, launch_command
 
@@ -36,6 +36,14 @@ def start_graph(out, *argv):
     processes, summary_path = prepare_graph_run(args, out, quiet=True, keep_lines=True)
     processes.start()
     return processes, summary_path
+
+
+def realtime_loop_prefix() -> list[str]:
+    """The command prefix `fmfc launch --mode realtime` gives the loop nodes (chrt --fifo N,
+    or nothing where that is refused): a relay inside the loop must run as they do, or the
+    loop nodes above it starve it and the controller's odometry goes stale on its own."""
+    args = build_parser().parse_args(['launch', '--mode', 'realtime', '--out', 'unused'])
+    return scheduling_prefixes(args)['loop_prefix'].split()
 
 
 def stamp_s(msg) -> float:
@@ -80,7 +88,8 @@ def test_position_controller_without_odometry_descends_level_and_resumes(ros_dom
     # The soak trajectory climbs smoothly to 1 m by 7 s and hovers until 20 s (a step to
     # 1 m, like the hover trajectory's, makes FiPD's vertical gain saturate).
     t_block, t_release = 10.0, 11.5   # sim time: the position controller's odometry link fails
-    relay = subprocess.Popen([sys.executable, str(Path(__file__).with_name('odometry_relay.py')),
+    relay = subprocess.Popen([*realtime_loop_prefix(), sys.executable,
+                              str(Path(__file__).with_name('odometry_relay.py')),
                               f'{NS}/odometry_sensor1/odometry', f'{NS}/relay/odometry',
                               str(t_block), str(t_release)])
     try:
@@ -107,7 +116,9 @@ def test_position_controller_without_odometry_descends_level_and_resumes(ros_dom
         assert rb_named(c, 'roll') == 0.0 and rb_named(c, 'pitch') == 0.0
         assert 0.85 * hover_thrust <= rb_named(c, 'thrust') <= 1.05 * hover_thrust
     flags = [(rb_stamp_s(m), rb_named(m, 'failsafe')) for m in states]
-    assert all(v == 0.0 for t, v in flags if t < t_block)
+    early = [t for t, v in flags if t < t_block and v != 0.0]
+    assert not early, (f'failsafe engaged before the link failed, at t = {early[:3]} s',
+                       lines_of(processes, 'position_controller', 'odometry'))
     assert all(v == 1.0 for t, v in flags if t_block + 0.6 <= t < t_release - 0.01)
     assert all(v == 0.0 for t, v in flags if t > t_release + 0.3)
     # Descending at the failsafe's rate when the odometry came back; at the hover at the end.
