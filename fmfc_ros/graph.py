@@ -217,9 +217,9 @@ def _node(body: Mapping[str, Any], args: Mapping[str, str], where: str) -> NodeL
         else:
             raise ParameterError(f'{where}: a param entry needs "from" or "name" and "value"')
     remaps = tuple((sub(r['from']), sub(r['to'])) for r in body.get('remap', []) or [])
-    prefix = sub(body.get('launch-prefix', '')) or ''
+    prefix = str(sub(body.get('launch-prefix', '')) or '')
     try:
-        prefix_words = tuple(shlex.split(str(prefix)))
+        prefix_words = tuple(shlex.split(prefix))
     except ValueError as exc:
         raise ParameterError(f'{where}: launch-prefix {prefix!r}: {exc}') from exc
     return NodeLaunch(sub(body['pkg']), sub(body['exec']), sub(body['name']),

@@ -43,7 +43,7 @@ from std_msgs.msg import String
 
 from fmfc_ros.loop import CONTROL_RATE_SPEC
 from fmfc_ros.nodes.base import FmfcNode, NodeFailure, make_executor, run_node, spec_table
-from fmfc_ros.samples import NS_PER_S, MotorSpeedCommand, seconds
+from fmfc_ros.samples import NS_PER_S, MotorSpeedCommand, OdometrySample, seconds
 from fmfc_ros.spec import Spec
 from fmfc_ros.vehicle import VEHICLE_SPECS, WORLD_SPECS
 from fmfc_ros.wire import (MessageError, clock_message, from_time, motor_speed_command,
@@ -128,6 +128,8 @@ class SimNode(FmfcNode):
         self.realtime = PeriodJitter(round(self.period_ns / params['real_time_factor']))
         self._pacer: WallClockPacer | None = None   # real-time mode only
         self._hold_until_ns = 0
+        #: The true state at the last instant asked for (``_ground_truth``).
+        self._truth: OdometrySample | None = None
         self.get_logger().info(
             f'scenario {self.config.scenario.name!r}, mode {params["mode"]}, '
             f'{"until stopped" if self.steps is None else f"{duration:g} s"}')
@@ -180,10 +182,16 @@ class SimNode(FmfcNode):
         self._send(self.clock_publisher, clock_message(
             self.plant.stamp_ns if stamp_ns is None else stamp_ns))
 
+    def _ground_truth(self) -> OdometrySample:
+        """The true state at the plant's instant, computed once per instant: the limits
+        check after a step and the next instant's odometry share it."""
+        if self._truth is None or self._truth.stamp_ns != self.plant.stamp_ns:
+            self._truth = self.plant.state().ground_truth()
+        return self._truth
+
     def _publish_odometry(self) -> None:
-        self._truth = self.plant.state().ground_truth()
-        self._send(self.odometry_publisher, odometry_message(self.sensor.measure(self._truth),
-                                                             self._odometry_frame))
+        measured = self.sensor.measure(self._ground_truth())
+        self._send(self.odometry_publisher, odometry_message(measured, self._odometry_frame))
 
     def _publish_truth(self) -> None:
         self._send(self.truth_publisher, odometry_message(self._truth, self._truth_frame))
@@ -283,7 +291,8 @@ class SimNode(FmfcNode):
             self._publish_odometry()
             published = time.perf_counter_ns()
             got = self._wait_for_command(stamp, timeout)
-            self.round_trips.record(started, published - started, time.perf_counter_ns() - published)
+            self.round_trips.record(started, published - started,
+                                    time.perf_counter_ns() - published)
             if not rclpy.ok():
                 return  # shut down (SIGINT / SIGTERM) while waiting
             if not got:
@@ -305,7 +314,7 @@ class SimNode(FmfcNode):
 
     def _outside_limits(self) -> bool:
         """End the run if the true state left the safety limits (one error line)."""
-        truth = self.plant.state().ground_truth()
+        truth = self._ground_truth()
         reason = self.config.safety.violation(truth.position_m, truth.orientation_wxyz)
         if reason is None:
             return False

@@ -4,9 +4,10 @@ In real-time mode the plant is integrated up to the wall clock's instant wheneve
 command arrives, and the new command applies from there, as a motor controller takes a
 new set-point when it arrives (Gazebo does the same at its physics rate). Integrating a
 whole control period ahead and applying the next command only at the next period, as a
-naive loop does, adds a full period of delay to the inner loop; the attitude loop
-tolerates about 15 ms of delay in all (``benchmarks/delay_margin.py``), so that period
-plus the graph's own latency was enough to flip the vehicle on a loaded machine.
+naive loop does, adds a full period of delay to the inner loop; the closed loop
+tolerates 18 ms of delay in all with FiPD and iPD, 28 ms with Fuzzy PID
+(``benchmarks/delay_margin.py``), so that period plus the graph's own latency was enough
+to flip the vehicle on a loaded machine.
 
 When the simulator itself falls further behind the wall clock than ``max_lag_ns`` of sim
 time, the lost time is given up (the sim clock slips, as Gazebo runs below real time when

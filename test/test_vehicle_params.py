@@ -114,7 +114,10 @@ def test_unknown_scenario_lists_the_valid_ones():
 def test_wind_gusts_are_seeded_and_shaped_1_minus_cos():
     a, b = load_scenario('wind').wind, load_scenario('wind').wind
     assert a.gust_onsets_s == b.gust_onsets_s and len(a.gust_onsets_s) == 2
-    assert all(10.0 <= t <= 45.0 - a.gust_duration_s for t in a.gust_onsets_s)
+    # Drawn inside the configured window (sim time), each gust ending within it.
+    start_s, end_s = params_for_node([config_path('scenarios.yaml')],
+                                     '/sim_node')['scenarios.wind.wind.gust_window_s']
+    assert all(start_s <= t <= end_s - a.gust_duration_s for t in a.gust_onsets_s)
     gust = AirVelocityWind((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 20.0, (2.0, 0.0, 0.0), 4.0, (10.0,))
     air, _ = gust.sample([9.9, 10.0, 11.0, 12.0, 14.0, 14.1])
     np.testing.assert_allclose(air[:, 0], [0.0, 0.0, 1.0, 2.0, 0.0, 0.0], atol=1e-12)
