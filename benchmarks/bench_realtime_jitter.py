@@ -3,7 +3,8 @@
 For each rate the graph hovers for 10 s of wall time. Two periods are measured in wall
 time by the simulator: its own steps (how evenly it paces the plant) and the arrivals of
 the motor commands (the control loop as the vehicle sees it). Jitter is |interval -
-nominal period|; the report gives median and p99.
+nominal period|; the report gives median and p99, and the command delay (sim time from
+an odometry to its rotor command taking effect, ``command_delay_ms_*``).
 
     python benchmarks/bench_realtime_jitter.py
 """
@@ -33,7 +34,9 @@ def main(argv: Sequence[str] | None = None) -> dict:
         print(f'{rate} Hz (period {1000 / rate:.1f} ms): sim steps jitter {r["step_jitter_ms_median"]:.3f} '
               f'ms median / {r["step_jitter_ms_p99"]:.3f} ms p99; motor command arrivals jitter '
               f'{r["command_jitter_ms_median"]:.3f} ms median / {r["command_jitter_ms_p99"]:.3f} ms '
-              f'p99; {stats["overruns"]} late steps of {stats["steps"]}')
+              f'p99; command delay (odometry to rotor command in effect) '
+              f'{r["command_delay_ms_median"]:g} ms median / {r["command_delay_ms_p99"]:g} ms p99; '
+              f'{stats["overruns"]} late steps of {stats["steps"]}, {stats["slips"]} slips')
     return figures
 
 
