@@ -55,6 +55,7 @@ class AttitudeThrustCommand:
     pitch_rad: float
     yaw_rad: float
     thrust_n: float
+    yaw_rate_rad_s: float = 0.0  # desired yaw rate (mav_pid's input); today's PID ignores it
 
 
 @dataclass(frozen=True)

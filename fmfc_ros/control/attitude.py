@@ -101,6 +101,10 @@ class AttitudeController:
         self._last_speeds = speeds
         return MotorSpeedCommand(odom.stamp_ns, speeds)
 
+    def rotor_speeds_rad_s(self, thrust_n: float) -> tuple[float, float, float, float]:
+        """Equal rotor speeds for a pure collective thrust (the failsafe's open-loop descent)."""
+        return self.mixer.rotor_speeds_rad_s(thrust_n, (0.0, 0.0, 0.0))
+
     def hold_command(self, stamp_ns: int) -> MotorSpeedCommand:
         """What to send when an input is refused: the last rotor speeds."""
         return MotorSpeedCommand(stamp_ns, self._last_speeds)
