@@ -76,3 +76,16 @@
       ki: [0.5, 0.5, 0.1]
       kd: [0.224, 0.224, 0.115]
       integral_limit_rad_s: [0.2, 0.2, 0.5]
+    # The PID attitude controller of mav_control_rw (fmfc_ros/control/mav_attitude.py):
+    # the AscTec Hummingbird gains of mav_lowlevel_attitude_controller's
+    # PID_attitude_hummingbird.yaml. Angular accelerations per error; the integrators sum
+    # the error once per call (no dt), so the integral gains assume that loop's rate.
+    mav_pid:
+      roll_gain: 60.0                # rad/s^2 per rad of roll error
+      pitch_gain: 60.0
+      roll_int_gain: 1.0             # rad/s^2 per rad of summed roll error
+      pitch_int_gain: 1.0
+      p_gain: 25.0                   # rad/s^2 per rad/s of body rate
+      q_gain: 22.0
+      r_gain: 1.0                    # rad/s^2 per rad/s of yaw-rate error
+      max_integrator_error: 0.6      # rad, bound on each summed error
