@@ -191,9 +191,10 @@ def test_negative_speed_squared_is_clipped_to_zero(base):
 
 def test_speeds_are_limited_to_the_motor_maximum(base, vehicle):
     c = controller(base)
-    speeds = c.update(odom(MS), command(thrust=2.0 * vehicle.max_total_thrust_n())).rotor_speed_rad_s
+    too_much = 2.0 * vehicle.max_total_thrust_n()
+    speeds = c.update(odom(MS), command(thrust=too_much)).rotor_speed_rad_s
     assert speeds == (vehicle.max_rotor_speed_rad_s,) * 4
-    assert c.rotor_speeds_rad_s(2.0 * vehicle.max_total_thrust_n()) == speeds
+    assert c.rotor_speeds_rad_s(too_much) == speeds
 
 
 def test_zero_thrust_stops_the_rotors_and_resets_the_integrators(base):
@@ -217,7 +218,8 @@ def _body_rate_after(vehicle, world, speeds, duration_ms=50):
 
 def test_positive_roll_command_when_level_spins_left_rotor_faster_than_right(base, vehicle, world):
     c = MavPidAttitudeController(base, WHERE)
-    speeds = c.update(odom(MS), command(roll=0.1, thrust=weight_n(vehicle, world))).rotor_speed_rad_s
+    hover = command(roll=0.1, thrust=weight_n(vehicle, world))
+    speeds = c.update(odom(MS), hover).rotor_speed_rad_s
     front, left, back, right = speeds
     assert left > right + 1.0 and front == pytest.approx(back, rel=1e-12)
     # Roll positive is a rotation about +x (FLU): the plant rolls that way with these speeds.
@@ -227,7 +229,8 @@ def test_positive_roll_command_when_level_spins_left_rotor_faster_than_right(bas
 
 def test_yaw_rate_above_r_spins_the_clockwise_pair_faster_and_yaws_positive(base, vehicle, world):
     c = MavPidAttitudeController(base, WHERE)
-    speeds = c.update(odom(MS), command(thrust=weight_n(vehicle, world), yaw_rate=1.0)).rotor_speed_rad_s
+    hover = command(thrust=weight_n(vehicle, world), yaw_rate=1.0)
+    speeds = c.update(odom(MS), hover).rotor_speed_rad_s
     assert c.angular_acceleration_rad_s2[2] > 0.0
     clockwise = [s for s, d in zip(speeds, vehicle.rotor_directions) if d == -1]
     counter = [s for s, d in zip(speeds, vehicle.rotor_directions) if d == +1]
