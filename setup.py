@@ -1,30 +1,24 @@
 """Installable ament_python package: `pip install .` in a venv, or `colcon build`."""
+import runpy
 from glob import glob
+from pathlib import Path
 
-from setuptools import setup
+from setuptools import find_packages, setup
 
 PACKAGE = 'fmfc_ros'
+HERE = Path(__file__).resolve().parent
 
-# Every executable of the package; colcon installs them to lib/fmfc_ros for `ros2 run`.
-CONSOLE_SCRIPTS = [
-    'fmfc = fmfc_ros.cli:main',
-    'sim_node = sim_node.node:main',
-    'trajectory_generator = fmfc_ros.nodes.trajectory_generator:main',
-    'position_controller = fmfc_ros.nodes.position_controller:main',
-    'attitude_controller = fmfc_ros.nodes.attitude_controller:main',
-    'metrics_recorder = fmfc_ros.nodes.metrics_recorder:main',
-]
+# Every executable of the package (fmfc_ros/executables.py, run by fmfc_ros/entry.py);
+# colcon installs them to lib/fmfc_ros for `ros2 run`.
+EXECUTABLES = runpy.run_path(str(HERE / 'fmfc_ros' / 'executables.py'))['EXECUTABLES']
+CONSOLE_SCRIPTS = [f'{name} = fmfc_ros.entry:{name}' for name in EXECUTABLES]
+# The built-in controllers, in the groups that plugins add to (fmfc_ros/control/builtins.py).
+CONTROLLERS = runpy.run_path(str(HERE / 'fmfc_ros' / 'control' / 'builtins.py'))['entry_points']()
 
 setup(
     name=PACKAGE,
     version='0.1.0',
-    packages=[
-        'fmfc_ros',
-        'fmfc_ros.control',
-        'fmfc_ros.nodes',
-        'fmfc_ros.bag',
-        'sim_node',
-    ],
+    packages=find_packages(include=['fmfc_ros', 'fmfc_ros.*', 'sim_node', 'sim_node.*']),
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
@@ -39,5 +33,6 @@ setup(
     python_requires='>=3.10',
     entry_points={
         'console_scripts': CONSOLE_SCRIPTS,
+        **CONTROLLERS,
     },
 )

@@ -28,13 +28,13 @@ def recorded_inputs(spec: RunSpec):
     """(odometry, reference, attitude command) of every step of an engine run."""
     engine = Engine(spec)
     inputs = []
-    update = engine.position.update
+    update = engine.position.controller.update
 
     def spy(odom, ref):
         command = update(odom, ref)
         inputs.append((odom, ref, command))
         return command
-    engine.position.update = spy
+    engine.position.controller.update = spy
     engine.run()
     return inputs
 

@@ -58,6 +58,7 @@
       ground_idle: false             # the paper's Fuzzy PID thrusts on the ground (Sec. 5.2)
 /**/attitude_controller:
   ros__parameters:
+    controller_type: pid             # pid | mav_pid (Kamel et al.); settable at run time
     # Wall time to wait for the attitude/thrust command of an odometry stamp before
     # holding the last one (as for the position controller).
     input_timeout_s: 30.0

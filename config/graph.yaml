@@ -1,21 +1,12 @@
-# The node graph, in ROS 2 launch YAML form: `fmfc launch` starts it as separate
-# processes over DDS, the in-process engine reads the same parameters from it, and on a
-# full ROS 2 install `ros2 launch fmfc_ros graph.yaml` should work too.
+# The node graph, in ROS 2 launch YAML form: `fmfc launch` starts it as separate processes
+# over DDS and the in-process engine flies the same nodes in one loop. Each node declares
+# its own parameters, with their defaults from the package's parameter files
+# (fmfc_ros/node_types.py: which files each node reads); this file only says which nodes
+# run, under which names, and what they change. `fmfc launch` adds the run's own values
+# (controller, trajectory, scenario, mode, duration, output files, --set) as each node's
+# last params file. On a full ROS 2 install `ros2 launch fmfc_ros graph.yaml` should work too.
 launch:
 - arg: {name: namespace, default: hummingbird}
-- arg: {name: controller, default: fipd}
-- arg: {name: trajectory, default: square}
-- arg: {name: scenario, default: nominal}
-- arg: {name: mode, default: lockstep}
-- arg: {name: duration, default: '0.0'}
-- arg: {name: summary, default: ''}
-- arg: {name: stats, default: ''}
-- arg: {name: bag, default: ''}
-- arg: {name: run_config, default: ''}
-# Wall time a controller waits for a late input before holding the last one: long in
-# lockstep (determinism; the simulator names a missing node), short in real time.
-- arg: {name: input_timeout, default: '30.0'}
-- arg: {name: config, default: $(find-pkg-share fmfc_ros)/config}
 # The command the control loop's nodes (simulator, position and attitude controllers) run
 # under: `fmfc launch --mode realtime` sets `chrt --fifo 20` where permitted, so that the
 # loop pre-empts everything else (docs/graph.md, "Time").
@@ -23,6 +14,9 @@ launch:
 # The same for the trajectory generator and the recorder, 10 below the loop: above every
 # other process, so that the bag keeps up, but never in the loop's way.
 - arg: {name: support_prefix, default: ''}
+# `fmfc launch --trajectory external`: no trajectory generator; the references come from
+# your own nodes on command/trajectory or command/pose (docs/external_reference.md).
+- arg: {name: trajectory_generator, default: 'true'}
 
 - node:
     pkg: fmfc_ros
@@ -30,17 +24,6 @@ launch:
     name: sim_node
     namespace: $(var namespace)
     launch-prefix: $(var loop_prefix)
-    param:
-    - from: $(var config)/topics.yaml
-    - from: $(var config)/hummingbird.yaml
-    - from: $(var config)/world.yaml
-    - from: $(var config)/loop.yaml
-    - from: $(var config)/scenarios.yaml
-    - from: $(var config)/sim.yaml
-    - {name: scenario, value: $(var scenario)}
-    - {name: mode, value: $(var mode)}
-    - {name: duration_s, value: $(var duration)}
-    - {name: stats_path, value: $(var stats)}
 
 - node:
     pkg: fmfc_ros
@@ -48,11 +31,8 @@ launch:
     name: trajectory_generator
     namespace: $(var namespace)
     launch-prefix: $(var support_prefix)
+    if: $(var trajectory_generator)
     param:
-    - from: $(var config)/topics.yaml
-    - from: $(var config)/loop.yaml
-    - from: $(var config)/trajectories.yaml
-    - {name: trajectory, value: $(var trajectory)}
     - {name: use_sim_time, value: true}
 
 - node:
@@ -62,13 +42,7 @@ launch:
     namespace: $(var namespace)
     launch-prefix: $(var loop_prefix)
     param:
-    - from: $(var config)/topics.yaml
-    - from: $(var config)/hummingbird.yaml
-    - from: $(var config)/world.yaml
-    - from: $(var config)/loop.yaml
-    - from: $(var config)/controllers.yaml
-    - {name: controller_type, value: $(var controller)}
-    - {name: input_timeout_s, value: $(var input_timeout)}
+    - {name: reference_stream, value: $(var trajectory_generator)}
     - {name: use_sim_time, value: true}
 
 - node:
@@ -78,12 +52,6 @@ launch:
     namespace: $(var namespace)
     launch-prefix: $(var loop_prefix)
     param:
-    - from: $(var config)/topics.yaml
-    - from: $(var config)/hummingbird.yaml
-    - from: $(var config)/world.yaml
-    - from: $(var config)/loop.yaml
-    - from: $(var config)/controllers.yaml
-    - {name: input_timeout_s, value: $(var input_timeout)}
     - {name: use_sim_time, value: true}
 
 - node:
@@ -93,10 +61,5 @@ launch:
     namespace: $(var namespace)
     launch-prefix: $(var support_prefix)
     param:
-    - from: $(var config)/topics.yaml
-    - from: $(var config)/loop.yaml
-    - from: $(var config)/recorder.yaml
-    - {name: summary_path, value: $(var summary)}
-    - {name: bag_path, value: $(var bag)}
-    - {name: run_config_path, value: $(var run_config)}
+    - {name: reference_stream, value: $(var trajectory_generator)}
     - {name: use_sim_time, value: true}

@@ -14,7 +14,7 @@
     record_include: ['.*']
     record_exclude: ['/rosout', '/parameter_events', '.*/_action/.*']
     # Graph topics that must be subscribed before the recorder reports ready (lockstep).
-    record_wait_for: [odometry, ground_truth, wind_speed, motor_speed, trajectory,
+    record_wait_for: [odometry, ground_truth, wind_speed, motor_speed, trajectory, attitude_state,
                       attitude_thrust, controller_state, metrics, /clock]
     # History of the recording subscriptions: ample for a lagging recorder (lockstep keeps
     # it within lockstep.recorder_window_s; real time has no such brake).

@@ -12,6 +12,7 @@
       participants: [trajectory_generator, position_controller, attitude_controller, metrics_recorder]
       start_timeout_s: 60.0        # wall time to wait for them
       command_timeout_s: 10.0      # wall time to wait for the motor command of a step
+      resend_after_s: 0.5          # meanwhile, send the step's odometry again this often
       liveness_check_s: 0.5        # while it is late, check the participants are alive
       on_timeout: error            # error: stop the run; hold: keep the last command, warn
       # The recorder's metrics must not fall further behind than this (sim time), so that

@@ -16,9 +16,12 @@
       metrics: metrics                           # diagnostic_msgs/DiagnosticArray
       lockstep_ready: lockstep/ready             # std_msgs/String, lockstep start handshake
     qos:
-      # Reliable, keep-last. Publishers offer transient-local durability so that a
-      # subscriber that matches late still gets the samples published before.
+      # Keep-last depth of every publisher and subscription. Subscriptions are reliable
+      # and volatile, so any publisher matches them (ROS's default QoS included);
+      # publishers offer reliable and transient-local, and send their last sample again
+      # when a subscriber matches (docs/graph.md, "QoS").
       depth: 100
-      # Durability the loop's own inputs request: transient_local (no sample lost at start)
-      # or volatile (to accept volatile publishers, e.g. a bridge or `ros2 topic pub`).
-      input_durability: transient_local
+      # reliable | best_effort: best_effort also accepts sensor-data (best-effort)
+      # odometry publishers, as real drivers and many bridges offer; a lost sample is
+      # skipped (in lockstep sim_node sends it again, lockstep.resend_after_s).
+      odometry_reliability: reliable

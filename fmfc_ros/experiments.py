@@ -17,7 +17,7 @@ from fmfc_ros.engine import RunSpec, simulate
 
 def engine_summary(spec: RunSpec) -> dict[str, Any]:
     """One engine run's summary (``fmfc simulate --json``'s keys); a picklable task."""
-    return simulate(spec).summary()
+    return simulate(spec).summary().as_dict()
 
 
 def run_specs(specs: Sequence[RunSpec], scheduler: str | None = None, jobs: int | None = None,

@@ -4,10 +4,12 @@ The file uses the ROS 2 launch YAML format (``launch:`` with ``arg`` and ``node`
 entries, ``param`` lists of ``from:`` files and ``name``/``value`` pairs, ``remap``
 lists, ``launch-prefix`` commands the node is started under), restricted to what this project needs, so the same file also works with
 ``ros2 launch`` on a full ROS 2 install. Substitutions: ``$(var NAME)``,
-``$(find-pkg-share fmfc_ros)`` and ``$(env NAME [DEFAULT])``.
+``$(find-pkg-share fmfc_ros)`` and ``$(env NAME [DEFAULT])``; node entries may carry
+``if:`` / ``unless:`` conditions.
 
 One graph file feeds both ``fmfc launch`` (separate processes over DDS) and the
-in-process engine, so the two run with the same parameters.
+in-process engine, so the two run with the same parameters: each node's own defaults
+(``fmfc_ros.node_types``), then the file's values, then the run's.
 """
 from __future__ import annotations
 
@@ -51,7 +53,8 @@ class NodeLaunch:
         return f'{ns}/{self.name}'
 
     def parameters(self) -> dict[str, Any]:
-        """The parameters this node gets, files and inline values applied in order."""
+        """The parameters this graph entry gives the node (its files and inline values, in
+        order): overrides of the node's own defaults."""
         merged: dict[str, Any] = {}
         for entry in self.params:
             if entry.path is not None:
@@ -59,6 +62,12 @@ class NodeLaunch:
             else:
                 merged[entry.name] = entry.value
         return merged
+
+    def run_parameters(self, extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
+        """What the node runs with: its own defaults (``fmfc_ros.node_types``), then this
+        entry's parameters, then ``extra`` (the run's own values)."""
+        from fmfc_ros.node_types import merged_parameters
+        return merged_parameters(self.executable, self.namespace, self.parameters(), extra or {})
 
     def parameter_files(self) -> list[Path]:
         return [e.path for e in self.params if e.path is not None]
@@ -191,7 +200,8 @@ def load_graph(path: str | Path | None = None, args: Mapping[str, Any] | None = 
                 raise ParameterError(f'{where}: arg {name!r} has no default and was not given')
             resolved[name] = str(_substitute(value, resolved, where))
         elif kind == 'node':
-            nodes.append(_node(body, resolved, where))
+            if _enabled(body, resolved, where):
+                nodes.append(_node(body, resolved, where))
         else:
             raise ParameterError(f'{where}: unsupported entry {kind!r} (arg and node are supported)')
     unknown = sorted(set(given) - declared)
@@ -199,6 +209,22 @@ def load_graph(path: str | Path | None = None, args: Mapping[str, Any] | None = 
         raise ParameterError(f'{path}: unknown arg(s) {", ".join(unknown)}; declared: '
                              f'{", ".join(sorted(declared))}')
     return Graph(path, resolved, tuple(nodes))
+
+
+_TRUE = {'true', '1', 'yes', 'on'}
+_FALSE = {'false', '0', 'no', 'off', ''}
+
+
+def _enabled(body: Mapping[str, Any], args: Mapping[str, str], where: str) -> bool:
+    """A node entry's ``if`` / ``unless`` condition (launch's boolean strings)."""
+    for key, wanted in (('if', True), ('unless', False)):
+        if key in body:
+            value = str(_substitute(body[key], args, where)).strip().lower()
+            if value not in _TRUE | _FALSE:
+                raise ParameterError(f'{where}: {key}: {body[key]!r} gives {value!r}, not a boolean')
+            if (value in _TRUE) != wanted:
+                return False
+    return True
 
 
 def _node(body: Mapping[str, Any], args: Mapping[str, str], where: str) -> NodeLaunch:

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, TextIO
 
+from fmfc_ros import stop
 from fmfc_ros.graph import Graph, NodeLaunch
 
 REQUIRED_EXECUTABLE = 'sim_node'
@@ -139,9 +140,13 @@ class GraphProcesses:
         stream.close()
 
     def start_node(self, node: NodeLaunch) -> RunningNode:
-        process = subprocess.Popen(self.command(node), env=self.env, stdout=subprocess.PIPE,
-                                   stderr=subprocess.STDOUT, text=True, bufsize=1,
-                                   start_new_session=True)
+        # Started with SIGINT and SIGTERM blocked: a stop sent while its interpreter is still
+        # starting stays pending until its entry point takes the signals over
+        # (fmfc_ros.stop), so it too ends the node cleanly.
+        with stop.blocked_in_children():
+            process = subprocess.Popen(self.command(node), env=self.env, stdout=subprocess.PIPE,
+                                       stderr=subprocess.STDOUT, text=True, bufsize=1,
+                                       start_new_session=True)
         pump = threading.Thread(target=self._pump, args=(node.name, process.stdout), daemon=True)
         pump.start()
         running = RunningNode(node, process, pump)
@@ -168,7 +173,7 @@ class GraphProcesses:
                 signal.signal(sig, self._on_signal)
         try:
             required = self.required()
-            while not self._interrupted:
+            while not (self._interrupted or stop.requested()):
                 if required is not None and required.process.poll() is not None:
                     break
                 refused = False
@@ -195,7 +200,8 @@ class GraphProcesses:
         codes = {name: n.process.returncode for name, n in self.nodes.items()}
         required = self.required()
         return LaunchResult(codes, required.process.returncode if required else None,
-                            self._interrupted, time.monotonic() - start, list(self.lines))
+                            self._interrupted or stop.requested(), time.monotonic() - start,
+                            list(self.lines))
 
     def _on_signal(self, signum, frame) -> None:  # noqa: ARG002
         self._interrupted = True

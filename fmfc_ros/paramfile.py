@@ -91,7 +91,7 @@ def load_param_file(path: str | os.PathLike) -> dict[str, dict[str, Any]]:
     return result
 
 
-def _node_pattern_matches(pattern: str, node_fqn: str) -> bool:
+def node_pattern_matches(pattern: str, node_fqn: str) -> bool:
     """rcl's wildcard rules: ``/**`` spans any namespace depth, ``*`` one name token.
 
     A pattern without a leading slash is a bare node name and matches that name in any
@@ -117,7 +117,7 @@ def params_for_node(files: Iterable[str | os.PathLike], node_fqn: str) -> dict[s
     merged: dict[str, Any] = {}
     for path in files:
         for pattern, values in load_param_file(path).items():
-            if _node_pattern_matches(pattern, node_fqn):
+            if node_pattern_matches(pattern, node_fqn):
                 merged.update(values)
     return merged
 

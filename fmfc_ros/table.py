@@ -1,8 +1,8 @@
 """The paper's protocol (Table 5 and Sec. 5.3) over the node graph, or in-process.
 
 Four scenarios x three controllers on the square, and the aggressive trajectory in the
-nominal and wind scenarios. Over the graph each run is an `fmfc launch` in lockstep with
-its own output directory and bag, on its own DDS domain id, several at a time; a run
+nominal and wind scenarios. Over the graph each run is a lockstep ``GraphRun`` with its
+own output directory and bag, on its own reserved DDS domain id, several at a time; a run
 whose bag and report are already there is read back instead of flown again (resume).
 ``--engine`` flies them in-process on a process pool; both give the same numbers.
 """
@@ -11,9 +11,6 @@ from __future__ import annotations
 import csv
 import json
 import os
-import random
-import subprocess
-import sys
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,10 +19,7 @@ from typing import Any, Iterable, Sequence
 from fmfc_ros.engine import RunSpec
 from fmfc_ros.paper import CONTROLLER_TITLES, CONTROLLERS, SCENARIO_TITLES, SCENARIOS, TABLE_5
 from fmfc_ros.progress import Progress
-
-SUMMARY_KEYS = ('controller', 'trajectory', 'scenario', 'ise', 'isci', 'rms_error_m',
-                'max_abs_error_m', 'samples', 'sim_s', 'wall_s', 'real_time_factor',
-                'rejected_inputs')
+from fmfc_ros.summary import SUMMARY_KEYS
 
 
 @dataclass(frozen=True)
@@ -34,6 +28,8 @@ class TableRun:
     scenario: str
     controller: str
     duration_s: float | None = None
+    #: Node overrides shared by every run of a table (e.g. the inner loop's type).
+    overrides: tuple[tuple[str, tuple[tuple[str, Any], ...]], ...] = ()
 
     @property
     def key(self) -> str:
@@ -41,7 +37,8 @@ class TableRun:
 
     def spec(self) -> RunSpec:
         return RunSpec(controller=self.controller, trajectory=self.trajectory,
-                       scenario=self.scenario, duration_s=self.duration_s)
+                       scenario=self.scenario, duration_s=self.duration_s,
+                       overrides={node: dict(values) for node, values in self.overrides})
 
 
 def protocol_runs(square_scenarios: Sequence[str] = SCENARIOS,
@@ -90,11 +87,13 @@ def _completed(run_dir: Path) -> dict[str, Any] | None:
 
 
 def run_graph(runs: Iterable[TableRun], out: Path, jobs: int | None = None,
-              progress: Progress | None = None, extra_args: Sequence[str] = ()) -> list[dict]:
-    """Fly each run with `fmfc launch` (lockstep); reuse runs already complete in ``out``."""
+              progress: Progress | None = None) -> list[dict]:
+    """Fly each run over the graph (lockstep), each on its own reserved domain id; reuse
+    runs already complete in ``out``."""
+    from fmfc_ros.domains import reserve_domain
+    from fmfc_ros.graph_run import GraphOptions, GraphRun
     runs = list(runs)
     out.mkdir(parents=True, exist_ok=True)
-    base = int(os.environ.get('ROS_DOMAIN_ID', random.randint(1, 150)))
     results: list[dict | None] = [None] * len(runs)
 
     def one(i: int) -> None:
@@ -108,18 +107,10 @@ def run_graph(runs: Iterable[TableRun], out: Path, jobs: int | None = None,
             return
         if progress:
             progress.started(run.key)
-        env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-                   ROS_DOMAIN_ID=str(1 + (base + i) % 200))
-        args = [sys.executable, '-m', 'fmfc_ros.cli', 'launch', '--controller', run.controller,
-                '--trajectory', run.trajectory, '--scenario', run.scenario, '--out', str(run_dir),
-                '--force', '--json', '--quiet', *extra_args]
-        if run.duration_s is not None:
-            args += ['--duration', repr(run.duration_s)]
-        proc = subprocess.run(args, capture_output=True, text=True, env=env, timeout=3600)
-        if proc.returncode != 0:
-            raise RuntimeError(f'run {run.key} failed (exit code {proc.returncode}):\n'
-                               f'{proc.stderr[-3000:]}')
-        report = json.loads(proc.stdout.strip().splitlines()[-1])
+        with reserve_domain() as domain:
+            summary = GraphRun(run.spec(), run_dir, GraphOptions(
+                domain_id=domain.domain_id, force=True)).fly(timeout_s=3600.0)
+        report = summary.as_dict()
         (run_dir / 'report.json').write_text(json.dumps(report, indent=2) + '\n')
         results[i] = report
         if progress:

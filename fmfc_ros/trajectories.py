@@ -21,7 +21,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-import numpy as np
 
 from fmfc_ros.paramfile import ParameterError, config_path, params_for_node
 from fmfc_ros.rotation import yaw_quaternion

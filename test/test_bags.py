@@ -16,7 +16,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from fmfc_ros.bag.reader import BagReader
 from fmfc_ros.bag.writer import BagError, BagWriter, TopicInfo
-from graph_helpers import Probe, launch_command, run_graph
+from graph_helpers import Probe, launch_command
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 

@@ -1,6 +1,6 @@
 """`colcon build` of the package against the venv's ament prefix gives the ROS layout."""
-import ast
 import os
+import runpy
 import shutil
 import subprocess
 import sys
@@ -10,11 +10,8 @@ REPO = Path(__file__).resolve().parent.parent
 
 
 def console_scripts() -> list[str]:
-    tree = ast.parse((REPO / 'setup.py').read_text())
-    for node in tree.body:
-        if isinstance(node, ast.Assign) and getattr(node.targets[0], 'id', '') == 'CONSOLE_SCRIPTS':
-            return [entry.split('=')[0].strip() for entry in ast.literal_eval(node.value)]
-    raise AssertionError('setup.py has no CONSOLE_SCRIPTS list')
+    """The executables setup.py installs (fmfc_ros/executables.py)."""
+    return list(runpy.run_path(str(REPO / 'fmfc_ros' / 'executables.py'))['EXECUTABLES'])
 
 
 def test_colcon_build_installs_executables_index_marker_and_config(tmp_path):

@@ -113,7 +113,7 @@ def test_nan_in_odometry_is_rejected_with_a_clear_error_and_a_safe_command():
 def test_engine_turns_rejected_odometry_into_safe_commands_and_keeps_flying():
     engine = Engine(RunSpec(controller='ipd', trajectory='hover', duration_s=6.0, record=True,
                             overrides={'sim_node': {'initial_position_m': [0.0, 0.0, 1.0]}}))
-    measure = engine.sensor.measure
+    measure = engine.plant.sensor.measure
 
     def flaky(truth):
         odom = measure(truth)
@@ -121,7 +121,7 @@ def test_engine_turns_rejected_odometry_into_safe_commands_and_keeps_flying():
             return OdometrySample(odom.stamp_ns, (math.inf, 0.0, 1.0), odom.orientation_wxyz,
                                   odom.linear_velocity_body_m_s, odom.angular_velocity_body_rad_s)
         return odom
-    engine.sensor.measure = flaky
+    engine.plant.sensor.measure = flaky
     result = engine.run()
     assert result.rejected_inputs == 3
     assert abs(result.series['z_m'][-1] - 1.0) < 0.01

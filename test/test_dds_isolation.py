@@ -83,7 +83,7 @@ def test_two_graphs_at_once_on_their_own_domains_do_not_hear_each_other(ros_doma
         assert proc.returncode == 0, err[-3000:]
         reports[controller] = json.loads(out.strip().splitlines()[-1])
     for controller, report in reports.items():
-        engine = simulate(RunSpec(controller=controller, duration_s=12.0)).summary()
+        engine = simulate(RunSpec(controller=controller, duration_s=12.0)).summary().as_dict()
         assert report['samples'] == engine['samples'] == 1200
         assert report['ise'] == engine['ise'] and report['isci'] == engine['isci']
     assert reports['fipd']['ise'] != reports['ipd']['ise']

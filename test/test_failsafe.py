@@ -16,7 +16,7 @@ PERIOD_NS = 10_000_000
 
 
 def config_for(executable: str, **overrides) -> tuple[FailsafeConfig, VehicleParams, World]:
-    params = load_graph().node_by_executable(executable).parameters()
+    params = load_graph().node_by_executable(executable).run_parameters()
     params.update({f'failsafe.{k}': v for k, v in overrides.items()})
     vehicle = VehicleParams.from_params(params, 'test')
     world = World.from_params(params, 'test')

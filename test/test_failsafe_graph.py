@@ -12,10 +12,10 @@ from pathlib import Path
 
 import pytest
 from nav_msgs.msg import Odometry
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from fmfc_ros.cli import build_parser, prepare_graph_run, prepare_run_directory, scheduling_prefixes
+from fmfc_ros.cli import build_parser, prepare_graph_run, prepare_run_directory
+from fmfc_ros.graph_run import scheduling_prefixes
 from fmfc_ros.wire import from_time
 from graph_helpers import Probe, launch_command
 
@@ -33,17 +33,17 @@ HOVER_ONLY = ('--set', 'trajectory_generator.trajectories.soak.times_s=[2.0, 100
 def start_graph(out, *argv):
     args = build_parser().parse_args(['launch', '--out', str(out), '--quiet', *argv])
     prepare_run_directory(out, False)
-    processes, summary_path = prepare_graph_run(args, out, quiet=True, keep_lines=True)
-    processes.start()
-    return processes, summary_path
+    run = prepare_graph_run(args, out, quiet=True, keep_lines=True)
+    run.start()
+    return run.processes, run.summary_path
 
 
 def realtime_loop_prefix() -> list[str]:
     """The command prefix `fmfc launch --mode realtime` gives the loop nodes (chrt --fifo N,
     or nothing where that is refused): a relay inside the loop must run as they do, or the
     loop nodes above it starve it and the controller's odometry goes stale on its own."""
-    args = build_parser().parse_args(['launch', '--mode', 'realtime', '--out', 'unused'])
-    return scheduling_prefixes(args)['loop_prefix'].split()
+    return scheduling_prefixes('realtime', build_parser().parse_args(
+        ['launch', '--mode', 'realtime']).rt_priority)['loop_prefix'].split()
 
 
 def stamp_s(msg) -> float:

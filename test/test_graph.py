@@ -11,6 +11,7 @@ from rcl_interfaces.srv import GetParameters, SetParameters
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from fmfc_ros.bag.reader import message_class
 from fmfc_ros.engine import RunSpec, simulate
 from graph_helpers import Probe, launch_command, run_graph
 
@@ -20,7 +21,7 @@ pytestmark = pytest.mark.dds
 @pytest.mark.parametrize('controller', ['fipd', 'ipd', 'fuzzy_pid'])
 def test_lockstep_graph_gives_the_engines_ise_and_isci(ros_domain, tmp_path, controller):
     report = run_graph(tmp_path / 'run', '--controller', controller)
-    engine = simulate(RunSpec(controller=controller)).summary()
+    engine = simulate(RunSpec(controller=controller)).summary().as_dict()
     assert set(engine) <= set(report)  # the same keys as fmfc simulate --json
     assert report['samples'] == engine['samples'] == 5000
     assert report['ise'] == pytest.approx(engine['ise'], rel=1e-9, abs=0.0)
@@ -33,7 +34,7 @@ def test_lockstep_graph_gives_the_engines_ise_and_isci(ros_domain, tmp_path, con
 def test_single_threaded_executor_gives_the_same_numbers(ros_domain, tmp_path, monkeypatch):
     monkeypatch.setenv('FMFC_EXECUTOR', 'single')
     report = run_graph(tmp_path / 'run', '--duration', '15')
-    engine = simulate(RunSpec(duration_s=15.0)).summary()
+    engine = simulate(RunSpec(duration_s=15.0)).summary().as_dict()
     assert (report['ise'], report['isci']) == (engine['ise'], engine['isci'])
 
 
@@ -44,7 +45,7 @@ def test_faster_odometry_keeps_lockstep_equal_to_the_engine_and_the_recorder_com
     report = run_graph(tmp_path / 'run', *args)
     engine = simulate(RunSpec(duration_s=10.0, overrides={'sim_node': {
         'odometry_rate_multiplier': 10, 'odometry_noise.enabled': True,
-        'odometry_noise.seed': 3}})).summary()
+        'odometry_noise.seed': 3}})).summary().as_dict()
     assert (report['ise'], report['isci']) == (engine['ise'], engine['isci'])
     stats = json.loads((tmp_path / 'run' / 'sim_stats.json').read_text())
     assert stats['published']['/hummingbird/ground_truth/odometry'] == 10_000
@@ -171,6 +172,10 @@ def test_each_node_runs_alone_shows_its_topics_and_stops_on_sigint(ros_domain, n
     probe = Probe()
     try:
         publishers, subscriptions = EXPECTED_TOPICS[name]
+        # A peer with ROS's default QoS publishes each of the node's inputs (the recorder
+        # subscribes to a topic once it has a publisher, as rosbag2 does).
+        for topic, type_name in subscriptions.items():
+            probe.node.create_publisher(message_class(type_name), topic, 10)
 
         def topics(kind):
             getter = (probe.node.get_publisher_names_and_types_by_node if kind == 'pub'

@@ -1,12 +1,11 @@
 """Real-time scheduling of the control loop: ``launch-prefix`` in the graph file and
 ``fmfc launch --rt-priority`` (chrt --fifo where the OS permits it)."""
-import argparse
 import subprocess
 import sys
 
 import pytest
 
-from fmfc_ros import cli, launcher
+from fmfc_ros import graph_run, launcher
 from fmfc_ros.graph import load_graph
 from fmfc_ros.launcher import GraphProcesses, fifo_priority_problem
 from fmfc_ros.paramfile import ParameterError
@@ -45,28 +44,28 @@ def test_the_graph_puts_the_loop_and_the_other_nodes_under_their_prefixes():
         {'trajectory_generator', 'metrics_recorder'}
 
 
-def _args(mode, priority=20):
-    return argparse.Namespace(mode=mode, rt_priority=priority)
-
-
-def test_realtime_runs_the_loop_under_sched_fifo_where_permitted(monkeypatch, capsys):
-    asked = []
-    monkeypatch.setattr(launcher, 'fifo_priority_problem', lambda p: asked.append(p))
-    assert cli.scheduling_prefixes(_args('realtime', 30)) == {
+def test_realtime_runs_the_loop_under_sched_fifo_where_permitted(monkeypatch):
+    asked, warned = [], []
+    monkeypatch.setattr(graph_run, 'fifo_priority_problem', lambda p: asked.append(p))
+    assert graph_run.scheduling_prefixes('realtime', 30, warned.append) == {
         'loop_prefix': 'chrt --fifo 30', 'support_prefix': 'chrt --fifo 20'}
-    assert cli.scheduling_prefixes(_args('realtime', 5))['support_prefix'] == 'chrt --fifo 1'
+    assert graph_run.scheduling_prefixes('realtime', 5, warned.append)['support_prefix'] == \
+        'chrt --fifo 1'
     none = {'loop_prefix': '', 'support_prefix': ''}
-    assert cli.scheduling_prefixes(_args('lockstep')) == none
-    assert cli.scheduling_prefixes(_args('realtime', 0)) == none
-    assert asked == [30, 5] and capsys.readouterr().err == ''
+    assert graph_run.scheduling_prefixes('lockstep', 20, warned.append) == none
+    assert graph_run.scheduling_prefixes('realtime', 0, warned.append) == none
+    assert asked == [30, 5] and warned == []
 
 
-def test_realtime_without_permission_says_why_and_runs_at_normal_priority(monkeypatch, capsys):
-    monkeypatch.setattr(launcher, 'fifo_priority_problem',
+def test_realtime_without_permission_says_why_and_runs_at_normal_priority(monkeypatch):
+    monkeypatch.setattr(graph_run, 'fifo_priority_problem',
                         lambda p: 'chrt: failed to set pid 0\'s policy: Operation not permitted')
-    assert cli.scheduling_prefixes(_args('realtime')) == {'loop_prefix': '', 'support_prefix': ''}
-    err = capsys.readouterr().err
-    assert 'normal priority' in err and 'Operation not permitted' in err and '--rt-priority 0' in err
+    warned = []
+    assert graph_run.scheduling_prefixes('realtime', 20, warned.append) == {
+        'loop_prefix': '', 'support_prefix': ''}
+    assert len(warned) == 1
+    assert 'normal priority' in warned[0] and 'Operation not permitted' in warned[0]
+    assert '--rt-priority 0' in warned[0]
 
 
 def test_the_priority_check_names_a_missing_chrt(monkeypatch):

@@ -8,7 +8,7 @@ from scipy.integrate import solve_ivp
 from fmfc_ros.control.estimators import (LowPassFilter, ParabolicWindowFilter, PassThrough,
                                          UltraLocalEstimator)
 from fmfc_ros.control.model_free import model_free_input
-from fmfc_ros.control.stability import AxisLoop, gain_margin, spectral_radius
+from fmfc_ros.control.stability import gain_margin, spectral_radius
 from fmfc_ros.control.stability import configured_loops as stability_loops
 from fmfc_ros.engine import RunSpec, node_parameters, simulate
 

@@ -14,6 +14,7 @@ from geometry_msgs.msg import PoseStamped, Transform, Twist
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
@@ -116,13 +117,13 @@ def nodes():
     from fmfc_ros.nodes.attitude_controller import AttitudeControllerNode
     from fmfc_ros.nodes.metrics_recorder import MetricsRecorderNode
     from fmfc_ros.nodes.position_controller import PositionControllerNode
-    from sim_node.node import SimNode
+    from fmfc_ros.nodes.sim import SimNode
     rclpy.init(args=['--ros-args', '-p', 'reference_stream:=false'], domain_id=next_domain_id())
     built = {'position': PositionControllerNode(), 'attitude': AttitudeControllerNode(),
              'sim': SimNode(), 'recorder': MetricsRecorderNode()}
     sent = {}
     for key, node in built.items():
-        for attr in ('command_publisher', 'state_publisher', 'publisher'):
+        for attr in ('command_publisher', 'state_publisher'):
             publisher = getattr(node, attr, None)
             if publisher is not None:
                 sent[(key, attr)] = []
@@ -131,6 +132,11 @@ def nodes():
     for node in built.values():
         node.destroy_node()
     rclpy.shutdown()
+
+
+def clock_at(node) -> Clock:
+    """A /clock tick at the node's current time."""
+    return Clock(clock=to_time(node.get_clock().now().nanoseconds))
 
 
 def check_attitude_thrust(msgs, loop) -> None:
@@ -156,14 +162,14 @@ def test_position_controller_handlers(nodes, events):
     node = built['position']
     for event in events:
         if event == 'watchdog':
-            node._watch_odometry()
+            node._on_clock(clock_at(node))
         elif isinstance(event, Odometry):
-            node._on_odometry(event)
+            node._on_odometry_cdr(serialize_message(event))
         elif isinstance(event, PoseStamped):
             node._on_pose(event)
         else:
             node._on_trajectory(event)
-    check_attitude_thrust(sent[('position', 'command_publisher')], node.controller.loop)
+    check_attitude_thrust(sent[('position', 'command_publisher')], node.loop.controller.loop)
     check_finite_state(sent[('position', 'state_publisher')])
     sent[('position', 'command_publisher')].clear()
     sent[('position', 'state_publisher')].clear()
@@ -178,17 +184,17 @@ def test_attitude_controller_handlers(nodes, events):
     limit = VehicleParams.from_params(node.parameter_values(), 'test').max_rotor_speed_rad_s
     for event in events:
         if event == 'watchdog':
-            node._watch_odometry()
+            node._on_clock(clock_at(node))
         elif isinstance(event, Odometry):
-            node._on_odometry(event)
+            node._on_odometry_cdr(serialize_message(event))
         else:
             node._on_command(event)
-    for m in sent[('attitude', 'publisher')]:
+    for m in sent[('attitude', 'command_publisher')]:
         assert list(m.name) == list(ROTOR_NAMES)
         assert len(m.velocity) == 4
         assert all(math.isfinite(v) and 0.0 <= v <= limit for v in m.velocity), list(m.velocity)
     check_finite_state(sent[('attitude', 'state_publisher')])
-    sent[('attitude', 'publisher')].clear()
+    sent[('attitude', 'command_publisher')].clear()
     sent[('attitude', 'state_publisher')].clear()
 
 
@@ -206,7 +212,7 @@ def test_simulator_accepts_only_motor_commands_of_the_documented_shape_and_range
         if node.command is not None:
             assert all(math.isfinite(s) and 0.0 <= s <= node._max_speed
                        for s in node.command.rotor_speed_rad_s)
-            assert node.command.stamp_ns <= node.plant.stamp_ns
+            assert node.command.stamp_ns <= node.loop.stamp_ns
 
 
 @SETTINGS
@@ -219,6 +225,7 @@ def test_recorder_metrics_stay_finite_whatever_arrives(nodes, events):
               PoseStamped: 'pose', JointState: 'attitude_thrust'}
     for msg in events:
         topic = node.resolve_topic_name(node.topic(topics[type(msg)]))
+        node._subscribe(topic, type(msg), node.input_qos())   # as on discovering a publisher
         node._on_raw(topic, serialize_message(msg))
     result = node.stamped.metrics.result()
     assert math.isfinite(result.ise) and math.isfinite(result.isci)
@@ -240,11 +247,11 @@ def test_each_kind_of_bad_message_is_refused_counted_and_the_last_safe_output_ke
     def count(node, key):
         return node.rejections.counts.get(key, 0)
     att._on_command(command(now))
-    good = att.command
+    good = att.loop.command
     cases = [
         (command(now + PERIOD_NS, names=('roll', 'pitch', 'yaw')), 'command-shape'),        # names
         (command(now + PERIOD_NS, values=(0.0, 0.0, 7.0)), 'command-shape'),                # length
-        (command(now), 'command-stamp'),                                                      # duplicate
+        (command(now, values=(0.0, 0.0, 0.0, 6.0)), 'command-stamp'),                       # same stamp
         (command(now - PERIOD_NS), 'command-stamp'),                                          # past
         (command(now + 3600 * 10**9), 'command-stamp'),                                       # future
     ]
@@ -252,9 +259,13 @@ def test_each_kind_of_bad_message_is_refused_counted_and_the_last_safe_output_ke
         before = count(att, key)
         att._on_command(msg)
         assert count(att, key) == before + 1, key
-        assert att.command is good          # the last valid command is kept
+        assert att.loop.command is good     # the last valid command is kept
+    # An exact repeat (a latched publisher sending it again to a new subscriber): ignored.
+    before = sum(att.rejections.counts.values())
+    att._on_command(command(now))
+    assert sum(att.rejections.counts.values()) == before and att.loop.command is good
     # Odometry: zero quaternion, non-unit quaternion, NaN: refused, last rotor speeds held.
-    sent[('attitude', 'publisher')].clear()
+    sent[('attitude', 'command_publisher')].clear()
     for q in ((0.0, 0.0, 0.0, 0.0), (2.0, 0.0, 0.0, 0.0), (math.nan, 0.0, 0.0, 0.0)):
         msg = Odometry()
         now += PERIOD_NS
@@ -262,9 +273,9 @@ def test_each_kind_of_bad_message_is_refused_counted_and_the_last_safe_output_ke
         msg.pose.pose.orientation.w, msg.pose.pose.orientation.x = q[0], q[1]
         att._on_command(command(now))       # the command for this instant is in
         before = count(att, 'input')
-        att._on_odometry(msg)
+        att._on_odometry_cdr(serialize_message(msg))
         assert count(att, 'input') == before + 1
-    for m in sent[('attitude', 'publisher')]:
+    for m in sent[('attitude', 'command_publisher')]:
         assert all(math.isfinite(v) and 0.0 <= v <= 838.0 for v in m.velocity)
     # A trajectory point with a negative time_from_start.
     traj = MultiDOFJointTrajectory()

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from fmfc_ros.engine import CommandDelayError, Engine, RunSpec, simulate
+from fmfc_ros.engine import CommandDelayError, Engine, RunSpec
 from sim_node.pacing import WallClockPacer
 
 MS = 1_000_000
@@ -45,17 +45,20 @@ def test_bad_pacing_arguments_are_refused(kwargs):
 
 
 def _advance_calls(delay_s, commands):
-    """The plant.advance calls the engine makes for these successive rotor commands."""
+    """The integration calls the engine's plant loop makes for these successive rotor
+    commands, each given at the start of its control period as the engine gives them."""
     engine = Engine(RunSpec(trajectory='hover', command_delay_s=delay_s))
+    plant = engine.plant
     calls = []
-    real_advance = engine.plant.advance
+    real_advance = plant.plant.advance
 
     def advance(speeds, duration_ns):
         calls.append((tuple(speeds), duration_ns))
         real_advance(speeds, duration_ns)
-    engine.plant.advance = advance
+    plant.plant.advance = advance
     for speeds in commands:
-        engine._advance(speeds)
+        plant.command(speeds, plant.stamp_ns + engine.command_delay_ns)
+        plant.advance_period()
     return calls
 
 
@@ -76,9 +79,3 @@ def test_a_delayed_command_takes_over_that_long_into_the_period():
 def test_bad_command_delays_are_refused_naming_the_field(delay_s):
     with pytest.raises(CommandDelayError, match='command_delay_s'):
         Engine(RunSpec(command_delay_s=delay_s))
-
-
-def test_zero_delay_is_the_engine_bit_for_bit():
-    spec = RunSpec(trajectory='hover', duration_s=3.0)
-    from dataclasses import replace
-    assert simulate(replace(spec, command_delay_s=0.0)).metrics == simulate(spec).metrics

@@ -49,14 +49,20 @@ class AttitudeGains:
 
 
 class AttitudeController:
-    """Attitude PID and mixer: attitude/thrust command + odometry -> rotor speeds."""
+    """Attitude PID and mixer: attitude/thrust command + odometry -> rotor speeds.
 
+    The attitude-controller interface (docs/plugins.md): built from the node's parameters
+    with ``cls(params, where)``; ``update``, ``hold_command``, ``rotor_speeds_rad_s``,
+    ``internals`` and ``internal_names``, an ``integral`` list, and ``SPECS``."""
+
+    name = 'pid'
+    SPECS = ATTITUDE_SPECS
     internal_names = ('torque_x', 'torque_y', 'torque_z', 'error_roll', 'error_pitch',
                       'error_yaw', 'integral_roll', 'integral_pitch', 'integral_yaw')
 
-    def __init__(self, gains: AttitudeGains, vehicle: VehicleParams) -> None:
-        self.gains = gains
-        self.mixer = Mixer(vehicle)
+    def __init__(self, params: Mapping[str, Any], where: str) -> None:
+        self.gains = AttitudeGains.from_params(params, where)
+        self.mixer = Mixer(VehicleParams.from_params(params, where))
         self.integral = [0.0, 0.0, 0.0]
         self.error = [0.0, 0.0, 0.0]
         self.torque_n_m = (0.0, 0.0, 0.0)

@@ -1,40 +1,44 @@
-"""Building the controllers from a node's parameters (shared by the nodes and the engine)."""
+"""Building the controllers a node's parameters name (shared by the nodes, the loops and the
+engine); the controllers themselves come from ``fmfc_ros.control.registry``."""
 from __future__ import annotations
 
 from typing import Any, Mapping
 
-from fmfc_ros.control.attitude import AttitudeController, AttitudeGains
-from fmfc_ros.control.fuzzy_pid import FuzzyPidController
-from fmfc_ros.control.model_free import FipdController, IpdController
+from fmfc_ros.control import registry
 from fmfc_ros.control.position import PositionController, PositionLoopConfig
-from fmfc_ros.paramfile import ParameterError
 from fmfc_ros.loop import control_period_ns
 from fmfc_ros.samples import seconds
 from fmfc_ros.spec import Spec
 from fmfc_ros.vehicle import VehicleParams, World
 
-POSITION_CONTROLLERS = {cls.name: cls for cls in (FipdController, IpdController, FuzzyPidController)}
-CONTROLLER_TYPE_SPEC = Spec('controller_type', 'str', 'position controller',
-                            choices=tuple(POSITION_CONTROLLERS))
+
+def position_controller_type_spec() -> Spec:
+    return Spec('controller_type', 'str', 'position controller (built-ins and plugins)',
+                choices=registry.position_controller_names())
+
+
+def attitude_controller_type_spec() -> Spec:
+    return Spec('controller_type', 'str', 'attitude controller (built-ins and plugins)',
+                choices=registry.attitude_controller_names())
 
 
 def make_position_controller(params: Mapping[str, Any], where: str,
                              controller_type: str | None = None) -> PositionController:
     """The controller named by ``controller_type`` (default: the parameter of that name)."""
     name = controller_type if controller_type is not None else params.get('controller_type')
-    if name not in POSITION_CONTROLLERS:
-        raise ParameterError(f'{where}: parameter \'controller_type\' = {name!r} is not a known '
-                             f'controller; valid: {", ".join(POSITION_CONTROLLERS)}')
+    cls = registry.position_controller_class(name, where)
     vehicle = VehicleParams.from_params(params, where)
     world = World.from_params(params, where)
     loop = PositionLoopConfig.from_params(params, where, vehicle, world,
                                           seconds(control_period_ns(params, where)))
-    return POSITION_CONTROLLERS[name](loop, params, where)
+    return cls(loop, params, where)
 
 
-def make_attitude_controller(params: Mapping[str, Any], where: str) -> AttitudeController:
-    return AttitudeController(AttitudeGains.from_params(params, where),
-                              VehicleParams.from_params(params, where))
+def make_attitude_controller(params: Mapping[str, Any], where: str,
+                             controller_type: str | None = None):
+    """The attitude controller named by ``controller_type`` (default: the parameter)."""
+    name = controller_type if controller_type is not None else params.get('controller_type')
+    return registry.attitude_controller_class(name, where)(params, where)
 
 
 def _synthetic_inputs():
@@ -52,13 +56,14 @@ def warm_up_position_controllers(params: Mapping[str, Any], where: str) -> None:
     compiled (or loaded from the cache) now, not in the middle of a run where the delay
     would trip an input timeout."""
     odometry, reference, _ = _synthetic_inputs()
-    for name in POSITION_CONTROLLERS:
+    for name in registry.position_controller_names():
         controller = make_position_controller(params, where, controller_type=name)
         for odom in odometry:
             controller.update(odom, reference)
 
 
-def warm_up_attitude_controller(params: Mapping[str, Any], where: str) -> None:
-    """As ``warm_up_position_controllers``, for the attitude loop."""
+def warm_up_attitude_controllers(params: Mapping[str, Any], where: str) -> None:
+    """As ``warm_up_position_controllers``, for every attitude controller."""
     odometry, _, command = _synthetic_inputs()
-    make_attitude_controller(params, where).update(odometry[0], command)
+    for name in registry.attitude_controller_names():
+        make_attitude_controller(params, where, controller_type=name).update(odometry[0], command)

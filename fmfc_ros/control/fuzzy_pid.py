@@ -29,6 +29,7 @@ FUZZY_PID_SPECS = fuzzy_specs('fuzzy_pid') + (
 
 class FuzzyPidController(PositionController):
     name = 'fuzzy_pid'
+    SPECS = FUZZY_PID_SPECS
     internal_names = tuple(f'{q}_{a}' for q in ('kp', 'kd', 'integral') for a in AXES) \
         + COMMON_INTERNALS
 

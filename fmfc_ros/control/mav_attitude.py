@@ -92,6 +92,7 @@ class MavPidAttitudeController:
     """
 
     name = 'mav_pid'
+    SPECS = MAV_PID_SPECS
     internal_names = ('angular_acceleration_x_rad_s2', 'angular_acceleration_y_rad_s2',
                       'angular_acceleration_z_rad_s2', 'error_roll_rad', 'error_pitch_rad',
                       'error_yaw_rate_rad_s', 'integral_roll_rad', 'integral_pitch_rad')

@@ -132,6 +132,7 @@ class IpdController(ModelFreeController):
     """iPD: the model-free law with Table 4's fixed gains."""
 
     name = 'ipd'
+    SPECS = MODEL_FREE_SPECS + IPD_SPECS
 
     def __init__(self, loop: PositionLoopConfig, params: Mapping[str, Any], where: str) -> None:
         values = read_params(MODEL_FREE_SPECS + IPD_SPECS, params, where, allow_unknown=True)
@@ -147,6 +148,7 @@ class FipdController(ModelFreeController):
     """FiPD: the model-free law with kp, kd from the fuzzy scheduler (Sec. 4.2)."""
 
     name = 'fipd'
+    SPECS = MODEL_FREE_SPECS + FIPD_SPECS
 
     def __init__(self, loop: PositionLoopConfig, params: Mapping[str, Any], where: str) -> None:
         values = read_params(MODEL_FREE_SPECS + FIPD_SPECS, params, where, allow_unknown=True)

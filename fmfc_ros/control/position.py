@@ -128,9 +128,13 @@ class AxisErrors:
 
 
 class PositionController(ABC):
-    """Template for FiPD, iPD and Fuzzy PID; see the module docstring."""
+    """Template for FiPD, iPD and Fuzzy PID, and the position-controller interface of
+    plugins (docs/plugins.md); see the module docstring. A controller is built as
+    ``cls(loop, params, where)`` and reads its own parameters, declared in ``SPECS``."""
 
     name = ''
+    #: The controller's own parameters (full names, e.g. ``fipd.kp_scale``).
+    SPECS: tuple[Spec, ...] = ()
     #: Names of the values ``internals()`` returns, in order (position_controller/state).
     internal_names: tuple[str, ...] = ()
 
@@ -201,6 +205,18 @@ class PositionController(ABC):
     def _remember(self, command: AttitudeThrustCommand) -> AttitudeThrustCommand:
         self._last_command = command
         return command
+
+    @property
+    def last_command(self) -> AttitudeThrustCommand | None:
+        return self._last_command
+
+    def idle_command(self, stamp_ns: int, yaw_rad: float) -> AttitudeThrustCommand:
+        """On the ground with nothing to fly to: level, heading held, no thrust; the
+        controller's history is reset as in ground idle."""
+        self.idle = True
+        self.commanded = self.applied = (0.0, 0.0, 0.0)
+        self._reset_state(self.applied)
+        return self._remember(AttitudeThrustCommand(stamp_ns, 0.0, 0.0, yaw_rad, 0.0))
 
     def safe_command(self, stamp_ns: int) -> AttitudeThrustCommand:
         """What to send when an input is refused: level, heading and thrust held."""

@@ -1,31 +1,38 @@
-"""What every fmfc_ros node shares.
+"""What every fmfc_ros node shares: parameters, QoS, latched outputs, logging, spinning.
 
-- Parameters: each node declares every parameter its graph entry gives it
-  (``config/graph.yaml``, so a node started alone has the package defaults), with a
-  descriptor (type, description with unit and accepted range, read-only flag) taken
-  from the core's ``Spec`` where one exists. ``--ros-args`` overrides apply as usual. The
-  node then builds its core objects from the declared values with the same builders as
-  the in-process engine, which validate them; a bad value stops the node with one line
-  naming the node, the parameter and the accepted range (exit code 2). At run time,
-  changes go through the same checks and are refused with the reason.
-- QoS: reliable, keep-last ``qos.depth``; outputs offer transient-local durability,
-  inputs request ``qos.input_durability``.
+- Parameters: a node declares exactly the parameters of its node type
+  (``fmfc_ros.node_types``: the spec of each, with its type, range, unit and description,
+  and its default from the package's own parameter files); ``--ros-args`` and params
+  files override them as usual. The node builds its core objects from the declared values
+  with the same builders as the in-process engine, which validate them; a bad value stops
+  the node with one line naming the node, the parameter and the accepted range (exit 2).
+  At run time, changes go through the same checks and are refused with the reason.
+- QoS: every subscription is reliable and volatile, keep-last ``qos.depth`` (odometry may
+  be best effort, ``qos.odometry_reliability``), so any publisher matches it, default QoS
+  included. Publishers offer transient-local and are *latched*: when a subscriber
+  matches, the last sample (``LatchedPublisher``) goes out again, so a reader that
+  matched late, or a node restarted mid-run, has the current value at once without
+  asking for transient-local. Readers ignore such repeats (same stamp, same content).
 - Topic names from ``topics.*`` (config/topics.yaml), relative to the namespace.
-- Lockstep: a node announces its name on ``lockstep/ready`` once its endpoints exist.
+- Lockstep: a node takes part in the start handshake on ``lockstep/ready``
+  (``fmfc_ros.handshake``): its inputs discovered, its writers matched to every reader.
+- Stops: SIGINT and SIGTERM end the spin loop where it stands (``fmfc_ros.stop``); the
+  node shuts down in order and exits 0.
 - ``run_node`` is every executable's ``main``.
 """
 from __future__ import annotations
 
 import sys
 import time
+from collections import Counter
 from typing import Any, Callable, Iterable, Mapping
 
 import rclpy
 import rclpy.clock
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -33,7 +40,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
-from fmfc_ros.graph import load_graph
+from fmfc_ros import stop
+from fmfc_ros.handshake import Report, output_report
+from fmfc_ros.loops.events import LoopEvent
+from fmfc_ros.node_types import NodeType, inferred_spec, node_type
 from fmfc_ros.paramfile import ParameterError
 from fmfc_ros.spec import Spec
 
@@ -50,62 +60,6 @@ _KIND_PARAMETER_TYPE = {
     'int[]': Parameter.Type.INTEGER_ARRAY, 'str[]': Parameter.Type.STRING_ARRAY,
 }
 
-COMMON_SPECS = (
-    Spec('qos.depth', 'int', 'history depth of every publisher and subscription', '',
-         low=1, high=100_000),
-    Spec('qos.input_durability', 'str', 'durability the node\'s inputs request',
-         choices=('transient_local', 'volatile')),
-)
-
-TOPIC_DESCRIPTIONS = {
-    'odometry': 'noisy odometry (nav_msgs/Odometry)',
-    'ground_truth': 'exact odometry (nav_msgs/Odometry)',
-    'wind_speed': 'air velocity, world frame (geometry_msgs/Vector3Stamped)',
-    'motor_speed': 'rotor speed command (sensor_msgs/JointState)',
-    'trajectory': 'reference trajectory (trajectory_msgs/MultiDOFJointTrajectory)',
-    'pose': 'set point (geometry_msgs/PoseStamped)',
-    'attitude_thrust': 'roll, pitch, yaw, thrust command (sensor_msgs/JointState)',
-    'controller_state': 'position controller internals (sensor_msgs/JointState)',
-    'attitude_state': 'attitude controller internals (sensor_msgs/JointState)',
-    'metrics': 'online ISE / ISCI (diagnostic_msgs/DiagnosticArray)',
-    'lockstep_ready': 'lockstep start handshake (std_msgs/String)',
-}
-TOPIC_SPECS = tuple(Spec(f'topics.{key}', 'str', f'topic name of the {text}, relative to the '
-                         'namespace') for key, text in TOPIC_DESCRIPTIONS.items())
-
-
-def spec_table(*groups: Iterable[Spec], prefix: str = '') -> dict[str, Spec]:
-    """Specs by full parameter name."""
-    table: dict[str, Spec] = {}
-    for group in groups:
-        for spec in group:
-            table[prefix + spec.name] = spec
-    return table
-
-
-def inferred_spec(name: str, value: Any) -> Spec:
-    """A spec for a parameter the core validates as part of a larger block."""
-    if isinstance(value, bool):
-        kind = 'bool'
-    elif isinstance(value, int):
-        kind = 'int'
-    elif isinstance(value, float):
-        kind = 'float'
-    elif isinstance(value, str):
-        kind = 'str'
-    elif isinstance(value, (list, tuple)) and value:
-        if all(isinstance(v, str) for v in value):
-            kind = 'str[]'
-        elif all(isinstance(v, bool) for v in value):
-            raise ParameterError(f'parameter {name!r}: boolean lists are not supported')
-        elif all(isinstance(v, int) for v in value):
-            kind = 'int[]'
-        else:
-            kind = 'float[]'
-    else:
-        raise ParameterError(f'parameter {name!r} = {value!r}: cannot tell its type')
-    return Spec(name, kind, 'checked with its block by the core (see config/)')
-
 
 def descriptor(name: str, spec: Spec, read_only: bool) -> ParameterDescriptor:
     d = ParameterDescriptor(name=name, type=_KIND_TYPE[spec.kind], read_only=read_only,
@@ -120,9 +74,20 @@ def descriptor(name: str, spec: Spec, read_only: bool) -> ParameterDescriptor:
     return d
 
 
-def default_parameters(executable: str) -> dict[str, Any]:
-    """The parameters the package's graph gives ``executable`` (its defaults)."""
-    return load_graph().node_by_executable(executable).parameters()
+def _plain(value: Any) -> Any:
+    if hasattr(value, 'tolist'):
+        return value.tolist()
+    return list(value) if isinstance(value, tuple) else value
+
+
+def log_at(logger, level: str, message: str) -> None:
+    """Log ``message`` at ``level`` (rclpy refuses one call site logging at two levels)."""
+    if level == 'error':
+        logger.error(message)
+    elif level == 'warning':
+        logger.warning(message)
+    else:
+        logger.info(message)
 
 
 class RateLimitedLog:
@@ -140,20 +105,59 @@ class RateLimitedLog:
         if now - self._last.get(key, -1e9) >= self._period:
             self._last[key] = now
             suffix = f' ({self.counts[key]} so far)' if self.counts[key] > 1 else ''
-            getattr(self._logger, level)(message + suffix)
+            log_at(self._logger, level, message + suffix)
+
+
+class LatchedPublisher:
+    """A publisher that sends its last sample again whenever a subscriber matches.
+
+    ``publish`` takes a message or its CDR bytes. ``snapshot``, if given, returns what a
+    new subscriber needs instead of the last sample (the trajectory generator's whole
+    window ahead of the clock)."""
+
+    def __init__(self, node: Node, msg_type, topic: str, qos: QoSProfile,
+                 snapshot: Callable[[], Any] | None = None) -> None:
+        self._last: Any = None
+        self._snapshot = snapshot
+        self.count = 0
+        self.publisher = node.create_publisher(
+            msg_type, topic, qos, event_callbacks=PublisherEventCallbacks(matched=self._matched))
+
+    @property
+    def topic_name(self) -> str:
+        return self.publisher.topic_name
+
+    def publish(self, msg) -> None:
+        self.publisher.publish(msg)
+        self._last = msg
+        self.count += 1
+
+    def _matched(self, info) -> None:
+        if info.current_count_change <= 0:
+            return
+        again = self._snapshot() if self._snapshot is not None else self._last
+        if again is not None:
+            self.publisher.publish(again)
+
+    def get_subscription_count(self) -> int:
+        return self.publisher.get_subscription_count()
+
+    def wait_for_all_acked(self, timeout) -> bool:
+        return self.publisher.wait_for_all_acked(timeout)
 
 
 class FmfcNode(Node):
     """Base of the package's nodes (see the module docstring)."""
 
     executable = ''
-    #: Parameters that may change at run time (all others are read-only).
-    dynamic_parameters: frozenset[str] = frozenset()
 
-    def __init__(self, default_name: str, specs: Mapping[str, Spec]) -> None:
-        super().__init__(default_name)
-        self._specs = {**spec_table(COMMON_SPECS, TOPIC_SPECS), **specs}
-        self._declare(default_parameters(self.executable))
+    def __init__(self, default_name: str | None = None) -> None:
+        super().__init__(default_name or self.executable)
+        self._latched: list[LatchedPublisher] = []
+        self.node_type: NodeType = node_type(self.executable)
+        self._specs = self.node_type.specs()
+        self.where = f'node {self.get_fully_qualified_name()}'
+        self._declare(self.node_type.defaults(self.get_namespace()))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._post_set_parameters)
         self.rejections = RateLimitedLog(self.get_logger())
@@ -161,12 +165,13 @@ class FmfcNode(Node):
     # -- parameters ------------------------------------------------------------------
     def _declare(self, defaults: Mapping[str, Any]) -> None:
         overrides = getattr(self, '_parameter_overrides', {})
-        for name, value in defaults.items():
-            if name == 'use_sim_time':
-                continue  # rclpy declares it
+        dynamic = self.node_type.dynamic_parameters()
+        blocks = {n: p.value for n, p in overrides.items()
+                  if self.node_type.in_block(n) and n not in defaults}
+        for name, value in {**defaults, **blocks}.items():
             spec = self._specs.get(name) or inferred_spec(name, value)
             self._coerce_override(overrides, name, spec)
-            read_only = name not in self.dynamic_parameters
+            read_only = name not in dynamic
             try:
                 if isinstance(value, list) and not value:
                     self.declare_parameter(name, _KIND_PARAMETER_TYPE[spec.kind],
@@ -177,7 +182,7 @@ class FmfcNode(Node):
                 given = overrides[name].value if name in overrides else value
                 raise ParameterError(f'parameter {name!r} = {given!r} refused ({exc}); '
                                      f'accepted: {spec.accepted()}') from exc
-        unknown = sorted(set(overrides) - set(defaults) - {'use_sim_time'})
+        unknown = sorted(set(overrides) - set(defaults) - set(blocks) - {'use_sim_time'})
         if unknown:
             self.get_logger().warning(
                 'ignoring parameter(s) this node does not have: ' + ', '.join(unknown))
@@ -198,11 +203,7 @@ class FmfcNode(Node):
         """Every declared parameter as plain Python values (arrays as lists)."""
         out = {}
         for name, param in self._parameters.items():
-            value = param.value
-            if hasattr(value, 'tolist'):
-                value = value.tolist()
-            elif isinstance(value, tuple):
-                value = list(value)
+            value = _plain(param.value)
             spec = self._specs.get(name)
             if value is None and spec is not None and spec.kind.endswith('[]'):
                 value = []  # declared by type with an empty default
@@ -213,22 +214,20 @@ class FmfcNode(Node):
         changes = {}
         for p in params:
             spec = self._specs.get(p.name)
-            value = p.value.tolist() if hasattr(p.value, 'tolist') else p.value
+            value = _plain(p.value)
             if spec is not None:
                 try:
-                    spec.check(value, f'node {self.get_fully_qualified_name()}', p.name)
+                    spec.check(value, self.where, p.name)
                 except ParameterError as exc:
                     return SetParametersResult(successful=False, reason=str(exc))
-            changes[p.name] = list(value) if isinstance(value, tuple) else value
+            changes[p.name] = value
         reason = self.validate_changes(changes)
         if reason:
             return SetParametersResult(successful=False, reason=reason)
         return SetParametersResult(successful=True)
 
     def _post_set_parameters(self, params: list[Parameter]) -> None:
-        changes = {p.name: (p.value.tolist() if hasattr(p.value, 'tolist') else p.value)
-                   for p in params}
-        self.apply_changes(changes)
+        self.apply_changes({p.name: _plain(p.value) for p in params})
 
     def validate_changes(self, changes: dict[str, Any]) -> str | None:
         """Reason to refuse run-time ``changes``, or None to accept them."""
@@ -241,80 +240,94 @@ class FmfcNode(Node):
     def topic(self, key: str) -> str:
         return self.get_parameter(f'topics.{key}').value
 
-    def output_qos(self) -> QoSProfile:
-        return QoSProfile(depth=self.get_parameter('qos.depth').value,
+    def output_qos(self, depth_scale: int = 1) -> QoSProfile:
+        return QoSProfile(depth=self.get_parameter('qos.depth').value * depth_scale,
                           reliability=ReliabilityPolicy.RELIABLE,
                           history=HistoryPolicy.KEEP_LAST,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
-    def subscribe_control_odometry(self, callback: Callable[[Any], None], period_ns: int):
-        """Subscribe ``topics.odometry`` for control: only the samples at control instants
-        (multiples of ``period_ns``) are deserialised and passed on. A faster sensor
-        (``odometry_rate_multiplier``) would otherwise cost a full deserialisation per
-        sample that is then dropped (a third of a core per controller at 1 kHz here)."""
-        from nav_msgs.msg import Odometry
-        from rclpy.serialization import deserialize_message
-
-        from fmfc_ros.wire import MessageError, cdr_header_stamp_ns
-
-        def on_cdr(data: bytes) -> None:
-            try:
-                stamp_ns = cdr_header_stamp_ns(data)
-            except MessageError as exc:
-                self.rejections('odometry-shape', f'odometry refused: {exc}')
-                return
-            if stamp_ns % period_ns:
-                return
-            try:
-                msg = deserialize_message(data, Odometry)
-            except Exception as exc:   # rclpy raises its own RCLError/RuntimeError types
-                self.rejections('odometry-shape', f'odometry refused: not a valid '
-                                f'nav_msgs/Odometry ({exc})')
-                return
-            callback(msg)
-        return self.create_subscription(Odometry, self.topic('odometry'), on_cdr,
-                                        self.input_qos(), raw=True)
-
-    def input_qos(self, durability: str | None = None) -> QoSProfile:
-        durability = durability or self.get_parameter('qos.input_durability').value
-        return QoSProfile(depth=self.get_parameter('qos.depth').value,
+    def input_qos(self, depth: int | None = None) -> QoSProfile:
+        """Reliable, volatile: matches any publisher that offers reliable delivery."""
+        return QoSProfile(depth=depth or self.get_parameter('qos.depth').value,
                           reliability=ReliabilityPolicy.RELIABLE,
                           history=HistoryPolicy.KEEP_LAST,
-                          durability=(DurabilityPolicy.TRANSIENT_LOCAL
-                                      if durability == 'transient_local'
-                                      else DurabilityPolicy.VOLATILE))
+                          durability=DurabilityPolicy.VOLATILE)
+
+    def odometry_qos(self, depth: int | None = None) -> QoSProfile:
+        """``qos.odometry_reliability``: best effort also matches sensor-data publishers."""
+        qos = self.input_qos(depth)
+        if self.get_parameter('qos.odometry_reliability').value == 'best_effort':
+            qos.reliability = ReliabilityPolicy.BEST_EFFORT
+        return qos
+
+    def latched_publisher(self, msg_type, key_or_topic: str, depth_scale: int = 1,
+                          snapshot: Callable[[], Any] | None = None) -> LatchedPublisher:
+        topic = key_or_topic if key_or_topic.startswith('/') else self.topic(key_or_topic)
+        publisher = LatchedPublisher(self, msg_type, topic, self.output_qos(depth_scale), snapshot)
+        self._latched.append(publisher)
+        return publisher
 
     def stamp_too_far_ahead(self, stamp_ns: int) -> str | None:
         """Why an input stamped ``stamp_ns`` is refused as from the future, or None
         (``loop.max_stamp_lead_s``; not checked before the clock has started)."""
-        if not hasattr(self, '_stamp_lead_s'):   # read-only: read once, not per message
-            self._stamp_lead_s = self.get_parameter('loop.max_stamp_lead_s').value
-        lead_s = self._stamp_lead_s
+        if not hasattr(self, '_stamp_lead_ns'):   # read-only: read once, not per message
+            self._stamp_lead_ns = int(self.get_parameter('loop.max_stamp_lead_s').value * 1e9)
         now = self.get_clock().now().nanoseconds
-        if now > 0 and stamp_ns > now + lead_s * 1e9:
-            return (f'stamp {stamp_ns / 1e9:.3f} s is more than {lead_s:g} s ahead of the clock '
-                    f'({now / 1e9:.3f} s; loop.max_stamp_lead_s)')
+        if now > 0 and stamp_ns > now + self._stamp_lead_ns:
+            return (f'stamp {stamp_ns / 1e9:.3f} s is more than {self._stamp_lead_ns / 1e9:g} s '
+                    f'ahead of the clock ({now / 1e9:.3f} s; loop.max_stamp_lead_s)')
         return None
 
+    # -- logging -------------------------------------------------------------------------
+    def log_events(self, events: Iterable[LoopEvent]) -> None:
+        """What a loop core had to say: repeated kinds rate-limited, the rest as they come."""
+        for event in events:
+            if event.key is None:
+                log_at(self.get_logger(), event.level, event.message)
+            else:
+                self.rejections(event.key, event.message, event.level)
+
+    # -- life cycle ----------------------------------------------------------------------
     def shutdown(self) -> None:
         """Hook for nodes to flush files before they are destroyed."""
 
-    def announce_ready_when_inputs_seen(self, topics: Iterable[str],
-                                        also: Callable[[], bool] | None = None) -> None:
-        """Tell a lockstep simulator this node is ready once a publisher of every topic in
-        ``topics`` has been discovered (its own endpoints exist by then), and ``also()``
-        holds if given."""
+    def start_handshake(self, topics: Iterable[str],
+                        also: Callable[[], bool] | None = None) -> None:
+        """Take part in the lockstep start handshake (``fmfc_ros.handshake``): report on
+        ``lockstep/ready``, whenever the report changes until the run has started, whether
+        a publisher of every topic in ``topics`` has been discovered (and ``also()``
+        holds), this node's readers, and whether its writers have matched every reader
+        they can see. The report is latched: a simulator that subscribes later gets it."""
         topics = [self.resolve_topic_name(t) for t in topics]
-        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self._ready_publisher = self.create_publisher(String, self.topic('lockstep_ready'), qos)
+        self._ready_publisher = self.latched_publisher(String, 'lockstep_ready')
+        last: list[str] = []
 
         def check() -> None:
-            if all(self.count_publishers(t) > 0 for t in topics) and (also is None or also()):
-                self._ready_publisher.publish(String(data=self.get_fully_qualified_name()))
-                timer.cancel()
+            if self.get_parameter('use_sim_time').value and self.get_clock().now().nanoseconds > 0:
+                timer.cancel()   # the run has started
+                return
+            ready = all(self.count_publishers(t) > 0 for t in topics) and (also is None or also())
+            text = self.handshake_report(ready).to_json()
+            if not last or text != last[0]:
+                last[:] = [text]
+                self._ready_publisher.publish(String(data=text))
         timer = self.create_timer(0.02, check, clock=rclpy.clock.Clock(
             clock_type=rclpy.clock.ClockType.STEADY_TIME))
+
+    def handshake_report(self, ready: bool) -> Report:
+        """This node's part of the start handshake (see ``fmfc_ros.handshake``)."""
+        ready_topic = self.resolve_topic_name(self.topic('lockstep_ready'))
+        inputs = Counter(s.topic_name for s in self.subscriptions if s.topic_name != ready_topic)
+        outputs = {}
+        for publisher in self._latched:
+            topic = publisher.topic_name
+            if topic == ready_topic:
+                continue
+            readers = Counter(
+                f'{info.node_namespace.rstrip("/")}/{info.node_name}'
+                for info in self.get_subscriptions_info_by_topic(topic))
+            outputs[topic] = output_report(publisher.get_subscription_count(), readers)
+        return Report(self.get_fully_qualified_name(), ready, dict(inputs), outputs)
 
 
 EXECUTORS = ('events', 'single')
@@ -339,55 +352,49 @@ def make_executor():
     return SingleThreadedExecutor()
 
 
-def spin_forever(node: FmfcNode) -> None:
+def spin_until_stopped(node: FmfcNode) -> None:
     executor = make_executor()
     executor.add_node(node)
-    while rclpy.ok():
-        executor.spin_once(timeout_sec=0.1)
+    try:
+        while not stop.requested() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    finally:
+        executor.remove_node(node)
+
+
+class NodeFailure(RuntimeError):
+    """A run-time failure that ends the node with exit code 1 and one clear line."""
 
 
 def run_node(factory: Callable[[], FmfcNode], args: list[str] | None = None,
-             spin: Callable[[FmfcNode], None] | None = None,
-             drain_on_signal: bool = False) -> int:
-    """Init rclpy, build the node, spin until shutdown; configuration errors exit 2.
-
-    With ``drain_on_signal``, SIGINT and SIGTERM stop the node only after the messages
-    already in flight have been processed (see ``spin_and_drain``), so a recorder loses
-    nothing that was sent before it was told to stop.
-    """
+             spin: Callable[[FmfcNode], None] | None = None) -> int:
+    """Init rclpy, build the node, spin until SIGINT/SIGTERM or the end of its work, shut
+    down in order. Configuration errors exit 2, run-time failures 1, a stop 0."""
     name = getattr(factory, 'executable', '') or 'node'
-    try:
-        check_params_files(sys.argv if args is None else args)
-        if drain_on_signal:
-            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-        else:
-            rclpy.init(args=args)
-    except (ParameterError, _rclpy.RCLError) as exc:
-        print(f'[{name}] error: {exc}', file=sys.stderr, flush=True)
-        return 2
+    stop.install()
     node = None
     code = 0
     try:
-        try:
+        with stop.raising():
+            check_params_files(sys.argv if args is None else args)
+            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
             node = factory()
-        except ParameterError as exc:
-            print(f'[{name}] error: {exc}', file=sys.stderr, flush=True)
-            return 2
-        if drain_on_signal:
-            spin_and_drain(node)
-        else:
-            (spin or spin_forever)(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        (spin or spin_until_stopped)(node)
+    except (ParameterError, _rclpy.RCLError) as exc:
+        print(f'[{name}] error: {exc}', file=sys.stderr, flush=True)
+        code = 2
     except NodeFailure as exc:
-        print(f'[{node.get_name() if node else "node"}] error: {exc}', file=sys.stderr, flush=True)
+        print(f'[{node.get_name() if node else name}] error: {exc}', file=sys.stderr, flush=True)
         code = 1
+    except stop.StopRequested:
+        pass
     finally:
+        # Outside stop.raising(): a second signal now only sets the flag, so the node's
+        # files are written in full.
         if node is not None:
             node.shutdown()
             node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+        rclpy.try_shutdown()
     return code
 
 
@@ -400,28 +407,3 @@ def check_params_files(argv: Iterable[str]) -> None:
     for flag, path in zip(argv, argv[1:]):
         if flag == '--params-file':
             load_param_file(path)
-
-
-def spin_and_drain(node: FmfcNode, quiet_s: float = 0.3, limit_s: float = 10.0) -> None:
-    """Spin until SIGINT/SIGTERM, then until no message has arrived for ``quiet_s``."""
-    import signal
-
-    stop = []
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.append(True))
-    executor = make_executor()
-    executor.add_node(node)
-    while not stop:
-        executor.spin_once(timeout_sec=0.1)
-    activity = getattr(node, 'activity', lambda: 0)
-    deadline = time.monotonic() + limit_s
-    last, quiet_since = activity(), time.monotonic()
-    while time.monotonic() - quiet_since < quiet_s and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.05)
-        if activity() != last:
-            last, quiet_since = activity(), time.monotonic()
-    executor.remove_node(node)
-
-
-class NodeFailure(RuntimeError):
-    """A run-time failure that ends the node with exit code 1 and one clear line."""

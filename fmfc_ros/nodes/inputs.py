@@ -24,9 +24,14 @@ class StampedPairing(Generic[T]):
         self.pending: OdometrySample | None = None
         self._since = 0.0
         self.last_stamp_ns: int | None = None
+        self._last: OdometrySample | None = None
 
     def offer(self, odom: OdometrySample) -> str | None:
-        """Queue an odometry sample; returns a reason if it is refused (not newer)."""
+        """Queue an odometry sample; returns a reason if it is refused (not newer). A
+        repeat of the sample just processed or pending (a latched publisher sending its
+        last sample again to a new subscriber) is ignored without a reason."""
+        if odom == self.pending or (odom.stamp_ns == self.last_stamp_ns and odom == self._last):
+            return None
         if self.last_stamp_ns is not None and odom.stamp_ns <= self.last_stamp_ns:
             return (f'odometry stamp {odom.stamp_ns} ns is not after the last one processed '
                     f'({self.last_stamp_ns} ns)')
@@ -52,4 +57,5 @@ class StampedPairing(Generic[T]):
             return None, False
         self.pending = None
         self.last_stamp_ns = odom.stamp_ns
+        self._last = odom
         return odom, overdue

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import re
+import time
 from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -33,45 +34,16 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
+from fmfc_ros import stop
 from fmfc_ros.bag.reader import message_class
-from fmfc_ros.bag.writer import COMPRESSIONS, BagError, BagWriter, TopicInfo, qos_dict
-from fmfc_ros.loop import CONTROL_RATE_SPEC, control_period_ns
+from fmfc_ros.bag.writer import BagError, BagWriter, TopicInfo, qos_dict
+from fmfc_ros.loop import control_period_ns
 from fmfc_ros.metrics import StampedMetrics
-from fmfc_ros.nodes.base import FmfcNode, NodeFailure, run_node, spec_table
+from fmfc_ros.nodes.base import FmfcNode, NodeFailure, make_executor, run_node
 from fmfc_ros.paramfile import ParameterError
 from fmfc_ros.samples import NS_PER_S, seconds
-from fmfc_ros.spec import Spec
 from fmfc_ros.wire import (MessageError, attitude_thrust_command, from_time, metrics_message,
                            pose_reference, reference_samples)
-
-SPECS = spec_table((
-    Spec('summary_path', 'str', 'JSON summary written at shutdown (\'\' for none)'),
-    Spec('reference_stream', 'bool', 'a trajectory generator is part of the graph: wait for '
-         'the reference of every stamp'),
-    Spec('publish_period_s', 'float', 'sim time between metrics messages', 's',
-         low=0.0, low_open=True, high=3600.0),
-    Spec('bag_path', 'str', 'bag directory to write (\'\' records none)'),
-    Spec('bag_overwrite', 'bool', 'replace an existing bag at bag_path'),
-    Spec('bag_compression', 'str', 'chunk compression', choices=tuple(COMPRESSIONS)),
-    Spec('bag_chunk_size_bytes', 'int', 'uncompressed size at which a chunk is closed', 'B',
-         low=1024, high=1 << 30),
-    Spec('bag_flush_interval_s', 'float', 'wall time between flushes to the file (what a '
-         'SIGKILL can lose at most)', 's', low=0.0, low_open=True, high=3600.0),
-    Spec('record_include', 'str[]', 'regular expressions: full topic names to record'),
-    Spec('record_exclude', 'str[]', 'regular expressions: full topic names never recorded'),
-    Spec('record_wait_for', 'str[]', 'topics (keys of topics.*, or /clock) that must be '
-         'subscribed before this node reports ready'),
-    Spec('record_depth', 'int', 'history depth of the recording subscriptions', '',
-         low=1, high=1_000_000),
-    Spec('run_config_path', 'str', 'JSON description of the run to store in the bag '
-         '(\'\' for none)'),
-    CONTROL_RATE_SPEC,
-))
-
-_DURABILITY = {DurabilityPolicy.TRANSIENT_LOCAL: 'transient_local',
-               DurabilityPolicy.VOLATILE: 'volatile'}
-_RELIABILITY = {ReliabilityPolicy.RELIABLE: 'reliable', ReliabilityPolicy.BEST_EFFORT: 'best_effort'}
-
 
 def offered_qos(info) -> dict:
     """A publisher's QoS (rclpy TopicEndpointInfo) in rosbag2's form."""
@@ -86,11 +58,10 @@ class MetricsRecorderNode(FmfcNode):
     executable = 'metrics_recorder'
 
     def __init__(self) -> None:
-        super().__init__('metrics_recorder', SPECS)
+        super().__init__()
         params = self.parameter_values()
         self.params = params
-        where = f'node {self.get_fully_qualified_name()}'
-        self.period_ns = control_period_ns(params, where)
+        self.period_ns = control_period_ns(params, self.where)
         self.stamped = StampedMetrics(seconds(self.period_ns), params['reference_stream'])
         self.summary_path = params['summary_path']
         self.publish_every = max(1, int(round(params['publish_period_s'] * NS_PER_S / self.period_ns)))
@@ -102,6 +73,7 @@ class MetricsRecorderNode(FmfcNode):
         self.bag = self._open_bag(params) if params['bag_path'] else None
         self._channels: dict[str, int] = {}
         self._subscribed: set[str] = set()
+        self._subscription_qos: dict[str, QoSProfile] = {}
         self._message_types: dict[str, type] = {}
         self._handlers = {
             self.resolve_topic_name(self.topic('ground_truth')): self._on_truth,
@@ -109,28 +81,23 @@ class MetricsRecorderNode(FmfcNode):
             self.resolve_topic_name(self.topic('pose')): self._on_pose,
             self.resolve_topic_name(self.topic('attitude_thrust')): self._on_command,
         }
-        self.publisher = self.create_publisher(DiagnosticArray, self.topic('metrics'),
-                                               self.output_qos())
-        # The metrics inputs are subscribed from the start; every other recorded topic as
-        # its publishers are discovered.
-        inputs_qos, pose_qos = self.input_qos(), self.input_qos('volatile')
-        inputs_qos.depth = pose_qos.depth = params['record_depth']
-        for topic, msg_type in ((self.topic('ground_truth'), Odometry),
-                                (self.topic('trajectory'), MultiDOFJointTrajectory),
-                                (self.topic('attitude_thrust'), JointState)):
-            self._subscribe(self.resolve_topic_name(topic), msg_type, inputs_qos)
-        self._subscribe(self.resolve_topic_name(self.topic('pose')), PoseStamped, pose_qos)
+        self.publisher = self.latched_publisher(DiagnosticArray, 'metrics')
+        self._input_publishers: dict[str, int] = {}
+        # Every topic, the metrics inputs included, is subscribed when its publishers are
+        # discovered, with their QoS (rosbag2's rule), so a transient-local publisher's
+        # history reaches the recorder even if it matched late, and a volatile or
+        # best-effort one (a user's node, a bridge) is heard too.
         steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._discover()
+        self._discovery_timer = self.create_timer(0.1, self._discover, clock=steady)
         if self.bag is not None:
-            self._discover()
-            self._discovery_timer = self.create_timer(0.1, self._discover, clock=steady)
             self.create_timer(params['bag_flush_interval_s'], self._flush, clock=steady)
-        inputs = [self.topic('ground_truth'), self.topic('attitude_thrust')]
-        if params['reference_stream']:
-            inputs.append(self.topic('trajectory'))
+        self._metrics_inputs = ['ground_truth', 'attitude_thrust'] + (
+            ['trajectory'] if params['reference_stream'] else [])
+        inputs = [self.topic(k) for k in self._metrics_inputs]
         if self.bag is not None:
             inputs += [self._wait_topic(key) for key in params['record_wait_for']]
-        self.announce_ready_when_inputs_seen(inputs, also=self._recording_ready)
+        self.start_handshake(inputs, also=self._recording_ready)
 
     # -- configuration -----------------------------------------------------------------
     @staticmethod
@@ -181,17 +148,46 @@ class MetricsRecorderNode(FmfcNode):
 
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
-            if topic in self._channels and topic in self._subscribed:
-                continue   # recording already (the publisher query costs ~1/8 of the node)
-            if not self._wanted(topic) or len(types) != 1:
+            recording = self.bag is not None and self._wanted(topic)
+            needed = recording or topic in self._handlers
+            if not needed or len(types) != 1:
                 continue
+            if topic in self._subscribed and (topic in self._channels or not recording):
+                if topic in self._handlers:
+                    self._check_new_publishers(topic)
+                continue   # handled already (the publisher query costs ~1/8 of the node)
             publishers = self.get_publishers_info_by_topic(topic)
             if not publishers:
                 continue
-            if topic not in self._channels:
+            if recording and topic not in self._channels:
                 self._add_channel(topic, types[0], publishers)
             if topic not in self._subscribed:
-                self._subscribe(topic, message_class(types[0]), self._recording_qos(publishers))
+                qos = self._recording_qos(publishers)
+                self._subscription_qos[topic] = qos
+                self._subscribe(topic, message_class(types[0]), qos)
+
+    def _check_new_publishers(self, topic: str) -> None:
+        """A metrics input's subscription asks for what its first publishers offered: say
+        once if a later publisher cannot reach it (a volatile one, when it asked for
+        transient-local), as rosbag2 does."""
+        count = self.count_publishers(topic)
+        if count == self._input_publishers.get(topic):
+            return
+        self._input_publishers[topic] = count
+        qos = self._subscription_qos.get(topic)
+        if qos is None:
+            return
+        for info in self.get_publishers_info_by_topic(topic):
+            q = info.qos_profile
+            if ((qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                 and q.durability != DurabilityPolicy.TRANSIENT_LOCAL)
+                    or (qos.reliability == ReliabilityPolicy.RELIABLE
+                        and q.reliability != ReliabilityPolicy.RELIABLE)):
+                self.rejections(f'incompatible-{topic}', f'{topic}: a publisher of node '
+                                f'{info.node_namespace.rstrip("/")}/{info.node_name} offers '
+                                f'{q.reliability.name.lower()}, {q.durability.name.lower()}; '
+                                f'this recorder subscribed when the topic\'s first publishers '
+                                f'offered more, so that publisher is not recorded')
 
     def _recording_qos(self, publishers) -> QoSProfile:
         """Like rosbag2: reliable and transient-local only if every publisher offers it."""
@@ -212,7 +208,11 @@ class MetricsRecorderNode(FmfcNode):
         self.recorded.setdefault(topic, 0)
 
     def _recording_ready(self) -> bool:
-        """Every topic to wait for is subscribed and has a channel in the bag."""
+        """The metrics inputs are subscribed, and every topic to wait for has a channel in
+        the bag and a subscription."""
+        inputs = [self.resolve_topic_name(self.topic(k)) for k in self._metrics_inputs]
+        if not all(n in self._subscribed for n in inputs):
+            return False
         if self.bag is None:
             return True
         names = [self.resolve_topic_name(self._wait_topic(k)) for k in self.params['record_wait_for']]
@@ -305,10 +305,21 @@ class MetricsRecorderNode(FmfcNode):
             self.get_logger().info(f'summary written to {path}')
 
 
+def spin_and_drain(node: MetricsRecorderNode, quiet_s: float = 0.3, limit_s: float = 10.0) -> None:
+    """Spin until SIGINT/SIGTERM, then until no message has arrived for ``quiet_s``, so
+    the bag holds everything that was sent before the stop."""
+    executor = make_executor()
+    executor.add_node(node)
+    while not stop.requested():
+        executor.spin_once(timeout_sec=0.1)
+    deadline = time.monotonic() + limit_s
+    last, quiet_since = node.activity(), time.monotonic()
+    while time.monotonic() - quiet_since < quiet_s and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+        if node.activity() != last:
+            last, quiet_since = node.activity(), time.monotonic()
+    executor.remove_node(node)
+
+
 def main(args=None) -> int:
-    # SIGINT / SIGTERM end the run after the messages already sent have been processed.
-    return run_node(MetricsRecorderNode, args, drain_on_signal=True)
-
-
-if __name__ == '__main__':
-    raise SystemExit(main())
+    return run_node(MetricsRecorderNode, args, spin=spin_and_drain)

@@ -3,15 +3,19 @@
 Publishes /clock, ``odometry_sensor1/odometry`` (with the sensor's noise),
 ``ground_truth/odometry`` (both nav_msgs/Odometry, pose in ``world``, twist in the body
 frame, as RotorS) and ``wind_speed`` (the air velocity, world frame); subscribes
-``command/motor_speed`` (JointState rotor_0..rotor_3, ``velocity`` in rad/s).
+``command/motor_speed`` (JointState rotor_0..rotor_3, ``velocity`` in rad/s). The plant,
+its sensor, when commands take effect and the safety limits are
+``fmfc_ros.loops.plant.PlantLoop`` (the engine flies the same); this node adds time.
 
 Modes (``mode``):
 
 - ``lockstep``: before t = 0 it waits until every node in ``lockstep.participants`` has
   announced itself on ``lockstep/ready``; then, each control period, it publishes the
   state at t_k and advances only when the motor command stamped t_k has arrived, so a run
-  is deterministic and as fast as DDS allows. A command missing for
-  ``lockstep.command_timeout_s`` of wall time stops the run with an error naming the
+  is deterministic and as fast as DDS allows. While that command is late it sends the
+  instant's odometry again every ``lockstep.resend_after_s`` (a best-effort odometry link
+  may have lost it; the controllers ignore a repeat they already have). A command missing
+  for ``lockstep.command_timeout_s`` of wall time stops the run with an error naming the
   nodes that have left the graph (or, with ``lockstep.on_timeout: hold``, keeps the last
   command and warns). It also keeps the recorder within ``lockstep.recorder_window_s``.
 - ``realtime``: after the same start handshake, paced by the wall clock (times
@@ -20,10 +24,10 @@ Modes (``mode``):
   more than one odometry period late gives up the lost time (sim_node/pacing.py).
 
 Motor commands of the wrong shape, non-finite or outside 0..max_rotor_speed are refused.
-After every control period the true state is checked against ``safety.*``
-(sim_node/safety.py): outside the geofence or past the tilt limit the run ends at once,
-with the reason in the log and in ``end_reason`` of the statistics (``stats_path``),
-which ``fmfc launch`` reports.
+After every control period the true state is checked against ``safety.*``: outside the
+geofence or past the tilt limit the run ends at once, with the reason in the log and in
+``end_reason`` of the statistics (``stats_path``), which ``fmfc launch`` reports.
+SIGINT or SIGTERM end the run where it stands; the statistics say so (``stopped_by``).
 """
 from __future__ import annotations
 
@@ -36,103 +40,71 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
 from rclpy.duration import Duration
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from fmfc_ros.loop import CONTROL_RATE_SPEC
-from fmfc_ros.nodes.base import FmfcNode, NodeFailure, make_executor, run_node, spec_table
-from fmfc_ros.samples import NS_PER_S, MotorSpeedCommand, OdometrySample, seconds
-from fmfc_ros.spec import Spec
-from fmfc_ros.vehicle import VEHICLE_SPECS, WORLD_SPECS
+from fmfc_ros import stop
+from fmfc_ros.handshake import Report, unmatched_edges
+from fmfc_ros.loops.plant import PlantLoop
+from fmfc_ros.nodes.base import FmfcNode, NodeFailure, make_executor, run_node
+from fmfc_ros.samples import NS_PER_S, MotorSpeedCommand, seconds
 from fmfc_ros.wire import (MessageError, clock_message, from_time, motor_speed_command,
                            odometry_message, wind_message)
-from sim_node.config import SIM_SPECS, SimConfig
+from sim_node.config import SimConfig
 from sim_node.pacing import WallClockPacer
 from sim_node.timing import PeriodJitter, StepTimes
-from sim_node.sensors import NOISE_SPECS
-
-NODE_SPECS = (
-    Spec('mode', 'str', 'how time advances', choices=('lockstep', 'realtime')),
-    Spec('real_time_factor', 'float', 'realtime mode: sim seconds per wall second', '',
-         low=0.0, low_open=True, high=1000.0),
-    Spec('duration_s', 'float', 'sim time after which the run ends; 0 runs until stopped', 's',
-         low=0.0, high=1.0e7),
-    Spec('stats_path', 'str', 'JSON file for the run\'s timing statistics (\'\' for none)'),
-    Spec('lockstep.participants', 'str[]', 'nodes that must be ready before t = 0 (both modes)'),
-    Spec('lockstep.start_timeout_s', 'float', 'wall time to wait for the participants', 's',
-         low=0.0, low_open=True, high=3600.0),
-    Spec('lockstep.command_timeout_s', 'float', 'wall time to wait for a step\'s motor command',
-         's', low=0.0, low_open=True, high=3600.0),
-    Spec('lockstep.liveness_check_s', 'float', 'while a command is late, how often to check '
-         'that the participants are still in the graph', 's', low=0.0, low_open=True, high=3600.0),
-    Spec('lockstep.on_timeout', 'str', 'what a missing motor command does',
-         choices=('error', 'hold')),
-    Spec('lockstep.recorder', 'str', 'recorder node to keep within the window (\'\' for none)'),
-    Spec('lockstep.recorder_window_s', 'float', 'largest lag of the recorder behind the sim',
-         's', low=0.0, low_open=True, high=3600.0),
-)
-
-SPECS = {**spec_table(NODE_SPECS, SIM_SPECS, (CONTROL_RATE_SPEC,)),
-         **spec_table(NOISE_SPECS, prefix='odometry_noise.'),
-         **spec_table(VEHICLE_SPECS, prefix='vehicle.'),
-         **spec_table(WORLD_SPECS, prefix='world.')}
 
 
 class SimNode(FmfcNode):
     executable = 'sim_node'
 
     def __init__(self) -> None:
-        super().__init__('sim_node', SPECS)
+        super().__init__()
         params = self.parameter_values()
-        where = f'node {self.get_fully_qualified_name()}'
-        self.config = SimConfig.from_params(params, where)
+        self.config = SimConfig.from_params(params, self.where)
         self.config.warm_up()
         self.params = params
-        self.plant = self.config.build_plant()
-        self.sensor = self.config.build_sensor()
+        self.loop = PlantLoop(self.config)
         self.period_ns = self.config.control_period_ns
         duration = params['duration_s']
         self.steps = int(round(duration * NS_PER_S / self.period_ns)) if duration > 0 else None
         self._max_speed = self.config.plant_vehicle().max_rotor_speed_rad_s
         name = self.get_name()
-        out = self.output_qos()
         # The odometry topics carry odometry_rate_multiplier messages per control period:
         # their histories scale with it, so they cover the same time as the others (the
         # recorder's lockstep window is in time).
-        fast = self.output_qos()
-        fast.depth = out.depth * (self.period_ns // self.config.odometry_period_ns)
-        self.clock_publisher = self.create_publisher(Clock, '/clock', out)
-        self.odometry_publisher = self.create_publisher(Odometry, self.topic('odometry'), fast)
-        self.truth_publisher = self.create_publisher(Odometry, self.topic('ground_truth'), fast)
-        self.wind_publisher = self.create_publisher(Vector3Stamped, self.topic('wind_speed'), out)
-        self.published = {'/clock': 0, self.odometry_publisher.topic_name: 0,
-                          self.truth_publisher.topic_name: 0, self.wind_publisher.topic_name: 0}
+        fast = self.period_ns // self.config.odometry_period_ns
+        self.clock_publisher = self.latched_publisher(Clock, '/clock')
+        self.odometry_publisher = self.latched_publisher(Odometry, 'odometry', fast)
+        self.truth_publisher = self.latched_publisher(Odometry, 'ground_truth', fast)
+        self.wind_publisher = self.latched_publisher(Vector3Stamped, 'wind_speed')
+        self._outputs = (self.clock_publisher, self.odometry_publisher, self.truth_publisher,
+                            self.wind_publisher)
         self._odometry_frame = f'{self.get_namespace().strip("/") or name}/odometry_sensor1'
         self._truth_frame = f'{self.get_namespace().strip("/") or name}/base_link'
         self.command: MotorSpeedCommand | None = None
         self.create_subscription(JointState, self.topic('motor_speed'), self._on_motor_speed,
                                  self.input_qos())
-        self._ready: set[str] = set()
-        ready_qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE,
-                               durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.create_subscription(String, self.topic('lockstep_ready'),
-                                 lambda m: self._ready.add(m.data), ready_qos)
+        self._reports: dict[str, Report] = {}
+        self.create_subscription(String, self.topic('lockstep_ready'), self._on_report,
+                                 self.input_qos(50))
         self.recorder_stamp_ns = -1
         self.create_subscription(DiagnosticArray, self.topic('metrics'), self._on_metrics,
                                  self.input_qos())
         self.stats = {'steps': 0, 'commands_refused': 0, 'command_timeouts': 0, 'overruns': 0,
-                      'end_reason': None}
+                      'odometry_resent': 0, 'end_reason': None, 'stopped_by': None}
         self.round_trips = StepTimes()
         self.realtime = PeriodJitter(round(self.period_ns / params['real_time_factor']))
         self._pacer: WallClockPacer | None = None   # real-time mode only
         self._hold_until_ns = 0
-        #: The true state at the last instant asked for (``_ground_truth``).
-        self._truth: OdometrySample | None = None
         self.get_logger().info(
             f'scenario {self.config.scenario.name!r}, mode {params["mode"]}, '
             f'{"until stopped" if self.steps is None else f"{duration:g} s"}')
+
+    @property
+    def published(self) -> dict[str, int]:
+        return {p.topic_name: p.count for p in self._outputs}
 
     # -- inputs --------------------------------------------------------------------------
     def _on_motor_speed(self, msg: JointState) -> None:
@@ -140,6 +112,8 @@ class SimNode(FmfcNode):
             command = motor_speed_command(msg)
         except MessageError as exc:
             return self._refuse(f'motor command refused: {exc}')
+        if command == self.command:
+            return   # a latched repeat of the command in force
         speeds = command.rotor_speed_rad_s
         if not all(math.isfinite(s) and 0.0 <= s <= self._max_speed for s in speeds):
             return self._refuse(f'motor command refused: speeds {list(speeds)} are not all in '
@@ -147,21 +121,25 @@ class SimNode(FmfcNode):
         if self.command is not None and command.stamp_ns <= self.command.stamp_ns:
             return self._refuse(f'motor command refused: stamp {command.stamp_ns} ns is not after '
                                 f'{self.command.stamp_ns} ns')
-        if command.stamp_ns > self.plant.stamp_ns:
+        if command.stamp_ns > self.loop.stamp_ns:
             return self._refuse(f'motor command refused: stamp {command.stamp_ns} ns is in the '
-                                f'future (sim time {self.plant.stamp_ns} ns)')
+                                f'future (sim time {self.loop.stamp_ns} ns)')
         if self._pacer is not None:
             # Real time: the plant flies the held command up to now; this one applies
             # from here (never past the next instant still to be published).
-            self._advance_plant_to(min(self._pacer.sim_now_ns(time.monotonic()),
-                                       self._hold_until_ns))
-            self.realtime.command_applied(self.plant.stamp_ns - command.stamp_ns)
+            self.loop.advance_to(min(self._pacer.sim_now_ns(time.monotonic()), self._hold_until_ns))
+            self.realtime.command_applied(self.loop.stamp_ns - command.stamp_ns)
         self.command = command
+        self.loop.command(speeds)
         self.realtime.command_arrived(time.perf_counter_ns())
 
     def _refuse(self, message: str) -> None:
         self.stats['commands_refused'] += 1
         self.rejections('motor', message)
+
+    def _on_report(self, msg: String) -> None:
+        report = Report.from_json(msg.data)
+        self._reports[report.node] = report
 
     def _on_metrics(self, msg: DiagnosticArray) -> None:
         self.recorder_stamp_ns = max(self.recorder_stamp_ns, from_time(msg.header.stamp))
@@ -174,71 +152,55 @@ class SimNode(FmfcNode):
     # follows the motor command too, so that the nodes woken by /clock do not compete with
     # the controllers for the CPU (the trajectory generator publishes
     # ``lookahead_periods`` ahead).
-    def _send(self, publisher, msg) -> None:
-        publisher.publish(msg)
-        self.published[publisher.topic_name] += 1
-
     def _publish_clock(self, stamp_ns: int | None = None) -> None:
-        self._send(self.clock_publisher, clock_message(
-            self.plant.stamp_ns if stamp_ns is None else stamp_ns))
-
-    def _ground_truth(self) -> OdometrySample:
-        """The true state at the plant's instant, computed once per instant: the limits
-        check after a step and the next instant's odometry share it."""
-        if self._truth is None or self._truth.stamp_ns != self.plant.stamp_ns:
-            self._truth = self.plant.state().ground_truth()
-        return self._truth
+        self.clock_publisher.publish(clock_message(self.loop.stamp_ns if stamp_ns is None
+                                                   else stamp_ns))
 
     def _publish_odometry(self) -> None:
-        measured = self.sensor.measure(self._ground_truth())
-        self._send(self.odometry_publisher, odometry_message(measured, self._odometry_frame))
+        self._odometry = odometry_message(self.loop.measure(), self._odometry_frame)
+        self.odometry_publisher.publish(self._odometry)
 
     def _publish_truth(self) -> None:
-        self._send(self.truth_publisher, odometry_message(self._truth, self._truth_frame))
+        """Ground truth of the instant of the last odometry."""
+        self.truth_publisher.publish(odometry_message(self.loop.measured_truth, self._truth_frame))
 
     def _publish_truth_and_wind(self) -> None:
         """Ground truth and wind of the instant of the last odometry."""
         self._publish_truth()
-        stamp = self._truth.stamp_ns
-        self._send(self.wind_publisher, wind_message(stamp, self.plant.air_velocity_m_s(stamp)))
+        stamp = self.loop.measured_truth.stamp_ns
+        self.wind_publisher.publish(wind_message(stamp, self.loop.air_velocity_m_s(stamp)))
 
-    def _advance(self) -> None:
-        """Lockstep: advance one control period, holding the command; with an odometry
-        rate above the control rate, publish odometry and ground truth at each instant in
-        between."""
-        step = self.config.odometry_period_ns
-        for j in range(self.period_ns // step):
-            if j:
-                self._publish_odometry()
-                self._publish_truth()
-            self._advance_plant_to(self.plant.stamp_ns + step)
-        self.stats['steps'] += 1
-
-    def _advance_plant_to(self, stamp_ns: int) -> None:
-        """Integrate up to ``stamp_ns`` holding the current command (no-op if there)."""
-        if stamp_ns > self.plant.stamp_ns:
-            speeds = self.command.rotor_speed_rad_s if self.command is not None else (0.0,) * 4
-            self.plant.advance(speeds, stamp_ns - self.plant.stamp_ns)
+    def _at_sub_instant(self) -> None:
+        """Lockstep, odometry faster than the control rate: an instant in between."""
+        self._publish_odometry()
+        self._publish_truth()
 
     # -- the loops -----------------------------------------------------------------------
+    def running(self) -> bool:
+        return not stop.requested() and rclpy.ok()
+
     def run(self) -> None:
         self._executor = make_executor()
         self._executor.add_node(self)
-        if self.params['mode'] == 'lockstep':
-            self._run_lockstep()
-        else:
-            self._run_realtime()
-        if not rclpy.ok():
+        try:
+            if self.params['mode'] == 'lockstep':
+                self._run_lockstep()
+            else:
+                self._run_realtime()
+        finally:
+            if stop.requested():
+                self.stats['stopped_by'] = stop.signal_name() or 'stop'
+            self._write_stats()
+        if not self.running():
             return
         self._flush()
-        self._write_stats()
-        self.get_logger().info(f'run complete at t = {seconds(self.plant.stamp_ns):.3f} s: '
+        self.get_logger().info(f'run complete at t = {seconds(self.loop.stamp_ns):.3f} s: '
                                f'{self.stats}; {self.round_trips.describe()}')
 
     def _write_stats(self) -> None:
         path = self.params['stats_path']
         if path:
-            stats = {**self.stats, 'sim_s': seconds(self.plant.stamp_ns), 'mode': self.params['mode'],
+            stats = {**self.stats, 'sim_s': seconds(self.loop.stamp_ns), 'mode': self.params['mode'],
                      'published': self.published,
                      'lockstep': self.round_trips.summary(), 'realtime': self.realtime.summary()}
             with open(path, 'w') as f:
@@ -248,7 +210,7 @@ class SimNode(FmfcNode):
         deadline = time.monotonic() + timeout_s
         while not done():
             remaining = deadline - time.monotonic()
-            if remaining <= 0.0 or not rclpy.ok():
+            if remaining <= 0.0 or not self.running():
                 return done()
             self._executor.spin_once(timeout_sec=min(remaining, 0.1))
         return True
@@ -256,20 +218,35 @@ class SimNode(FmfcNode):
     def _participants(self) -> list[str]:
         return [p for p in self.params['lockstep.participants'] if p]
 
-    def _missing(self, names) -> list[str]:
+    def _report_of(self, name: str) -> Report | None:
         ns = self.get_namespace().rstrip('/')
-        return [n for n in names if f'{ns}/{n}' not in self._ready and n not in self._ready]
+        return self._reports.get(f'{ns}/{name}') or self._reports.get(name)
+
+    def _missing(self, names) -> list[str]:
+        """Participants not ready yet."""
+        return [n for n in names if not (r := self._report_of(n)) or not r.ready]
+
+    def _blocked(self, names) -> list[str]:
+        """Edges of the graph that cannot carry a sample yet (fmfc_ros.handshake)."""
+        reports = {r.node: r for r in (self._report_of(n) for n in names) if r is not None}
+        me = self.handshake_report(True)
+        reports[me.node] = me
+        return unmatched_edges(reports)
 
     def _wait_for_participants(self) -> None:
         participants = self._participants()
-        ok = self._spin_until(lambda: not self._missing(participants),
-                              self.params['lockstep.start_timeout_s'])
-        if not rclpy.ok():
+        timeout = self.params['lockstep.start_timeout_s']
+        ok = self._spin_until(lambda: not self._missing(participants)
+                              and not self._blocked(participants), timeout)
+        if not self.running():
             return
         if not ok:
-            raise NodeFailure(f'lockstep start: no ready announcement from '
-                              f'{", ".join(self._missing(participants))} within '
-                              f'{self.params["lockstep.start_timeout_s"]:g} s')
+            missing = self._missing(participants)
+            if missing:
+                raise NodeFailure(f'lockstep start: no ready announcement from '
+                                  f'{", ".join(missing)} within {timeout:g} s')
+            raise NodeFailure(f'lockstep start: within {timeout:g} s these publishers did not '
+                              f'match their subscribers: {"; ".join(self._blocked(participants))}')
         self.get_logger().info(f'participants ready: {", ".join(participants) or "(none)"}')
 
     def _absent_nodes(self) -> list[str]:
@@ -278,7 +255,7 @@ class SimNode(FmfcNode):
 
     def _run_lockstep(self) -> None:
         self._wait_for_participants()
-        if not rclpy.ok():
+        if not self.running():
             return
         timeout = self.params['lockstep.command_timeout_s']
         recorder = self.params['lockstep.recorder'] if self.params['lockstep.recorder'] in \
@@ -286,63 +263,72 @@ class SimNode(FmfcNode):
         window_ns = int(self.params['lockstep.recorder_window_s'] * NS_PER_S)
         self._publish_clock()
         while self.steps is None or self.stats['steps'] < self.steps:
-            stamp = self.plant.stamp_ns
+            stamp = self.loop.stamp_ns
             started = time.perf_counter_ns()
             self._publish_odometry()
             published = time.perf_counter_ns()
             got = self._wait_for_command(stamp, timeout)
             self.round_trips.record(started, published - started,
                                     time.perf_counter_ns() - published)
-            if not rclpy.ok():
-                return  # shut down (SIGINT / SIGTERM) while waiting
+            if not self.running():
+                return  # stopped (SIGINT / SIGTERM) while waiting
             if not got:
                 self._command_missing(stamp, timeout)
             self._publish_truth_and_wind()
             if recorder and not self._spin_until(
                     lambda: stamp - self.recorder_stamp_ns <= window_ns, timeout):
+                if not self.running():
+                    return
                 raise NodeFailure(f'{recorder} fell {seconds(stamp - self.recorder_stamp_ns):.2f} s '
                                   f'behind (window {window_ns / NS_PER_S:g} s) for {timeout:g} s')
-            self._advance()
+            self.loop.advance_period(self._at_sub_instant)
+            self.stats['steps'] += 1
             if self._outside_limits():
                 break
             self._publish_clock()
-        last = self.plant.stamp_ns - self.period_ns
+        last = self.loop.stamp_ns - self.period_ns
         if recorder and not self._spin_until(lambda: last - self.recorder_stamp_ns <= window_ns,
-                                             timeout):
+                                             timeout) and self.running():
             raise NodeFailure(f'{recorder} did not catch up with the last sample (t = '
                               f'{seconds(last):.3f} s) within {timeout:g} s')
 
     def _outside_limits(self) -> bool:
         """End the run if the true state left the safety limits (one error line)."""
-        truth = self._ground_truth()
-        reason = self.config.safety.violation(truth.position_m, truth.orientation_wxyz)
+        reason = self.loop.violation()
         if reason is None:
             return False
-        self.stats['end_reason'] = f'{reason} at t = {seconds(truth.stamp_ns):.3f} s'
-        self.get_logger().error(f'run ended: {self.stats["end_reason"]}')
+        self.stats['end_reason'] = reason
+        self.get_logger().error(f'run ended: {reason}')
         return True
 
     def _flush(self) -> None:
         """Make sure every subscriber got what was published before this node goes."""
-        for publisher in (self.clock_publisher, self.truth_publisher, self.odometry_publisher,
-                          self.wind_publisher):
+        for publisher in self._outputs:
             publisher.wait_for_all_acked(Duration(seconds=5.0))
 
     def _wait_for_command(self, stamp: int, timeout: float) -> bool:
-        """Wait for the motor command of ``stamp``; while it is late, check every
-        ``lockstep.liveness_check_s`` that every participant is still in the graph."""
+        """Wait for the motor command of ``stamp``; send the odometry again every
+        ``lockstep.resend_after_s``, and check every ``lockstep.liveness_check_s`` that
+        every participant is still in the graph."""
         def arrived() -> bool:
             return self.command is not None and self.command.stamp_ns == stamp
-        check = self.params['lockstep.liveness_check_s']
+        check = min(self.params['lockstep.liveness_check_s'], self.params['lockstep.resend_after_s'])
+        resend_ns = int(self.params['lockstep.resend_after_s'] * NS_PER_S)
+        start = time.monotonic_ns()
+        last_sent = start
         deadline = time.monotonic() + timeout
         while not self._spin_until(arrived, min(check, max(0.0, deadline - time.monotonic()))):
-            if not rclpy.ok() or time.monotonic() >= deadline:
+            if not self.running() or time.monotonic() >= deadline:
                 return arrived()
             absent = self._absent_nodes()
             if absent:
                 self.stats['command_timeouts'] += 1
                 raise NodeFailure(f'no motor command for t = {seconds(stamp):.3f} s: node(s) gone '
                                   f'from the graph: {", ".join(absent)}')
+            if time.monotonic_ns() - last_sent >= resend_ns:
+                self.odometry_publisher.publish(self._odometry)
+                self.stats['odometry_resent'] += 1
+                last_sent = time.monotonic_ns()
         return True
 
     def _command_missing(self, stamp: int, timeout: float) -> None:
@@ -358,14 +344,14 @@ class SimNode(FmfcNode):
     def _run_realtime(self) -> None:
         """Paced by the wall clock; commands apply when they arrive (sim_node/pacing.py)."""
         self._wait_for_participants()
-        if not rclpy.ok():
+        if not self.running():
             return
         odometry_ns = self.config.odometry_period_ns
         self._pacer = WallClockPacer(time.monotonic(), self.params['real_time_factor'],
-                                     self.plant.physics_period_ns, max_lag_ns=odometry_ns)
+                                     self.loop.physics_period_ns, max_lag_ns=odometry_ns)
         try:
-            while rclpy.ok() and (self.steps is None or self.stats['steps'] < self.steps):
-                instant = self.plant.stamp_ns
+            while self.running() and (self.steps is None or self.stats['steps'] < self.steps):
+                instant = self.loop.stamp_ns
                 self._hold_until_ns = instant + odometry_ns
                 self._publish_odometry()
                 if instant % self.period_ns == 0:
@@ -377,7 +363,7 @@ class SimNode(FmfcNode):
                 else:
                     self._publish_truth()
                 self._wait_until_due(self._hold_until_ns)
-                self._advance_plant_to(self._hold_until_ns)
+                self.loop.advance_to(self._hold_until_ns)
                 if self._hold_until_ns % self.period_ns == 0:
                     self.stats['steps'] += 1
                     if self._outside_limits():
@@ -388,8 +374,8 @@ class SimNode(FmfcNode):
             self._pacer = None
 
     def _wait_for_realtime_command(self, stamp_ns: int, until_wall_s: float) -> None:
-        """Real time: spin until the motor command of ``stamp_ns`` is in or the wall clock reaches
-        ``until_wall_s``."""
+        """Real time: spin until the motor command of ``stamp_ns`` is in or the wall clock
+        reaches ``until_wall_s``."""
         def done() -> bool:
             return ((self.command is not None and self.command.stamp_ns >= stamp_ns)
                     or time.monotonic() >= until_wall_s)
@@ -421,7 +407,3 @@ class SimNode(FmfcNode):
 
 def main(args=None) -> int:
     return run_node(SimNode, args, spin=lambda node: node.run())
-
-
-if __name__ == '__main__':
-    raise SystemExit(main())

@@ -15,12 +15,6 @@ from typing import Any
 import yaml
 
 EXIT_USAGE = 2
-# How long a controller waits for a late input before holding the last one (wall time):
-# in lockstep long (the run stays deterministic; the simulator names a missing node), in
-# real time only until the next message (1 ms): a controller that waited longer for its
-# partner would add that wait to its own loop's delay (docs/graph.md, "Time").
-LOCKSTEP_INPUT_TIMEOUT_S = '30.0'
-REALTIME_INPUT_TIMEOUT_S = '0.001'
 
 
 class CliError(Exception):
@@ -101,12 +95,13 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         result = simulate(spec)
     except CommandDelayError as exc:
         raise CliError(f'--command-delay-ms {args.command_delay_ms:g}: {exc}') from None
-    summary = result.summary()
+    summary = result.summary().as_dict()
     if series_path is not None:
         write_series(series_path, result.series)
     if plot_path is not None:
-        plot_tracking([(spec.controller, result.series)], plot_path,
-                      f'{spec.controller} on {spec.trajectory}, scenario {spec.scenario}')
+        names = result.names
+        plot_tracking([(names['controller'], result.series)], plot_path,
+                      f'{names["controller"]} on {names["trajectory"]}, scenario {names["scenario"]}')
     if args.json:
         print(json.dumps(summary))
     else:
@@ -267,165 +262,69 @@ def prepare_run_directory(path: Path, force: bool) -> Path:
     return path
 
 
-def launch_graph_run(args: argparse.Namespace, out: Path, quiet: bool):
-    """Start the graph for ``args`` and wait for it; returns (LaunchResult, summary or None)."""
-    processes, summary_path = prepare_graph_run(args, out, quiet)
-    processes.start()
-    result = processes.wait()
-    summary = json.loads(summary_path.read_text()) if summary_path.is_file() else None
-    return result, summary
-
-
-def scheduling_prefixes(args: argparse.Namespace) -> dict[str, str]:
-    """Real time: the graph args that run the loop nodes under SCHED_FIFO at
-    ``--rt-priority`` and the trajectory generator and recorder 10 below it (at least 1),
-    where the OS permits it; otherwise say once why not and run them at normal priority."""
-    from fmfc_ros.launcher import fifo_priority_problem
-
-    none = {'loop_prefix': '', 'support_prefix': ''}
-    priority = getattr(args, 'rt_priority', 0)
-    if not 0 <= priority <= 99:
-        raise CliError(f'--rt-priority {priority}: must be 0 (normal scheduling) or 1-99')
-    if args.mode != 'realtime' or not priority:
-        return none
-    problem = fifo_priority_problem(priority)
-    if problem:
-        print(f'fmfc launch: the control loop runs at normal priority: chrt --fifo {priority} '
-              f'is not permitted here ({problem}); expect a longer and more variable loop '
-              f'delay (docs/graph.md, "Time"); --rt-priority 0 silences this', file=sys.stderr)
-        return none
-    return {'loop_prefix': f'chrt --fifo {priority}',
-            'support_prefix': f'chrt --fifo {max(1, priority - 10)}'}
+def graph_options(args: argparse.Namespace, quiet: bool, keep_lines: bool = False):
+    from fmfc_ros.graph_run import GraphOptions
+    return GraphOptions(mode=args.mode, real_time_factor=args.real_time_factor,
+                        namespace=args.namespace, domain_id=args.domain_id,
+                        record=not args.no_bag, bag_path=Path(args.bag) if args.bag else None,
+                        force=args.force, rt_priority=args.rt_priority,
+                        output=None if quiet else sys.stdout, keep_lines=keep_lines)
 
 
 def prepare_graph_run(args: argparse.Namespace, out: Path, quiet: bool, keep_lines: bool = False):
-    """The processes of the graph for ``args`` (not started) and the summary's path."""
-    from fmfc_ros.graph import load_graph
-    from fmfc_ros.launcher import GraphProcesses
-    from fmfc_ros.trajectories import trajectory_from_params
-
-    graph_args = {'controller': args.controller, 'trajectory': args.trajectory,
-                  'scenario': args.scenario, 'mode': args.mode, 'namespace': args.namespace,
-                  'input_timeout': REALTIME_INPUT_TIMEOUT_S if args.mode == 'realtime'
-                  else LOCKSTEP_INPUT_TIMEOUT_S,
-                  **scheduling_prefixes(args)}
-    if args.graph is not None and not Path(args.graph).is_file():
-        raise CliError(f'graph file {args.graph} not found')
-    graph = load_graph(args.graph, graph_args)
-    duration = args.duration
-    if duration is None:
-        params = graph.node_by_executable('trajectory_generator').parameters()
-        duration = trajectory_from_params(args.trajectory, params, str(graph.path)).duration_s
-    summary_path = out / 'summary.json'
-    bag = None if args.no_bag else Path(args.bag) if args.bag else out / 'bag'
-    config_path = out / 'run_config.json'
-    graph = load_graph(args.graph, {**graph_args, 'duration': repr(float(duration)),
-                                    'summary': str(summary_path.resolve()),
-                                    'stats': str((out / 'sim_stats.json').resolve()),
-                                    'bag': str(bag.resolve()) if bag else '',
-                                    'run_config': str(config_path.resolve())})
-    extra = parse_overrides(args.set or [])
-    sim = graph.node_by_executable('sim_node')
-    sim_extra = extra.setdefault(sim.name, {})
-    sim_extra.setdefault('lockstep.participants', [n.name for n in graph.nodes if n is not sim])
-    if args.real_time_factor is not None:
-        sim_extra['real_time_factor'] = args.real_time_factor
-    if args.force and bag is not None:
-        extra.setdefault(graph.node_by_executable('metrics_recorder').name, {}).setdefault(
-            'bag_overwrite', True)
-    if args.noise:
-        sim_extra['odometry_noise.enabled'] = True
-    if args.seed is not None:
-        sim_extra['odometry_noise.seed'] = args.seed
-    write_run_config(config_path, graph, extra, graph_args, duration)
-    processes = GraphProcesses(graph, out / 'params', extra, domain_id=args.domain_id,
-                               output=None if quiet else sys.stdout, keep_lines=keep_lines)
-    return processes, summary_path
-
-
-def describe_exit(code: int) -> str:
-    import signal
-    if code < 0:
-        try:
-            return f'killed by {signal.Signals(-code).name}'
-        except ValueError:
-            return f'killed by signal {-code}'
-    return f'exit code {code}'
-
-
-def write_run_config(path: Path, graph, extra, graph_args, duration: float) -> None:
-    """What the bag stores about how the run was made: the run, and every node's
-    parameters as the graph gives them (the recorder adds its own live values)."""
-    from fmfc_ros.provenance import provenance
-    config = {'run': {**{k: v for k, v in graph_args.items()}, 'duration_s': duration,
-                      'graph': str(graph.path), **provenance()}}
-    for node in graph.nodes:
-        values = node.parameters()
-        values.update(node.inline_parameters(extra.get(node.name)))
-        config[f'parameters{node.fqn}'] = values
-    path.write_text(json.dumps(config, indent=2, default=str) + '\n')
-
-
-def dropped_messages(summary: dict, stats: dict) -> dict[str, int]:
-    """Per simulator topic, how many published messages the recorder did not receive."""
-    topics = summary.get('topics', {})
-    return {t: n - topics[t]['received'] for t, n in stats.get('published', {}).items()
-            if t in topics and topics[t]['received'] < n}
+    """The graph run for ``args`` (not started)."""
+    from fmfc_ros.graph_run import GraphRun
+    return GraphRun(run_spec_from_args(args), out, graph_options(args, quiet, keep_lines))
 
 
 def _cmd_launch(args: argparse.Namespace) -> int:
-    out = Path(args.out) if args.out else default_run_directory(args.controller, args.trajectory,
-                                                                 args.scenario)
+    from fmfc_ros.engine import node_parameters, run_names
+    from fmfc_ros.graph_run import GraphRunError
+    if not 0 <= args.rt_priority <= 99:
+        raise CliError(f'--rt-priority {args.rt_priority}: must be 0 (normal scheduling) or 1-99')
+    if args.out:
+        out = Path(args.out)
+    else:
+        names = run_names(node_parameters(run_spec_from_args(args)))
+        out = default_run_directory(names['controller'], names['trajectory'], names['scenario'])
     prepare_run_directory(out, args.force)
-    result, summary = launch_graph_run(args, out, args.quiet)
+    run = prepare_graph_run(args, out, args.quiet)
+    run.start()
+    result = run.wait()
     if result.interrupted:
-        print(f'fmfc launch: interrupted; outputs in {out}', file=sys.stderr)
-        return 130
-    if not result.ok or summary is None:
-        failed = ', '.join(f'{name} ({describe_exit(code)})' for name, code in result.failed.items())
-        print(f'fmfc launch: the run failed: {failed or "no summary was written"}; '
-              f'outputs in {out}', file=sys.stderr)
+        print(f'fmfc launch: stopped; outputs in {out}', file=sys.stderr)
+        return 0
+    try:
+        summary = run.summary(result)
+    except GraphRunError as exc:
+        print(f'fmfc launch: {exc}', file=sys.stderr)
         return 1
-    stats_path = out / 'sim_stats.json'
-    stats = json.loads(stats_path.read_text()) if stats_path.is_file() else {}
-    sim_s = summary['duration_s']
-    report = {'controller': args.controller, 'trajectory': args.trajectory,
-              'scenario': args.scenario, 'ise': summary['ise'], 'isci': summary['isci'],
-              'rms_error_m': summary['rms_error_m'], 'max_abs_error_m': summary['max_abs_error_m'],
-              'samples': summary['samples'], 'sim_s': sim_s, 'wall_s': result.wall_s,
-              'real_time_factor': sim_s / result.wall_s if result.wall_s > 0 else None,
-              'rejected_inputs': stats.get('commands_refused', 0)
-              + sum(summary.get('refused', {}).values()),
-              'mode': args.mode, 'out': str(out),
-              'bag': summary.get('bag'), 'dropped': dropped_messages(summary, stats),
-              'end_reason': stats.get('end_reason')}
+    report = summary.as_dict()
     if report['dropped']:
         print(f'fmfc launch: warning: the recorder missed messages the simulator published: '
               f'{report["dropped"]}', file=sys.stderr)
     if args.json:
         print(json.dumps(report))
     else:
-        print(f"{args.controller} on {args.trajectory}, scenario {args.scenario} "
-              f"(node graph, {args.mode}): {sim_s:.2f} s in {result.wall_s:.1f} s wall")
-        print(f"ISE   {report['ise']:.4f} m^2 s")
-        print(f"ISCI  {report['isci']:.1f} N^2 s")
-        print(f'outputs in {out}' + (f"; bag {report['bag']}" if report['bag'] else ''))
-    if report['end_reason']:
-        print(f"fmfc launch: the run ended early: {report['end_reason']}; the figures above "
+        print(f"{summary.controller} on {summary.trajectory}, scenario {summary.scenario} "
+              f"(node graph, {summary.mode}): {summary.sim_s:.2f} s in {summary.wall_s:.1f} s wall")
+        print(f"ISE   {summary.ise:.4f} m^2 s")
+        print(f"ISCI  {summary.isci:.1f} N^2 s")
+        print(f'outputs in {out}' + (f'; bag {summary.bag}' if summary.bag else ''))
+    if summary.end_reason:
+        print(f"fmfc launch: the run ended early: {summary.end_reason}; the figures above "
               'cover the run up to then', file=sys.stderr)
         return 3
     return 0
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from importlib.metadata import entry_points
-
-    scripts = {ep.name: ep for ep in entry_points(group='console_scripts')
-               if ep.dist is not None and ep.dist.name == 'fmfc_ros' and ep.name != 'fmfc'}
-    if args.name not in scripts:
-        raise CliError(f'unknown node {args.name!r}; nodes: {", ".join(sorted(scripts))}')
-    main = scripts[args.name].load()
-    return int(main([args.name, *args.ros_args]) or 0)
+    from fmfc_ros.entry import run
+    from fmfc_ros.executables import EXECUTABLES
+    nodes = [name for name in EXECUTABLES if name != 'fmfc']
+    if args.name not in nodes:
+        raise CliError(f'unknown node {args.name!r}; nodes: {", ".join(sorted(nodes))}')
+    return run(args.name, [args.name, *args.ros_args])
 
 
 def _cmd_params(args: argparse.Namespace) -> int:
@@ -439,12 +338,17 @@ def _cmd_params(args: argparse.Namespace) -> int:
 
 
 def _add_run_options(p: argparse.ArgumentParser, engine: bool = True) -> None:
-    p.add_argument('--controller', default='fipd', choices=('fipd', 'ipd', 'fuzzy_pid'),
-                   help='position controller (default: fipd)')
-    p.add_argument('--trajectory', default='square',
-                   help='trajectory from config/trajectories.yaml (default: square)')
-    p.add_argument('--scenario', default='nominal',
-                   help='scenario from config/scenarios.yaml (default: nominal)')
+    from fmfc_ros.control.registry import position_controller_names
+    p.add_argument('--controller', default=None, choices=position_controller_names(),
+                   help='position controller, built-in or plugin (default: controller_type in '
+                        'config/controllers.yaml)')
+    p.add_argument('--trajectory', default=None,
+                   help='trajectory from config/trajectories.yaml (default: the trajectory '
+                        "generator's, config/trajectories.yaml)"
+                   + ('' if engine else "; 'external': no generator, fly the references your "
+                      'own nodes send (docs/external_reference.md)'))
+    p.add_argument('--scenario', default=None,
+                   help="scenario from config/scenarios.yaml (default: sim_node's, config/sim.yaml)")
     p.add_argument('--duration', type=float, default=None,
                    help='seconds to fly (default: the trajectory duration)')
     p.add_argument('--noise', action='store_true', help='enable odometry noise')
@@ -473,7 +377,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     launch = sub.add_parser('launch', help='run the node graph as separate processes over DDS')
     _add_run_options(launch, engine=False)
-    launch.add_argument('--mode', default='lockstep', choices=('lockstep', 'realtime'))
+    launch.add_argument('--mode', default='lockstep', choices=('lockstep', 'realtime'),
+                        help='lockstep (deterministic, as fast as DDS allows) or real time')
     launch.add_argument('--rt-priority', type=int, default=20, metavar='N',
                         help='realtime mode: SCHED_FIFO priority (1-99) of the simulator and '
                              'the controllers, where permitted; 0 for normal scheduling '
@@ -503,7 +408,7 @@ def build_parser() -> argparse.ArgumentParser:
     params.add_argument('--output', metavar='FILE', help='write to FILE (docs/parameters.md)')
     params.set_defaults(func=_cmd_params)
 
-    from fmfc_ros.bag.commands import add_bag_commands
+    from fmfc_ros.cli.bag import add_bag_commands
     add_bag_commands(sub)
 
     def pool_options(p):

@@ -1,0 +1,120 @@
+"""What the position and attitude controller nodes share: a loop core
+(``fmfc_ros.loops``) fed by odometry paired with a partner input by stamp, a watch on
+/clock for stale odometry, a command and a state output, and run-time parameters that
+reconfigure the loop (refused with the loop's reason).
+
+The odometry subscription is raw: only samples of control instants (stamp a multiple of
+the control period) are deserialised, since a faster sensor (``odometry_rate_multiplier``)
+would otherwise cost a full deserialisation per sample that is then dropped.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.serialization import deserialize_message
+from rosgraph_msgs.msg import Clock as ClockMessage
+from sensor_msgs.msg import JointState
+
+from fmfc_ros.loop import control_period_ns
+from fmfc_ros.nodes.base import FmfcNode
+from fmfc_ros.nodes.inputs import StampedPairing
+from fmfc_ros.paramfile import ParameterError
+from fmfc_ros.wire import (MessageError, cdr_header_stamp_ns, from_time, odometry_sample,
+                           state_message)
+
+
+class ControllerNode(FmfcNode):
+    """Base of position_controller and attitude_controller."""
+
+    #: Topic keys of the command output and the state output.
+    command_key = ''
+    state_key = ''
+
+    def __init__(self) -> None:
+        super().__init__()
+        params = self.parameter_values()
+        self.period_ns = control_period_ns(params, self.where)
+        self.warm_up(params)
+        self.loop = self.make_loop(params)
+        self.pairing = StampedPairing(self.partner_ready, params['input_timeout_s'])
+        self.command_publisher = self.latched_publisher(self.command_type, self.command_key)
+        self.state_publisher = self.latched_publisher(JointState, self.state_key)
+        self.create_subscription(Odometry, self.topic('odometry'), self._on_odometry_cdr,
+                                 self.odometry_qos(), raw=True)
+        self.create_timer(0.05, self._step, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        # Staleness is judged in sim time, at every tick of /clock.
+        self.create_subscription(ClockMessage, '/clock', self._on_clock, self.input_qos(10))
+
+    # -- what a controller node provides ---------------------------------------------------
+    command_type: type = JointState
+
+    def warm_up(self, params: dict[str, Any]) -> None:
+        """Compile the controllers' kernels before the node announces itself."""
+
+    def make_loop(self, params: dict[str, Any]):
+        raise NotImplementedError
+
+    def partner_ready(self, stamp_ns: int) -> bool:
+        raise NotImplementedError
+
+    def command_message(self, command):
+        raise NotImplementedError
+
+    # -- inputs --------------------------------------------------------------------------
+    def _on_odometry_cdr(self, data: bytes) -> None:
+        try:
+            stamp_ns = cdr_header_stamp_ns(data)
+        except MessageError as exc:
+            self.rejections('odometry-shape', f'odometry refused: {exc}')
+            return
+        if stamp_ns % self.period_ns:
+            return  # odometry between control instants (a faster sensor): not for control
+        try:
+            msg = deserialize_message(data, Odometry)
+        except Exception as exc:   # rclpy raises its own RCLError/RuntimeError types
+            self.rejections('odometry-shape', f'odometry refused: not a valid '
+                            f'nav_msgs/Odometry ({exc})')
+            return
+        odom = odometry_sample(msg)
+        reason = self.stamp_too_far_ahead(odom.stamp_ns) or self.pairing.offer(odom)
+        if reason:
+            self.rejections('odometry-stamp', f'odometry refused: {reason}')
+            return
+        self._step()
+
+    def _on_clock(self, tick: ClockMessage) -> None:
+        command = self.loop.tick(from_time(tick.clock))
+        self.log_events(self.loop.events.drain())
+        if command is not None:
+            self._publish(command)
+
+    # -- the step ----------------------------------------------------------------------
+    def _step(self) -> None:
+        odom, overdue = self.pairing.take()
+        if odom is None:
+            return
+        command = self.loop.step(odom, overdue)
+        self.log_events(self.loop.events.drain())
+        if command is not None:
+            self._publish(command)
+
+    def _publish(self, command) -> None:
+        self.command_publisher.publish(self.command_message(command))
+        self.state_publisher.publish(state_message(command.stamp_ns, self.loop.state_names,
+                                                   self.loop.state_values()))
+
+    # -- run-time parameters -----------------------------------------------------------------
+    def validate_changes(self, changes: dict[str, Any]) -> str | None:
+        merged = {**self.parameter_values(), **changes}
+        try:
+            self.make_loop(merged)
+        except (ParameterError, ValueError) as exc:
+            return str(exc)
+        return None
+
+    def apply_changes(self, changes: dict[str, Any]) -> None:
+        params = self.parameter_values()
+        self.pairing.timeout_s = params['input_timeout_s']
+        self.loop.reconfigure(params)
