@@ -82,7 +82,8 @@ def _stamp(stamp_ns) -> tuple[int, int]:
 
 
 def _encode_error(what: str, stamp_ns, error: Exception, *durations_ns) -> ValueError:
-    for label, value in (('stamp', stamp_ns),) + tuple(('time_from_start', d) for d in durations_ns):
+    labelled = [('stamp', stamp_ns)] + [('time_from_start', d) for d in durations_ns]
+    for label, value in labelled:
         try:
             sec = int(value) // NS_PER_S
         except (TypeError, ValueError):
