@@ -70,15 +70,11 @@ _TIME = (struct.Struct('>iI'), struct.Struct('<iI'))
 _UINT32 = (struct.Struct('>I'), struct.Struct('<I'))
 
 
-def cdr_string(text: str) -> bytes:
+def _cdr_string(text: str) -> bytes:
     """A CDR string's bytes after its length: UTF-8 up to the first NUL, then NUL."""
     if not isinstance(text, str):
         raise TypeError(f'a CDR string must be str, not {type(text).__name__}')
     return text.encode('utf-8').split(b'\0', 1)[0] + b'\0'
-
-
-def _stamp(stamp_ns) -> tuple[int, int]:
-    return divmod(int(stamp_ns), NS_PER_S)
 
 
 def _encode_error(what: str, stamp_ns, error: Exception, *durations_ns) -> ValueError:
@@ -142,7 +138,7 @@ class _Layout:
         self.const(struct.pack(self.endian + 'I', value), 4)
 
     def string(self, text: str) -> None:
-        raw = cdr_string(text)
+        raw = _cdr_string(text)
         self.uint32_const(len(raw))
         self.const(raw)
 
@@ -247,7 +243,7 @@ _CLOCK, (_CLOCK_HEAD,) = _clock_layout()
 
 def encode_clock(stamp_ns: int) -> bytes:
     """rosgraph_msgs/Clock (12 bytes): encapsulation, int32 sec, uint32 nanosec."""
-    sec, nanosec = _stamp(stamp_ns)
+    sec, nanosec = divmod(int(stamp_ns), NS_PER_S)
     try:
         return _CLOCK.pack(_CLOCK_HEAD, sec, nanosec)
     except struct.error as error:
@@ -406,7 +402,7 @@ def _joint_block(names: Sequence[str], field: int, endian: str,
 
     put(count(len(names)))
     for name in names:
-        raw = cdr_string(name)
+        raw = _cdr_string(name)
         align(4)
         put(count(len(raw)) + raw)
     values_at = -1
@@ -614,7 +610,7 @@ class TrajectoryEncoder:
     __slots__ = ('frame_id', 'joint_name', '_structs')
 
     def __init__(self, frame_id: str = WORLD_FRAME, joint_name: str = 'base_link'):
-        cdr_string(frame_id), cdr_string(joint_name)      # type check now, not later
+        _cdr_string(frame_id), _cdr_string(joint_name)      # type check now, not later
         self.frame_id, self.joint_name = frame_id, joint_name
         self._structs: dict[int, tuple[Callable[..., bytes], bytes, bytes]] = {}
 
