@@ -5,8 +5,8 @@ serialize_message of a message built beforehand (what rclpy alone costs), and cd
 per-publisher encoder object, and the module function where they differ). For each
 decoder: deserialize_message + the wire conversion, against cdr, on rclpy's bytes.
 Ratios are old / cdr: how many times faster cdr is. Times are the best of --repeats
-passes of about --seconds each (these are shared machines: compare the ratios of one
-run, never absolute times across runs).
+passes of about --seconds each, the paths of a codec taking turns (these are shared
+machines: compare the ratios of one run, never absolute times across runs).
 
     python benchmarks/bench_cdr.py [--repeats N] [--seconds S]
 """
@@ -37,12 +37,20 @@ STATE_NAMES = tuple(f'{g}_{a}' for g in ('kp', 'kd', 'f_hat', 'e', 'de', 'u') fo
     'yaw_error',) + FAILSAFE_INTERNALS
 
 
-def per_call(fn: Callable[[], object], repeats: int, seconds: float) -> float:
-    """Best seconds per call."""
-    timer = timeit.Timer(fn)
-    number, elapsed = timer.autorange()
-    number = max(1, int(number * seconds / max(elapsed, 1e-9)))
-    return min(timer.repeat(repeat=repeats, number=number)) / number
+def per_call(paths: dict[str, Callable[[], object]], repeats: int,
+             seconds: float) -> dict[str, float]:
+    """Best seconds per call of each path; the paths take turns, pass by pass, so that a
+    change in the machine's load falls on all of them."""
+    timers = {}
+    for label, fn in paths.items():
+        timer = timeit.Timer(fn)
+        number, elapsed = timer.autorange()
+        timers[label] = (timer, max(1, int(number * seconds / max(elapsed, 1e-9))))
+    best = dict.fromkeys(paths, float('inf'))
+    for _ in range(repeats):
+        for label, (timer, number) in timers.items():
+            best[label] = min(best[label], timer.timeit(number) / number)
+    return best
 
 
 def cases():
@@ -134,7 +142,7 @@ def cases():
 
 def main(argv: Sequence[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    parser.add_argument('--repeats', type=int, default=5)
+    parser.add_argument('--repeats', type=int, default=7)
     parser.add_argument('--seconds', type=float, default=0.05,
                         help='approximate length of one pass (default 0.05 s)')
     args = parser.parse_args(argv)
@@ -142,7 +150,7 @@ def main(argv: Sequence[str] | None = None) -> dict:
     print(f'time per call, best of {args.repeats}; ratio = that path / cdr')
     print(f'  {"":30s} {"path":18s} {"us/call":>8s} {"ratio":>7s}')
     for name, paths in cases():
-        times = {label: per_call(fn, args.repeats, args.seconds) for label, fn in paths.items()}
+        times = per_call(paths, args.repeats, args.seconds)
         new = times['cdr']
         for i, (label, seconds) in enumerate(times.items()):
             figures[f'{name}: {label} us'] = seconds * 1e6
