@@ -192,7 +192,7 @@ class GraphRun:
             ise=recorded['ise'], isci=recorded['isci'],
             rms_error_m=tuple(recorded['rms_error_m']),
             max_abs_error_m=tuple(recorded['max_abs_error_m']), samples=recorded['samples'],
-            sim_s=recorded['duration_s'], wall_s=result.wall_s,
+            sim_s=stats.get('sim_s', recorded['duration_s']), wall_s=result.wall_s,
             rejected_inputs=stats.get('commands_refused', 0) + sum(recorded.get('refused', {}).values()),
             end_reason=stats.get('end_reason'), mode=self.options.mode, out=str(self.out),
             bag=recorded.get('bag'), dropped=dropped_messages(recorded, stats), **self.names)

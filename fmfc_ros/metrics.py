@@ -106,7 +106,8 @@ class StampedMetrics:
         self._truth: dict[int, tuple[float, float, float]] = {}
         self._thrust: dict[int, float] = {}
         self._held_thrust = 0.0
-        self.last_stamp_ns = -1
+        self.last_stamp_ns = -1          # the last sample added
+        self.consumed_stamp_ns = -1      # the last stamp taken (added or without a reference)
         self.held_thrust_samples = 0
         self.final: dict[str, list[float]] = {}
         #: Inputs refused for non-finite or absurd values (they would poison every later
@@ -138,8 +139,10 @@ class StampedMetrics:
         return self._advance()
 
     def _advance(self) -> list[int]:
-        """Add every sample whose inputs are final; returns their stamps."""
-        added = []
+        """Add every sample whose inputs are final; returns the stamps consumed (a stamp
+        with no reference in force yet, before a user's first set point, is consumed but
+        not added)."""
+        consumed = []
         while self._truth:
             stamp = min(self._truth)
             thrust = self._thrust.get(stamp)
@@ -153,16 +156,19 @@ class StampedMetrics:
             ref = self.queue.at(stamp)
             position = self._truth.pop(stamp)
             self._thrust.pop(stamp, None)
-            if ref is not None and stamp > self.last_stamp_ns:
+            if stamp <= self.consumed_stamp_ns:
+                continue   # a repeat of a stamp already taken
+            self.consumed_stamp_ns = stamp
+            consumed.append(stamp)
+            if ref is not None:
                 self.metrics.add(stamp, position, ref.position_m, thrust)
                 self.last_stamp_ns = stamp
-                self._held_thrust = thrust
                 self.final = {'final_position_m': list(position),
                               'final_reference_m': list(ref.position_m)}
-                added.append(stamp)
-        for stamp in [s for s in self._thrust if s <= self.last_stamp_ns]:
+            self._held_thrust = thrust
+        for stamp in [s for s in self._thrust if s <= self.consumed_stamp_ns]:
             del self._thrust[stamp]
-        return added
+        return consumed
 
     def summary(self) -> dict[str, Any]:
         return {**self.metrics.result().as_dict(), **self.final,

@@ -66,6 +66,7 @@ class MetricsRecorderNode(FmfcNode):
         self.summary_path = params['summary_path']
         self.publish_every = max(1, int(round(params['publish_period_s'] * NS_PER_S / self.period_ns)))
         self.received: dict[str, int] = {}
+        self._consumed = 0
         self.recorded: dict[str, int] = {}
         self.refused = {'trajectory': 0, 'attitude_thrust': 0}
         self._include = [self._regex(p, 'record_include') for p in params['record_include']]
@@ -94,9 +95,13 @@ class MetricsRecorderNode(FmfcNode):
             self.create_timer(params['bag_flush_interval_s'], self._flush, clock=steady)
         self._metrics_inputs = ['ground_truth', 'attitude_thrust'] + (
             ['trajectory'] if params['reference_stream'] else [])
+        # Without a reference stream (no trajectory generator in the graph) there is no
+        # trajectory publisher to wait for: the references come when a user sends them.
+        self._wait_for = [k for k in params['record_wait_for']
+                          if params['reference_stream'] or k != 'trajectory']
         inputs = [self.topic(k) for k in self._metrics_inputs]
         if self.bag is not None:
-            inputs += [self._wait_topic(key) for key in params['record_wait_for']]
+            inputs += [self._wait_topic(key) for key in self._wait_for]
         self.start_handshake(inputs, also=self._recording_ready)
 
     # -- configuration -----------------------------------------------------------------
@@ -215,7 +220,7 @@ class MetricsRecorderNode(FmfcNode):
             return False
         if self.bag is None:
             return True
-        names = [self.resolve_topic_name(self._wait_topic(k)) for k in self.params['record_wait_for']]
+        names = [self.resolve_topic_name(self._wait_topic(k)) for k in self._wait_for]
         return all(n in self._channels and n in self._subscribed for n in names)
 
     # -- messages --------------------------------------------------------------------------
@@ -261,8 +266,11 @@ class MetricsRecorderNode(FmfcNode):
         self._added(self.stamped.thrust(command.stamp_ns, command.thrust_n))
 
     def _added(self, stamps: list[int]) -> None:
+        """Every ``publish_every`` stamps taken, the figures so far, stamped with the last
+        stamp taken (how far the recorder has got: sim_node's lockstep window)."""
         for stamp in stamps:
-            if self.stamped.metrics.samples % self.publish_every == 0:
+            self._consumed += 1
+            if self._consumed % self.publish_every == 0:
                 self._publish(stamp)
 
     def activity(self) -> int:
@@ -296,8 +304,8 @@ class MetricsRecorderNode(FmfcNode):
                 'bag': str(self.bag.path) if self.bag is not None else None}
 
     def shutdown(self) -> None:
-        if self.stamped.metrics.samples:
-            self._publish(self.stamped.last_stamp_ns)
+        if self._consumed:
+            self._publish(self.stamped.consumed_stamp_ns)
         self._close_bag()
         if self.summary_path:
             path = Path(self.summary_path)
