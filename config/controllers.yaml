@@ -26,6 +26,13 @@
       max_tilt_rad: 0.6              # desired roll and pitch are clipped to +-this
       thrust_fraction: 1.0           # of the nominal 4 C_f omega_max^2 = 24.0 N
     ground_idle_margin_m: 0.03       # "on the ground" = below contact height + this
+    # The yaw rate sent beside the yaw angle, for an inner loop that follows a yaw rate
+    # (mav_pid): reference rate + gain x heading error, limited; Kamel et al.'s linear MPC
+    # for the Hummingbird (mav_control_rw, linear_mpc_hummingbird.yaml: K_yaw 1.8,
+    # yaw_rate_max 90 deg/s).
+    yaw_rate:
+      gain_1_s: 1.8
+      max_rad_s: 1.5707963267948966
     model_free:                      # the ultra-local model, shared by ipd and fipd
       lambda: [1.0, 1.0, 5.0]        # Table 4
       estimator: lowpass             # lowpass | algebraic | raw

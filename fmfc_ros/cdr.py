@@ -535,14 +535,15 @@ ATTITUDE_THRUST_ENTRIES = (
     JointEntry('pitch', 'pitch_rad'),
     JointEntry('yaw', 'yaw_rad'),
     JointEntry('thrust', 'thrust_n'),
+    JointEntry('yaw_rate', 'yaw_rate_rad_s', optional=True),
 )
 ATTITUDE_THRUST = NamedCommandCodec(AttitudeThrustCommand, ATTITUDE_THRUST_ENTRIES, 'position')
 
 
 def encode_attitude_thrust(cmd: AttitudeThrustCommand) -> bytes:
     """``serialize_message(wire.attitude_thrust_message(cmd))``: JointState, frame_id '',
-    names roll pitch yaw thrust, position = [roll, pitch, yaw (rad), thrust (N)], empty
-    velocity and effort (124 bytes)."""
+    names roll pitch yaw thrust yaw_rate, position = [roll, pitch, yaw (rad), thrust (N),
+    yaw rate (rad/s)], empty velocity and effort."""
     return ATTITUDE_THRUST.encode(cmd)
 
 

@@ -21,7 +21,10 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectory
 from fmfc_ros.samples import (NS_PER_S, AttitudeThrustCommand, MotorSpeedCommand,
                               OdometrySample, ReferenceSample)
 
-ATTITUDE_THRUST_NAMES = ('roll', 'pitch', 'yaw', 'thrust')
+ATTITUDE_THRUST_NAMES = ('roll', 'pitch', 'yaw', 'thrust', 'yaw_rate')
+#: The names of a command without a yaw rate (another node's position controller): the
+#: yaw rate is then 0.
+ATTITUDE_THRUST_NAMES_WITHOUT_RATE = ATTITUDE_THRUST_NAMES[:4]
 ROTOR_NAMES = ('rotor_0', 'rotor_1', 'rotor_2', 'rotor_3')
 WORLD_FRAME = 'world'
 
@@ -183,13 +186,18 @@ def attitude_thrust_message(cmd: AttitudeThrustCommand) -> JointState:
     msg = JointState()
     msg.header.stamp = to_time(cmd.stamp_ns)
     msg.name = list(ATTITUDE_THRUST_NAMES)
-    msg.position = [cmd.roll_rad, cmd.pitch_rad, cmd.yaw_rad, cmd.thrust_n]
+    msg.position = [cmd.roll_rad, cmd.pitch_rad, cmd.yaw_rad, cmd.thrust_n, cmd.yaw_rate_rad_s]
     return msg
 
 
 def attitude_thrust_command(msg: JointState) -> AttitudeThrustCommand:
-    roll, pitch, yaw, thrust = _named_values(msg, ATTITUDE_THRUST_NAMES, 'position')
-    return AttitudeThrustCommand(from_time(msg.header.stamp), roll, pitch, yaw, thrust)
+    """``roll, pitch, yaw, thrust[, yaw_rate]`` in ``position`` (rad, rad, rad, N, rad/s);
+    without a yaw rate (another node's position controller) it is 0."""
+    names = tuple(msg.name)
+    if names not in (ATTITUDE_THRUST_NAMES, ATTITUDE_THRUST_NAMES_WITHOUT_RATE):
+        raise MessageError(f'JointState names {list(names)} are not {list(ATTITUDE_THRUST_NAMES)}')
+    values = _named_values(msg, names, 'position')
+    return AttitudeThrustCommand(from_time(msg.header.stamp), *values)
 
 
 def motor_speed_message(cmd: MotorSpeedCommand) -> JointState:

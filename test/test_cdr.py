@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 import struct
-from dataclasses import dataclass, fields, is_dataclass
+from dataclasses import fields, is_dataclass
 
 import numpy as np
 import pytest
@@ -549,38 +549,25 @@ def test_mutated_and_random_bytes_decode_as_rclpy_decodes_them(kind, data):
     assert_decodes_like_rclpy(decode, convert, msg_type, bytes(raw))
 
 
-# -- the optional entry the attitude-thrust table is ready for --------------------------------
-@dataclass(frozen=True)
-class _WithYawRate:
-    stamp_ns: int
-    roll_rad: float
-    pitch_rad: float
-    yaw_rad: float
-    thrust_n: float
-    yaw_rate_rad_s: float = 0.0
-
-
-def test_an_optional_named_entry_is_one_line_in_the_table():
-    entries = cdr.ATTITUDE_THRUST_ENTRIES + (cdr.JointEntry('yaw_rate', 'yaw_rate_rad_s',
-                                                            optional=True),)
-    codec = cdr.NamedCommandCodec(_WithYawRate, entries)
-    cmd = _WithYawRate(7, 0.1, -0.2, 0.3, 12.0, -0.5)
-    data = codec.encode(cmd)
-    msg = deserialize_message(data, JointState)
-    assert list(msg.name) == list(wire.ATTITUDE_THRUST_NAMES) + ['yaw_rate']
+# -- the optional yaw-rate entry of the attitude-thrust table -----------------------------------
+def test_attitude_thrust_carries_a_yaw_rate_and_accepts_commands_without_one():
+    cmd = AttitudeThrustCommand(7, 0.1, -0.2, 0.3, 12.0, -0.5)
+    msg = deserialize_message(cdr.encode_attitude_thrust(cmd), JointState)
+    assert list(msg.name) == ['roll', 'pitch', 'yaw', 'thrust', 'yaw_rate']
     assert list(msg.position) == [0.1, -0.2, 0.3, 12.0, -0.5]
-    assert codec.decode(data) == cmd
-    old = serialize_message(wire.attitude_thrust_message(AttitudeThrustCommand(7, 0.1, -0.2,
-                                                                               0.3, 12.0)))
-    assert codec.decode(old) == _WithYawRate(7, 0.1, -0.2, 0.3, 12.0)
+    assert cdr.decode_attitude_thrust(cdr.encode_attitude_thrust(cmd)) == cmd
+    # Another node's position controller, without a yaw rate: 0.
+    msg.name, msg.position = ['roll', 'pitch', 'yaw', 'thrust'], [0.1, -0.2, 0.3, 12.0]
+    data = serialize_message(msg)
+    assert cdr.decode_attitude_thrust(data) == wire.attitude_thrust_command(msg) == \
+        AttitudeThrustCommand(7, 0.1, -0.2, 0.3, 12.0, 0.0)
     msg.name = ['roll', 'pitch', 'yaw', 'yaw_rate']
-    msg.position = [0.0] * 4
     with pytest.raises(MessageError, match=r"names \['roll', 'pitch', 'yaw', 'yaw_rate'\] are "
                                            r"not \['roll', 'pitch', 'yaw', 'thrust', 'yaw_rate'\]"):
-        codec.decode(serialize_message(msg))
-    msg.name = list(wire.ATTITUDE_THRUST_NAMES) + ['yaw_rate']
+        cdr.decode_attitude_thrust(serialize_message(msg))
+    msg.name = list(wire.ATTITUDE_THRUST_NAMES)
     with pytest.raises(MessageError, match='position has 4 values, expected 5'):
-        codec.decode(serialize_message(msg))
+        cdr.decode_attitude_thrust(serialize_message(msg))
 
 
 def test_the_trajectory_header_and_points_as_wire_sends_them():

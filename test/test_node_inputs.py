@@ -142,10 +142,11 @@ def clock_at(node) -> Clock:
 def check_attitude_thrust(msgs, loop) -> None:
     for m in msgs:
         assert list(m.name) == list(ATTITUDE_THRUST_NAMES)
-        roll, pitch, yaw, thrust = m.position
+        roll, pitch, yaw, thrust, yaw_rate = m.position
         assert all(math.isfinite(v) for v in m.position), list(m.position)
         assert abs(roll) <= loop.max_tilt_rad and abs(pitch) <= loop.max_tilt_rad
         assert 0.0 <= thrust <= loop.max_thrust_n
+        assert abs(yaw_rate) <= loop.max_yaw_rate_rad_s
 
 
 def check_finite_state(msgs) -> None:
@@ -239,7 +240,7 @@ def test_each_kind_of_bad_message_is_refused_counted_and_the_last_safe_output_ke
     att, pos = built['attitude'], built['position']
     now = att.get_clock().now().nanoseconds // PERIOD_NS * PERIOD_NS
 
-    def command(stamp_ns, names=ATTITUDE_THRUST_NAMES, values=(0.0, 0.0, 0.0, 7.0)):
+    def command(stamp_ns, names=ATTITUDE_THRUST_NAMES, values=(0.0, 0.0, 0.0, 7.0, 0.0)):
         msg = JointState(name=list(names), position=list(values))
         set_time(msg.header, stamp_ns)
         return msg
@@ -251,7 +252,7 @@ def test_each_kind_of_bad_message_is_refused_counted_and_the_last_safe_output_ke
     cases = [
         (command(now + PERIOD_NS, names=('roll', 'pitch', 'yaw')), 'command-shape'),        # names
         (command(now + PERIOD_NS, values=(0.0, 0.0, 7.0)), 'command-shape'),                # length
-        (command(now, values=(0.0, 0.0, 0.0, 6.0)), 'command-stamp'),                       # same stamp
+        (command(now, values=(0.0, 0.0, 0.0, 6.0, 0.0)), 'command-stamp'),                  # same stamp
         (command(now - PERIOD_NS), 'command-stamp'),                                          # past
         (command(now + 3600 * 10**9), 'command-stamp'),                                       # future
     ]

@@ -139,10 +139,7 @@ def _cmd_table(args: argparse.Namespace) -> int:
     for name in args.scenarios or ():
         if name not in SCENARIOS:
             raise CliError(f'--scenarios: unknown scenario {name!r}; valid: {", ".join(SCENARIOS)}')
-    for name in args.controllers or ():
-        if name not in CONTROLLERS:
-            raise CliError(f'--controllers: unknown controller {name!r}; valid: '
-                           f'{", ".join(CONTROLLERS)}')
+    check_controllers(args.controllers)
     if args.scheduler and not args.engine:
         raise CliError('--scheduler runs in-process engine runs on a Dask cluster: add --engine')
     runs = protocol_runs(square_scenarios=args.scenarios or SCENARIOS,
@@ -168,6 +165,15 @@ def _cmd_table(args: argparse.Namespace) -> int:
     return 0
 
 
+def check_controllers(names) -> None:
+    """``--controllers``: built-ins or plugins (fmfc_ros.control.registry)."""
+    from fmfc_ros.control.registry import position_controller_names
+    valid = position_controller_names()
+    for name in names or ():
+        if name not in valid:
+            raise CliError(f'--controllers: unknown controller {name!r}; valid: {", ".join(valid)}')
+
+
 def _study_progress(total: int, label: str):
     from fmfc_ros.progress import Progress
     return Progress(total, label=label)
@@ -185,11 +191,15 @@ def _write_outputs(out: Path | None, name: str, markdown: str, data) -> list[Pat
 
 def _cmd_study(args: argparse.Namespace) -> int:
     from fmfc_ros.studies import robustness_markdown, run_robustness
+    from fmfc_ros.paper import CONTROLLERS
     if args.seeds < 2:
         raise CliError('--seeds must be at least 2 (a spread needs two runs)')
-    progress = _study_progress(3 * args.seeds, 'runs')
+    check_controllers(args.controllers)
+    controllers = tuple(args.controllers or CONTROLLERS)
+    progress = _study_progress(len(controllers) * args.seeds, 'runs')
     specs, results, rows = run_robustness(args.seeds, scheduler=args.scheduler, jobs=args.jobs,
-                                          duration_s=args.duration, progress=progress)
+                                          duration_s=args.duration, controllers=controllers,
+                                          progress=progress)
     text = robustness_markdown(rows)
     files = _write_outputs(Path(args.out) if args.out else None, 'robustness', text,
                            {'rows': rows, 'runs': results})
@@ -201,10 +211,13 @@ def _cmd_study(args: argparse.Namespace) -> int:
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from fmfc_ros.studies import SWEEPS, run_sweep, sweep_markdown, sweep_plot
+    from fmfc_ros.paper import CONTROLLERS
     values = tuple(args.values) if args.values else SWEEPS[args.kind]['values']
-    progress = _study_progress(3 * len(values), 'runs')
+    check_controllers(args.controllers)
+    controllers = tuple(args.controllers or CONTROLLERS)
+    progress = _study_progress(len(controllers) * len(values), 'runs')
     rows = run_sweep(args.kind, values, scheduler=args.scheduler, jobs=args.jobs,
-                     duration_s=args.duration, progress=progress)
+                     duration_s=args.duration, controllers=controllers, progress=progress)
     text = sweep_markdown(args.kind, rows)
     out = Path(args.out) if args.out else None
     files = _write_outputs(out, f'sweep_{args.kind}', text, rows)
@@ -412,6 +425,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_bag_commands(sub)
 
     def pool_options(p):
+        p.add_argument('--controllers', nargs='+', help="position controllers (default: the "
+                       "paper's three; plugins too)")
         p.add_argument('--jobs', type=int, default=os.cpu_count() or 1,
                        help='local worker processes (default: the core count)')
         p.add_argument('--scheduler', default=None, metavar='tcp://HOST:PORT',
@@ -476,14 +491,19 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     from fmfc_ros.bag.writer import BagError
     from fmfc_ros.paramfile import ParameterError
+    from fmfc_ros import stop
+    # The commands that start ROS processes or nodes stop them in order on SIGINT/SIGTERM
+    # (they poll fmfc_ros.stop); the others are interrupted where they stand. Both exit 0.
+    polls = args.command in ('launch', 'run') or getattr(args, 'bag_command', None) == 'play'
     try:
-        return args.func(args)
+        if polls:
+            return args.func(args)
+        with stop.raising():
+            return args.func(args)
     except (CliError, ParameterError, BagError) as exc:
         print(f'fmfc {args.command}: error: {exc}', file=sys.stderr)
         return EXIT_USAGE
-    except KeyboardInterrupt:
-        return 130
-
-
-if __name__ == '__main__':
-    sys.exit(main())
+    except BrokenPipeError:
+        # The reader of our output went away (`fmfc ... | head`): not an error of ours.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0

@@ -14,7 +14,8 @@ This base class does the rest, identically for every controller:
   ``phi_des = (u_x sin psi - u_y cos psi) / g``;
 - limits tilt and thrust, and hands the *applied* (saturated) virtual inputs back to the
   controller, which the model-free estimator and the anti-windup need;
-- takes the yaw command from the reference.
+- takes the yaw command from the reference, and a yaw-rate command from the heading
+  error for an inner loop that follows a yaw rate (mav_pid).
 """
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from fmfc_ros.rotation import euler_zyx, rotation_matrix, yaw_of_quaternion
+from fmfc_ros.rotation import euler_zyx, rotation_matrix, wrap_angle, yaw_of_quaternion
 from fmfc_ros.samples import AttitudeThrustCommand, OdometrySample, ReferenceSample, seconds
 from fmfc_ros.spec import Spec, read_params
 from fmfc_ros.vehicle import VehicleParams, World
@@ -42,6 +43,10 @@ LIMIT_SPECS = (
          'nominal 4 C_f omega_max^2', '', low=0.0, low_open=True, high=1.0),
     Spec('ground_idle_margin_m', 'float', 'height above the contact height within which the '
          'vehicle counts as on the ground', 'm', low=0.0, high=1.0),
+    Spec('yaw_rate.gain_1_s', 'float', 'yaw-rate command per rad of heading error, for an inner '
+         'loop that takes a yaw rate (mav_pid)', '1/s', low=0.0, high=100.0),
+    Spec('yaw_rate.max_rad_s', 'float', 'largest yaw-rate command', 'rad/s',
+         low=0.0, low_open=True, high=20.0),
 )
 
 
@@ -54,6 +59,8 @@ class PositionLoopConfig:
     max_thrust_n: float
     ground_idle_margin_m: float
     nominal_mass_kg: float
+    yaw_rate_gain_1_s: float
+    max_yaw_rate_rad_s: float
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any], where: str, vehicle: VehicleParams,
@@ -67,6 +74,8 @@ class PositionLoopConfig:
             max_thrust_n=v['limits.thrust_fraction'] * vehicle.max_total_thrust_n(),
             ground_idle_margin_m=v['ground_idle_margin_m'],
             nominal_mass_kg=vehicle.mass_kg,
+            yaw_rate_gain_1_s=v['yaw_rate.gain_1_s'],
+            max_yaw_rate_rad_s=v['yaw_rate.max_rad_s'],
         )
 
 
@@ -195,7 +204,17 @@ class PositionController(ABC):
         thrust = _clip(u1, 0.0, self.loop.max_thrust_n)
         # The inputs actually applied, from the limited angles (inverse of the map above).
         self.applied = (g * (pitch * c + roll * s), g * (pitch * s - roll * c), thrust)
-        return self._remember(AttitudeThrustCommand(odom.stamp_ns, roll, pitch, yaw_ref, thrust))
+        return self._remember(AttitudeThrustCommand(odom.stamp_ns, roll, pitch, yaw_ref, thrust,
+                                                    self._yaw_rate(est.yaw_rad, yaw_ref, ref)))
+
+    def _yaw_rate(self, yaw_rad: float, yaw_ref_rad: float, ref: ReferenceSample) -> float:
+        """The yaw rate for an inner loop that takes one (mav_pid): the reference's rate plus
+        ``yaw_rate.gain_1_s`` times the heading error, within +-``yaw_rate.max_rad_s``, as
+        Kamel et al.'s MPC commands it (K_yaw 1.8 /s, 90 deg/s for the Hummingbird)."""
+        rate = (self.loop.yaw_rate_gain_1_s * wrap_angle(yaw_ref_rad - yaw_rad)
+                + ref.angular_velocity_rad_s[2])
+        limit = self.loop.max_yaw_rate_rad_s
+        return _clip(rate, -limit, limit)
 
     def _on_ground_by_request(self, est: VehicleEstimate, ref: ReferenceSample) -> bool:
         contact = self.loop.contact_height_m

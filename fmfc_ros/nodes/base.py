@@ -253,6 +253,12 @@ class FmfcNode(Node):
                           history=HistoryPolicy.KEEP_LAST,
                           durability=DurabilityPolicy.VOLATILE)
 
+    def clock_qos(self) -> QoSProfile:
+        """/clock as rclpy's own time source takes it (best effort, volatile): any clock
+        publisher matches; a lost tick is made up by the next."""
+        return QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT,
+                          history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
+
     def odometry_qos(self, depth: int | None = None) -> QoSProfile:
         """``qos.odometry_reliability``: best effort also matches sensor-data publishers."""
         qos = self.input_qos(depth)

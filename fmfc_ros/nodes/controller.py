@@ -45,7 +45,7 @@ class ControllerNode(FmfcNode):
                                  self.odometry_qos(), raw=True)
         self.create_timer(0.05, self._step, clock=Clock(clock_type=ClockType.STEADY_TIME))
         # Staleness is judged in sim time, at every tick of /clock.
-        self.create_subscription(ClockMessage, '/clock', self._on_clock, self.input_qos(10))
+        self.create_subscription(ClockMessage, '/clock', self._on_clock, self.clock_qos())
 
     # -- what a controller node provides ---------------------------------------------------
     command_type: type = JointState

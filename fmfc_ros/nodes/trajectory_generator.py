@@ -33,7 +33,7 @@ class TrajectoryGeneratorNode(FmfcNode):
         self._tick = 0               # the control instant of the last clock tick
         self.publisher = self.latched_publisher(MultiDOFJointTrajectory, 'trajectory',
                                                 snapshot=self._window)
-        self.create_subscription(Clock, '/clock', self._on_clock, self.input_qos())
+        self.create_subscription(Clock, '/clock', self._on_clock, self.clock_qos())
         self.start_handshake(['/clock'])
 
     def _on_clock(self, msg: Clock) -> None:

@@ -1,0 +1,122 @@
+"""A plant of someone else's, for the simulator-contract test (docs/simulator_contract.md).
+
+It uses no code of this package and ROS's default QoS everywhere: its own rigid-body
+model (explicit Euler at 1 kHz, rotors without lag, a flat floor), the AscTec
+Hummingbird's published constants, and the contract's topics. In lockstep it publishes
+/clock and odometry for t_k, waits for the command/motor_speed stamped t_k, applies it
+for one 10 ms period, and repeats; at the end it prints one JSON line with what it flew.
+
+    python test/foreign_plant.py NAMESPACE DURATION_S
+"""
+import json
+import math
+import sys
+import time
+
+import numpy as np
+import rclpy
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+MASS_KG, GRAVITY = 0.716, 9.81
+INERTIA = np.array([0.007, 0.007, 0.012])
+ARM_M, CF, CM = 0.17, 8.54858e-06, 0.016
+FLOOR_Z_M = 0.06                      # centre of gravity on the ground
+PERIOD_NS, SUBSTEPS = 10_000_000, 10
+
+
+def quat_to_matrix(q):
+    w, x, y, z = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+class Plant:
+    def __init__(self):
+        self.p = np.array([0.0, 0.0, FLOOR_Z_M])
+        self.v = np.zeros(3)
+        self.q = np.array([1.0, 0.0, 0.0, 0.0])
+        self.w = np.zeros(3)
+        self.omega = np.zeros(4)
+
+    def step(self, dt):
+        thrusts = CF * self.omega ** 2                  # front, left, back, right
+        torque = np.array([ARM_M * (thrusts[1] - thrusts[3]), ARM_M * (thrusts[2] - thrusts[0]),
+                           CM * (thrusts[0] - thrusts[1] + thrusts[2] - thrusts[3])])
+        r = quat_to_matrix(self.q)
+        accel = r @ np.array([0.0, 0.0, thrusts.sum() / MASS_KG]) - np.array([0.0, 0.0, GRAVITY])
+        self.v += accel * dt
+        self.p += self.v * dt
+        if self.p[2] <= FLOOR_Z_M:                      # resting on the floor
+            self.p[2], self.v[:] = FLOOR_Z_M, np.maximum(self.v, 0.0) * [0, 0, 1]
+            if thrusts.sum() < MASS_KG * GRAVITY:
+                self.w[:] = 0.0
+        self.w += (torque - np.cross(self.w, INERTIA * self.w)) / INERTIA * dt
+        w, x, y, z = self.q
+        p, q_, r_ = self.w
+        dq = 0.5 * np.array([-x * p - y * q_ - z * r_, w * p + y * r_ - z * q_,
+                             w * q_ + z * p - x * r_, w * r_ + x * q_ - y * p])
+        self.q = self.q + dq * dt
+        self.q /= np.linalg.norm(self.q)
+
+
+def odometry(plant, stamp_ns, child):
+    msg = Odometry()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 10**9)
+    msg.header.frame_id, msg.child_frame_id = 'world', child
+    pos, ori = msg.pose.pose.position, msg.pose.pose.orientation
+    pos.x, pos.y, pos.z = (float(v) for v in plant.p)
+    ori.w, ori.x, ori.y, ori.z = (float(v) for v in plant.q)
+    v_body = quat_to_matrix(plant.q).T @ plant.v       # twist in the body frame (REP-103)
+    lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
+    lin.x, lin.y, lin.z = (float(v) for v in v_body)
+    ang.x, ang.y, ang.z = (float(v) for v in plant.w)
+    return msg
+
+
+def main():
+    namespace, duration_s = sys.argv[1], float(sys.argv[2])
+    rclpy.init()
+    node = rclpy.create_node('my_plant', namespace=namespace)
+    clock_pub = node.create_publisher(Clock, '/clock', 10)
+    odom_pub = node.create_publisher(Odometry, 'odometry_sensor1/odometry', 10)
+    truth_pub = node.create_publisher(Odometry, 'ground_truth/odometry', 10)
+    commands = {}
+
+    def on_command(msg):
+        if list(msg.name) == ['rotor_0', 'rotor_1', 'rotor_2', 'rotor_3']:
+            commands[msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec] = list(msg.velocity)
+    node.create_subscription(JointState, 'command/motor_speed', on_command, 10)
+    # Start order (the contract): t = 0 only once both controllers, the trajectory
+    # generator and the recorder can hear us, and the attitude controller can be heard.
+    deadline = time.monotonic() + 60.0
+    while (odom_pub.get_subscription_count() < 2 or clock_pub.get_subscription_count() < 3
+           or truth_pub.get_subscription_count() < 1
+           or node.count_publishers(f'{namespace}/command/motor_speed') < 1):
+        if time.monotonic() > deadline:
+            raise SystemExit('the graph never matched the plant\'s topics')
+        rclpy.spin_once(node, timeout_sec=0.05)
+    plant, heights, stamp, resent = Plant(), [], 0, 0
+    while stamp <= int(duration_s * 1e9):
+        clock_pub.publish(Clock(clock=odometry(plant, stamp, '').header.stamp))
+        odom_pub.publish(odometry(plant, stamp, f'{namespace.strip("/")}/odometry_sensor1'))
+        truth_pub.publish(odometry(plant, stamp, f'{namespace.strip("/")}/base_link'))
+        waited = time.monotonic()
+        while stamp not in commands:
+            rclpy.spin_once(node, timeout_sec=0.05)
+            if time.monotonic() - waited > 30.0:
+                raise SystemExit(f'no motor command for t = {stamp / 1e9:.2f} s')
+        plant.omega = np.clip(np.array(commands.pop(stamp)), 0.0, 838.0)
+        for _ in range(SUBSTEPS):
+            plant.step(PERIOD_NS / SUBSTEPS / 1e9)
+        heights.append((stamp / 1e9, float(plant.p[2]), float(math.hypot(plant.p[0], plant.p[1]))))
+        stamp += PERIOD_NS
+    print(json.dumps({'samples': len(heights), 'heights': heights[::10], 'resent': resent}), flush=True)
+    node.destroy_node()
+    rclpy.shutdown()
+
+
+if __name__ == '__main__':
+    main()
