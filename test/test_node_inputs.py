@@ -226,7 +226,6 @@ def test_recorder_metrics_stay_finite_whatever_arrives(nodes, events):
               PoseStamped: 'pose', JointState: 'attitude_thrust'}
     for msg in events:
         topic = node.resolve_topic_name(node.topic(topics[type(msg)]))
-        node._subscribe(topic, type(msg), node.input_qos())   # as on discovering a publisher
         node._on_raw(topic, serialize_message(msg))
     result = node.stamped.metrics.result()
     assert math.isfinite(result.ise) and math.isfinite(result.isci)

@@ -74,7 +74,6 @@ class MetricsRecorderNode(FmfcNode):
         self.bag = self._open_bag(params) if params['bag_path'] else None
         self._channels: dict[str, int] = {}
         self._subscribed: set[str] = set()
-        self._subscription_qos: dict[str, QoSProfile] = {}
         self._message_types: dict[str, type] = {}
         self._handlers = {
             self.resolve_topic_name(self.topic('ground_truth')): self._on_truth,
@@ -83,15 +82,21 @@ class MetricsRecorderNode(FmfcNode):
             self.resolve_topic_name(self.topic('attitude_thrust')): self._on_command,
         }
         self.publisher = self.latched_publisher(DiagnosticArray, 'metrics')
-        self._input_publishers: dict[str, int] = {}
-        # Every topic, the metrics inputs included, is subscribed when its publishers are
-        # discovered, with their QoS (rosbag2's rule), so a transient-local publisher's
-        # history reaches the recorder even if it matched late, and a volatile or
-        # best-effort one (a user's node, a bridge) is heard too.
+        # The metrics inputs are subscribed from the start, reliable and volatile, so any
+        # reliable publisher (a user's set points included) is heard from its first
+        # message; the start handshake makes sure the graph's own publishers have matched
+        # them before t = 0. Every other recorded topic is subscribed when its publishers
+        # are discovered, with their QoS (rosbag2's rule: transient-local when all offer it,
+        # so what they sent before the match is recorded too).
+        depth = params['record_depth']
+        for key, msg_type in (('ground_truth', Odometry), ('trajectory', MultiDOFJointTrajectory),
+                              ('pose', PoseStamped), ('attitude_thrust', JointState)):
+            self._subscribe(self.resolve_topic_name(self.topic(key)), msg_type,
+                            self.input_qos(depth))
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._discover()
-        self._discovery_timer = self.create_timer(0.1, self._discover, clock=steady)
         if self.bag is not None:
+            self._discover()
+            self._discovery_timer = self.create_timer(0.1, self._discover, clock=steady)
             self.create_timer(params['bag_flush_interval_s'], self._flush, clock=steady)
         self._metrics_inputs = ['ground_truth', 'attitude_thrust'] + (
             ['trajectory'] if params['reference_stream'] else [])
@@ -152,47 +157,20 @@ class MetricsRecorderNode(FmfcNode):
                                  qos, raw=True)
 
     def _discover(self) -> None:
+        if self.bag is None:
+            return
         for topic, types in self.get_topic_names_and_types():
-            recording = self.bag is not None and self._wanted(topic)
-            needed = recording or topic in self._handlers
-            if not needed or len(types) != 1:
+            if topic in self._channels and topic in self._subscribed:
+                continue   # recording already (the publisher query costs ~1/8 of the node)
+            if not self._wanted(topic) or len(types) != 1:
                 continue
-            if topic in self._subscribed and (topic in self._channels or not recording):
-                if topic in self._handlers:
-                    self._check_new_publishers(topic)
-                continue   # handled already (the publisher query costs ~1/8 of the node)
             publishers = self.get_publishers_info_by_topic(topic)
             if not publishers:
                 continue
-            if recording and topic not in self._channels:
+            if topic not in self._channels:
                 self._add_channel(topic, types[0], publishers)
             if topic not in self._subscribed:
-                qos = self._recording_qos(publishers)
-                self._subscription_qos[topic] = qos
-                self._subscribe(topic, message_class(types[0]), qos)
-
-    def _check_new_publishers(self, topic: str) -> None:
-        """A metrics input's subscription asks for what its first publishers offered: say
-        once if a later publisher cannot reach it (a volatile one, when it asked for
-        transient-local), as rosbag2 does."""
-        count = self.count_publishers(topic)
-        if count == self._input_publishers.get(topic):
-            return
-        self._input_publishers[topic] = count
-        qos = self._subscription_qos.get(topic)
-        if qos is None:
-            return
-        for info in self.get_publishers_info_by_topic(topic):
-            q = info.qos_profile
-            if ((qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
-                 and q.durability != DurabilityPolicy.TRANSIENT_LOCAL)
-                    or (qos.reliability == ReliabilityPolicy.RELIABLE
-                        and q.reliability != ReliabilityPolicy.RELIABLE)):
-                self.rejections(f'incompatible-{topic}', f'{topic}: a publisher of node '
-                                f'{info.node_namespace.rstrip("/")}/{info.node_name} offers '
-                                f'{q.reliability.name.lower()}, {q.durability.name.lower()}; '
-                                f'this recorder subscribed when the topic\'s first publishers '
-                                f'offered more, so that publisher is not recorded')
+                self._subscribe(topic, message_class(types[0]), self._recording_qos(publishers))
 
     def _recording_qos(self, publishers) -> QoSProfile:
         """Like rosbag2: reliable and transient-local only if every publisher offers it."""

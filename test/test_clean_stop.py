@@ -1,0 +1,106 @@
+"""Clean stops: every node (`fmfc run NODE`), `fmfc launch` and `fmfc bag play` exit 0 with
+no traceback on SIGINT or SIGTERM at any moment (starting, waiting for peers, flying,
+writing the bag), and a bag being written stays valid.
+
+The processes are started as `fmfc launch` starts its nodes, with both signals blocked
+until the package's entry point takes them over (fmfc_ros.stop): a signal sent at any
+moment, even while the interpreter is still starting, is then delivered to the handler.
+From a plain shell the first ~0.1-0.2 s of interpreter start-up, before any of the
+package's code runs, still have the default actions (docs/graph.md, "Stopping"); the
+last test covers that start from a shell after it.
+"""
+from __future__ import annotations
+
+import json
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from fmfc_ros.bag.reader import BagReader
+from fmfc_ros.stop import blocked_in_children
+
+pytestmark = pytest.mark.dds
+NODES = ('sim_node', 'trajectory_generator', 'position_controller', 'attitude_controller',
+         'metrics_recorder')
+#: Seconds after the start: at once, while Python starts, while the node starts (imports,
+#: kernels), once it is up, and one drawn at random (seeded: reproducible).
+MOMENTS = (0.0, 0.05, 0.6, 2.5)
+RNG = random.Random(12)
+
+
+def moments(name: str) -> list[float]:
+    return [*MOMENTS, round(RNG.uniform(0.0, 4.0), 3)]
+
+
+def fmfc(*args: str, blocked: bool = True) -> subprocess.Popen:
+    command = [sys.executable, '-m', 'fmfc_ros.cli', *args]
+    if not blocked:
+        return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    with blocked_in_children():
+        return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def stop_at(process: subprocess.Popen, delay_s: float, sig: int) -> tuple[str, str]:
+    time.sleep(delay_s)
+    process.send_signal(sig)
+    try:
+        return process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+
+
+def check_clean(process, out, err, what) -> None:
+    assert process.returncode == 0, (what, process.returncode, err[-2000:])
+    assert 'Traceback' not in out + err, (what, (out + err)[-3000:])
+
+
+def signals():
+    """SIGINT and SIGTERM alternately."""
+    while True:
+        yield signal.SIGINT
+        yield signal.SIGTERM
+
+
+@pytest.mark.parametrize('name', NODES)
+def test_each_node_alone_stops_cleanly_at_any_moment(ros_domain, tmp_path, name):
+    sigs = signals()
+    for k, delay in enumerate(moments(name)):
+        extra = ['-p', f'bag_path:={tmp_path / f"bag{k}"}'] if name == 'metrics_recorder' else []
+        process = fmfc('run', name, '--ros-args', '-r', '__ns:=/hummingbird', *extra)
+        out, err = stop_at(process, delay, next(sigs))
+        check_clean(process, out, err, f'{name} stopped after {delay} s')
+        bag = tmp_path / f'bag{k}'
+        if bag.exists():
+            with BagReader(bag) as reader:   # written in full, never left half done
+                reader.topics()
+
+
+def test_a_launch_stops_cleanly_starting_flying_and_writing(ros_domain, tmp_path):
+    sigs = signals()
+    for k, delay in enumerate((*moments('launch'), 7.0, 12.0)):
+        out_dir = tmp_path / f'run{k}'
+        process = fmfc('launch', '--out', str(out_dir), '--duration', '40', '--quiet', '--json')
+        out, err = stop_at(process, delay, next(sigs))
+        check_clean(process, out, err, f'fmfc launch stopped after {delay} s')
+        if (out_dir / 'bag').exists():
+            with BagReader(out_dir / 'bag') as reader:
+                reader.topics()
+        stats = out_dir / 'sim_stats.json'
+        if stats.exists():
+            assert json.loads(stats.read_text())['stopped_by'] in ('SIGINT', 'SIGTERM')
+
+
+def test_started_from_a_shell_a_node_stops_cleanly_once_its_code_runs(ros_domain):
+    """Without the blocked start: from the moment the package's code runs (0.3 s is well
+    past the interpreter's start-up here), any moment."""
+    sigs = signals()
+    for delay in (0.3, 0.9, 2.0):
+        process = fmfc('run', 'position_controller', blocked=False)
+        out, err = stop_at(process, delay, next(sigs))
+        check_clean(process, out, err, f'position_controller from a shell after {delay} s')

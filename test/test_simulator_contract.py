@@ -1,0 +1,53 @@
+"""Bring your own simulator (docs/simulator_contract.md): a plant written without this
+package (test/foreign_plant.py: its own dynamics, ROS's default QoS) flies the package's
+trajectory generator, controllers and recorder, each started alone with `fmfc run` and its
+default parameters, with no project handshake on the plant's side."""
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.dds
+HERE = Path(__file__).resolve().parent
+NS = '/hummingbird'
+HOVER_HEIGHT_M = 1.0   # the hover trajectory of config/trajectories.yaml
+
+
+def fmfc_run(name: str, *ros_args: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, '-m', 'fmfc_ros.cli', 'run', name, '--ros-args',
+                             '-r', f'__ns:={NS}', '-p', 'use_sim_time:=true', *ros_args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def test_an_independent_plant_flies_the_nodes_with_their_defaults(ros_domain, tmp_path):
+    summary = tmp_path / 'summary.json'
+    nodes = {'trajectory_generator': fmfc_run('trajectory_generator', '-p', 'trajectory:=hover'),
+             'position_controller': fmfc_run('position_controller'),
+             'attitude_controller': fmfc_run('attitude_controller'),
+             'metrics_recorder': fmfc_run('metrics_recorder', '-p', f'summary_path:={summary}')}
+    try:
+        plant = subprocess.run([sys.executable, str(HERE / 'foreign_plant.py'), NS, '12'],
+                               capture_output=True, text=True, timeout=300)
+        assert plant.returncode == 0, plant.stderr[-3000:]
+        flown = json.loads(plant.stdout.strip().splitlines()[-1])
+    finally:
+        for process in nodes.values():
+            if process.poll() is None:
+                process.send_signal(signal.SIGINT)
+        outputs = {name: p.communicate(timeout=60) for name, p in nodes.items()}
+    for name, process in nodes.items():
+        assert process.returncode == 0, (name, outputs[name][1][-2000:])
+        assert 'Traceback' not in outputs[name][1], (name, outputs[name][1][-2000:])
+    heights = flown['heights']            # (t_s, z_m, horizontal distance m), every 0.1 s
+    assert flown['samples'] == 1201
+    assert heights[0][1] == pytest.approx(0.06)                      # resting on the floor
+    assert max(z for _, z, _ in heights) > 0.5 * HOVER_HEIGHT_M       # it took off
+    last_second = [(z, r) for t, z, r in heights if t >= 11.0]
+    assert all(abs(z - HOVER_HEIGHT_M) < 0.1 and r < 0.1 for z, r in last_second), last_second
+    recorded = json.loads(summary.read_text())
+    assert recorded['samples'] > 1000 and recorded['final_reference_m'] == [0.0, 0.0, 1.0]
