@@ -153,7 +153,7 @@ class Engine:
         self._position_params = params['position_controller']
         self.position = PositionLoop(self._position_params, f'{where} (position_controller)')
         self.attitude = AttitudeLoop(params['attitude_controller'], f'{where} (attitude_controller)')
-        self._internal_names = self.position.controller.internal_names
+        self._internal_names = self.position.state_names
         self._switches = {int(round(t * NS_PER_S)): name for t, name in spec.switches}
         self.period_ns = self.sim_config.control_period_ns
         duration = spec.duration_s if spec.duration_s is not None else self.trajectory.duration_s
@@ -238,7 +238,7 @@ class Engine:
         state = self.plant.plant.state()
         roll, pitch, yaw = euler_zyx(*truth.orientation_wxyz)
         air = self.plant.air_velocity_m_s()
-        internals = self.position.controller.internals()
+        internals = self.position.state_values()
         speeds = motors.rotor_speed_rad_s if motors is not None else self.plant.held_speeds
         return [seconds(state.stamp_ns), *truth.position_m, *ref.position_m,
                 *state.velocity_world_m_s, roll, pitch, yaw,

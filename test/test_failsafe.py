@@ -2,6 +2,7 @@
 descends at the configured rate, lands and stops; bad numbers never leave it."""
 import math
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -160,3 +161,26 @@ def test_failsafe_commands_are_finite_level_and_within_limits_whatever_it_is_fed
         cmd = failsafe.command(now, velocity, height, tilt)
         assert math.isfinite(cmd.thrust_n) and 0.0 <= cmd.thrust_n <= config.max_thrust_n
         assert cmd.roll_rad == 0.0 and cmd.pitch_rad == 0.0 and math.isfinite(cmd.yaw_rad)
+
+
+def test_the_engine_flies_an_odometry_outage_as_the_position_controller_node_does():
+    """fmfc simulate --odometry-outage: no odometry for the position controller from 10 to
+    11.5 s: its failsafe takes over 0.5 s (failsafe.stale_after_s) after the last sample,
+    level, descending at 0.5 m/s; odometry back, the failsafe commands that instant and the
+    controller resumes from the next, back to the hover."""
+    from fmfc_ros.engine import RunSpec, simulate
+    hover_only = {'trajectories.soak.times_s': [2.0, 100.0, 105.0, 110.0, 115.0],
+                  'trajectories.soak.repeat_from_s': 100.0}
+    result = simulate(RunSpec(trajectory='soak', duration_s=19.0, record=True,
+                              odometry_outages=((10.0, 11.5),),
+                              overrides={'trajectory_generator': hover_only}))
+    s = result.series
+    t, on = s['t_s'], s['failsafe'] == 1.0
+    assert t[on][0] == pytest.approx(10.5) and t[on][-1] == pytest.approx(11.49)
+    descent = (t >= 11.0) & (t < 11.5)
+    assert np.all(s['roll_des_rad'][descent] == 0.0) and np.all(s['pitch_des_rad'][descent] == 0.0)
+    assert np.mean(s['vz_m_s'][descent]) == pytest.approx(-0.5, abs=0.05)
+    back = int(np.argmax(t >= 11.5))
+    assert s['thrust_n'][back] == s['thrust_n'][back - 1]        # the failsafe's instant
+    assert s['thrust_n'][back + 1] != s['thrust_n'][back]        # the controller's next one
+    assert abs(s['z_m'][-1] - 1.0) < 0.01 and result.end_reason is None

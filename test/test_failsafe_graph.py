@@ -15,6 +15,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 
 from fmfc_ros.cli import build_parser, prepare_graph_run, prepare_run_directory
+from fmfc_ros.engine import RunSpec, simulate
 from fmfc_ros.graph_run import scheduling_prefixes
 from fmfc_ros.wire import from_time
 from graph_helpers import Probe, launch_command
@@ -26,8 +27,10 @@ HOVER_HEIGHT_M = 1.0       # the soak trajectory's height (config/trajectories.y
 # The soak trajectory with its laps moved past the end of these runs: a smooth take-off
 # and a hover only, since real-time flight of the laps is not reliable on a 2-core
 # machine (docs/graph.md, "Time") and these tests are about the failsafes.
-HOVER_ONLY = ('--set', 'trajectory_generator.trajectories.soak.times_s=[2.0, 100.0, 105.0, 110.0, 115.0]',
-              '--set', 'trajectory_generator.trajectories.soak.repeat_from_s=100.0')
+HOVER_ONLY_OVERRIDES = {'trajectories.soak.times_s': [2.0, 100.0, 105.0, 110.0, 115.0],
+                        'trajectories.soak.repeat_from_s': 100.0}
+HOVER_ONLY = tuple(arg for name, value in HOVER_ONLY_OVERRIDES.items()
+                   for arg in ('--set', f'trajectory_generator.{name}={value}'))
 
 
 def start_graph(out, *argv):
@@ -127,6 +130,26 @@ def test_position_controller_without_odometry_descends_level_and_resumes(ros_dom
     assert abs(truth[-1].pose.pose.position.z - HOVER_HEIGHT_M) < 0.1
     assert len(lines_of(processes, 'position_controller', 'odometry stale')) == 1
     assert len(lines_of(processes, 'position_controller', 'odometry back')) == 1
+
+    # The engine flies the same outage in-process (fmfc simulate --odometry-outage 10:11.5)
+    # and agrees: the failsafe engages at the same control instant (the graph's real-time
+    # ticks may come a period late), with the same thrust, and the vehicle has lost the
+    # same height when the odometry returns. (Real time adds the loop's delay, a few ms,
+    # which the engine does not fly: hence the tolerances, not bits.)
+    engine = simulate(RunSpec(trajectory='soak', duration_s=19.0, record=True,
+                              odometry_outages=((t_block, t_release),),
+                              overrides={'trajectory_generator': HOVER_ONLY_OVERRIDES}))
+    e = engine.series
+    engine_on = e['t_s'][e['failsafe'] == 1.0][0]
+    graph_on = min(t for t, v in flags if v == 1.0)
+    assert engine_on == pytest.approx(t_block + 0.5, abs=0.011)
+    assert graph_on == pytest.approx(engine_on, abs=0.021)
+    engine_thrust = e['thrust_n'][(e['t_s'] >= t_block + 0.6) & (e['t_s'] < t_release - 0.01)]
+    graph_thrust = [rb_named(c, 'thrust') for c in during]
+    assert sum(graph_thrust) / len(graph_thrust) == pytest.approx(engine_thrust.mean(), rel=0.03)
+    engine_z = float(e['z_m'][e['t_s'] >= t_release - 1e-9][0])
+    graph_z = next(m.pose.pose.position.z for m in truth if rb_stamp_s(m) >= t_release - 1e-9)
+    assert graph_z == pytest.approx(engine_z, abs=0.05)
 
 
 def test_killed_position_controller_the_vehicle_lands_and_a_restart_resumes(ros_domain, tmp_path):

@@ -76,10 +76,13 @@ def run_spec_from_args(args: argparse.Namespace):
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from fmfc_ros.engine import CommandDelayError, simulate
+    from fmfc_ros.engine import EXTERNAL_TRAJECTORY, CommandDelayError, OutageError, simulate
     from fmfc_ros.plots import plot_tracking
     from fmfc_ros.timeseries import write_series
 
+    if args.trajectory == EXTERNAL_TRAJECTORY:
+        raise CliError('--trajectory external needs the node graph (fmfc launch): in-process '
+                       'nothing sends references; choose a trajectory of config/trajectories.yaml')
     series_path = Path(args.series) if args.series else None
     plot_path = Path(args.plot) if args.plot else None
     check_output_path(series_path, args.force)
@@ -90,11 +93,14 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         raise CliError(f'--plot {plot_path}: the file must end in .png')
     spec = run_spec_from_args(args)
     spec = replace(spec, record=bool(series_path or plot_path),
-                   command_delay_s=args.command_delay_ms / 1e3)
+                   command_delay_s=args.command_delay_ms / 1e3,
+                   odometry_outages=tuple(parse_outage(text) for text in args.odometry_outage or ()))
     try:
         result = simulate(spec)
     except CommandDelayError as exc:
         raise CliError(f'--command-delay-ms {args.command_delay_ms:g}: {exc}') from None
+    except OutageError as exc:
+        raise CliError(f'--odometry-outage: {exc}') from None
     summary = result.summary().as_dict()
     if series_path is not None:
         write_series(series_path, result.series)
@@ -111,6 +117,18 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
               'cover the run up to then', file=sys.stderr)
         return 3
     return 0
+
+
+def parse_outage(text: str) -> tuple[float, float]:
+    """``START:END`` (seconds of sim time) for ``--odometry-outage``."""
+    start, sep, end = text.partition(':')
+    try:
+        if not sep:
+            raise ValueError
+        return float(start), float(end)
+    except ValueError:
+        raise CliError(f'--odometry-outage {text!r}: expected START:END in seconds of sim time, '
+                       'e.g. 10:11.5') from None
 
 
 def format_summary(s: dict[str, Any]) -> str:
@@ -383,6 +401,10 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument('--series', metavar='FILE', help='write the time series (.csv or .parquet)')
     sim.add_argument('--plot', metavar='FILE.png', help='write a figure like the paper\'s 9 and 10')
     sim.add_argument('--force', action='store_true', help='overwrite existing output files')
+    sim.add_argument('--odometry-outage', action='append', metavar='START:END',
+                     help='the position controller gets no odometry from START to END s of sim '
+                          'time (its failsafe flies, as over a graph whose odometry link fails); '
+                          'repeatable')
     sim.add_argument('--command-delay-ms', type=float, default=0.0, metavar='MS',
                      help='rotor commands take effect this long after their odometry, as '
                           'over a real-time graph (default 0: lockstep)')
