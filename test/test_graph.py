@@ -172,10 +172,10 @@ def test_each_node_runs_alone_shows_its_topics_and_stops_on_sigint(ros_domain, n
     probe = Probe()
     try:
         publishers, subscriptions = EXPECTED_TOPICS[name]
-        # A peer with ROS's default QoS publishes each of the node's inputs (the recorder
-        # subscribes to a topic once it has a publisher, as rosbag2 does).
-        for topic, type_name in subscriptions.items():
-            probe.node.create_publisher(message_class(type_name), topic, 10)
+        # A peer with ROS's default QoS (reliable, volatile, depth 10) publishes each of the
+        # node's inputs: every one must match the node's subscription.
+        peers = {topic: probe.node.create_publisher(message_class(type_name), topic, 10)
+                 for topic, type_name in subscriptions.items()}
 
         def topics(kind):
             getter = (probe.node.get_publisher_names_and_types_by_node if kind == 'pub'
@@ -190,6 +190,9 @@ def test_each_node_runs_alone_shows_its_topics_and_stops_on_sigint(ros_domain, n
             return (all(pubs.get(t) == ty for t, ty in publishers.items())
                     and all(subs.get(t) == ty for t, ty in subscriptions.items()))
         assert probe.spin_until(shown, 60.0), (topics('pub'), topics('sub'))
+        assert probe.spin_until(lambda: all(p.get_subscription_count() > 0
+                                            for p in peers.values()), 30.0), \
+            {t: p.get_subscription_count() for t, p in peers.items()}
         node.send_signal(signal.SIGINT)
         out, err = node.communicate(timeout=30)
     finally:
@@ -223,3 +226,44 @@ def test_realtime_mode_hovers_for_10_s(ros_domain, tmp_path):
     assert report['sim_s'] == pytest.approx(10.0, abs=0.05)
     assert math.dist(summary['final_position_m'], summary['final_reference_m']) < 0.05
     assert stats['mode'] == 'realtime' and stats['steps'] == 1000
+
+
+def test_best_effort_odometry_reception_keeps_lockstep_equal_to_the_engine(ros_domain, tmp_path):
+    """qos.odometry_reliability: best_effort on both controllers (as for a sensor-data
+    publisher): a sample lost on the way would be sent again by sim_node
+    (lockstep.resend_after_s), so the run stays the engine's, bit for bit."""
+    report = run_graph(tmp_path / 'run', '--duration', '10',
+                       '--set', 'position_controller.qos.odometry_reliability=best_effort',
+                       '--set', 'attitude_controller.qos.odometry_reliability=best_effort')
+    engine = simulate(RunSpec(duration_s=10.0)).summary()
+    assert (report['ise'], report['isci']) == (engine.ise, engine.isci)
+
+
+def test_a_sensor_data_odometry_publisher_reaches_a_best_effort_controller_only(ros_domain):
+    """A best-effort publisher (rclpy's qos_profile_sensor_data) matches no reliable
+    subscription; with qos.odometry_reliability:=best_effort it does."""
+    from nav_msgs.msg import Odometry
+    from rclpy.qos import qos_profile_sensor_data
+    probe = Probe()
+    try:
+        sensor = probe.node.create_publisher(Odometry, '/hummingbird/odometry_sensor1/odometry',
+                                             qos_profile_sensor_data)
+        counts = {}
+        for reliability in ('reliable', 'best_effort'):
+            node = subprocess.Popen([sys.executable, '-m', 'fmfc_ros.cli', 'run',
+                                     'attitude_controller', '--ros-args', '-r', '__ns:=/hummingbird',
+                                     '-p', f'qos.odometry_reliability:={reliability}'],
+                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            try:
+                up = probe.spin_until(lambda: probe.node.count_subscribers(
+                    '/hummingbird/odometry_sensor1/odometry') > 0, 60.0)
+                probe.spin_until(lambda: sensor.get_subscription_count() > 0, 3.0)
+                counts[reliability] = (up, sensor.get_subscription_count())
+            finally:
+                node.send_signal(signal.SIGINT)
+                node.communicate(timeout=30)
+            probe.spin_until(lambda: probe.node.count_subscribers(
+                '/hummingbird/odometry_sensor1/odometry') == 0, 30.0)
+    finally:
+        probe.close()
+    assert counts == {'reliable': (True, 0), 'best_effort': (True, 1)}
