@@ -25,6 +25,11 @@
     limits:
       max_tilt_rad: 0.6              # desired roll and pitch are clipped to +-this
       thrust_fraction: 1.0           # of the nominal 4 C_f omega_max^2 = 24.0 N
+      # In the air never less than this (1.2 N): with no thrust no rotor gives a torque and
+      # the attitude is lost (a hard climb's overshoot commanded 0 N and flipped FiPD). The
+      # protocol runs never ask for less in the air (2.2 N at the least, parameter
+      # uncertainty), so they are unchanged.
+      min_airborne_thrust_fraction: 0.05
     ground_idle_margin_m: 0.03       # "on the ground" = below contact height + this
     # The yaw rate sent beside the yaw angle, for an inner loop that follows a yaw rate
     # (mav_pid): reference rate + gain x heading error, limited; Kamel et al.'s linear MPC

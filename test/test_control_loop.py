@@ -49,8 +49,10 @@ def test_each_controller_flies_the_nominal_square_within_the_documented_bound(co
 
 @pytest.mark.parametrize('controller', CONTROLLERS)
 def test_positive_x_step_moves_the_vehicle_towards_plus_x(controller):
+    # Started in the air with the rotors stopped: the minimum airborne thrust catches the
+    # fall at once; iPD's estimator takes ~10 s to settle its 30 % overshoot of the 1 m leg.
     spec = RunSpec(controller=controller, record=True,
-                   overrides=waypoint_overrides([2.0], [(1.0, 0.0, 1.0)], [0.0], 8.0))
+                   overrides=waypoint_overrides([2.0], [(1.0, 0.0, 1.0)], [0.0], 12.0))
     s = simulate(spec).series
     pitch_at_start = s['pitch_des_rad'][205]
     assert pitch_at_start > 0.0  # positive pitch tilts the thrust towards +x (FLU, ENU)
@@ -157,3 +159,28 @@ def test_every_controller_flies_the_aggressive_trajectory_in_every_scenario(cont
     assert result.rejected_inputs == 0
     assert max(result.metrics.max_abs_error_m) < SQUARE_MAX_ERROR_M
     assert math.isfinite(result.metrics.ise) and math.isfinite(result.metrics.isci)
+
+
+@pytest.mark.parametrize('controller', CONTROLLERS)
+def test_taking_off_towards_a_far_set_point_does_not_flip(controller):
+    """A set point 2 m away and 0.94 m up, from rest on the ground (a user's first
+    reference with --trajectory external): FiPD's hard climb used to overshoot into a zero
+    thrust command, leaving the rotors no torque to hold the attitude; the minimum
+    airborne thrust and the torque-keeping mixer fly it."""
+    from fmfc_ros.samples import ReferenceSample
+    engine = Engine(RunSpec(controller=controller, trajectory='hover', duration_s=12.0,
+                            record=True))
+
+    class FarPoint:
+        duration_s = 12.0
+
+        def sample(self, stamp_ns):
+            zero = (0.0, 0.0, 0.0)
+            return ReferenceSample(stamp_ns, (2.0, 0.0, 1.0), (1.0, 0.0, 0.0, 0.0), zero, zero,
+                                   zero, zero)
+    engine.trajectory = FarPoint()
+    result = engine.run()
+    s = result.series
+    assert result.end_reason is None
+    assert np.max(np.abs(s['pitch_rad'])) < 0.8
+    np.testing.assert_allclose([s['x_m'][-1], s['z_m'][-1]], [2.0, 1.0], atol=0.05)

@@ -109,6 +109,29 @@ def test_mixer_realises_thrust_and_torques_and_clips_to_motor_limits():
     assert mixer.rotor_speeds_rad_s(0.0, (0.5, 0.0, 0.0))[3] == 0.0
 
 
+def test_a_saturated_mixer_keeps_the_torques_and_gives_up_collective_thrust():
+    vehicle = load_vehicle()
+    mixer = Mixer(vehicle)
+    t_max = vehicle.thrust_coefficient_n_s2 * vehicle.max_rotor_speed_rad_s ** 2
+
+    def realised(u1, torque):
+        speeds = np.array(mixer.rotor_speeds_rad_s(u1, torque))
+        assert np.all((speeds >= 0.0) & (speeds <= vehicle.max_rotor_speed_rad_s))
+        return mixer.allocation @ (vehicle.thrust_coefficient_n_s2 * speeds ** 2)
+    # Near full thrust a pitch torque would push the back rotor past its maximum: the
+    # collective gives way, the torque is realised in full.
+    u = realised(4 * t_max - 0.1, (0.0, 0.2, 0.0))
+    assert u[2] == pytest.approx(0.2, rel=1e-9) and u[0] < 4 * t_max - 0.1
+    # No thrust asked but a roll torque: the collective rises just enough to give it, the
+    # right rotor at zero and the left at 2 tau / l ... (front and back half of it).
+    u = realised(0.0, (0.1, 0.0, 0.0))
+    assert u[1] == pytest.approx(0.1, rel=1e-9)
+    assert u[0] == pytest.approx(2 * 0.1 / vehicle.arm_length_m, rel=1e-9)
+    # More torque than the rotors' range: all torques scaled down together, none reversed.
+    u = realised(7.0, (5.0, -5.0, 0.0))
+    assert u[1] > 0.0 and u[2] < 0.0 and u[1] == pytest.approx(-u[2], rel=1e-9)
+
+
 def _point(t_ns, x=0.0):
     from fmfc_ros.trajectories import _sample
     return _sample(t_ns, (x, 0.0, 1.0), (0, 0, 0), (0, 0, 0), 0.0)

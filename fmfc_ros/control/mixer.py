@@ -41,9 +41,26 @@ class Mixer:
         return [r[0] * u[0] + r[1] * u[1] + r[2] * u[2] + r[3] * u[3] for r in self._inverse_rows]
 
     def rotor_speeds_rad_s(self, thrust_n: float, torque_n_m) -> tuple[float, float, float, float]:
-        """Rotor speeds within 0 .. omega_max for collective thrust and body torques."""
-        speeds = []
-        for t in self.rotor_thrusts_n(thrust_n, torque_n_m):
-            t = min(max(t, 0.0), self._max_thrust)
-            speeds.append(math.sqrt(t / self._cf))
-        return tuple(speeds)
+        """Rotor speeds within 0 .. omega_max for collective thrust and body torques; when
+        a rotor would leave its range, the torques keep priority (``desaturate``)."""
+        thrusts = self.rotor_thrusts_n(thrust_n, torque_n_m)
+        if not all(0.0 <= t <= self._max_thrust for t in thrusts):
+            thrusts = self.desaturate(thrusts)
+        return tuple(math.sqrt(min(max(t, 0.0), self._max_thrust) / self._cf) for t in thrusts)
+
+    def desaturate(self, thrusts: list[float]) -> list[float]:
+        """Per-rotor thrusts within 0 .. T_max that keep the torques: the collective part
+        moves (less thrust when a rotor would exceed T_max, more when one would go below 0)
+        and, if the torques alone need more than a rotor's range, they are scaled down
+        together. Clipping each rotor on its own loses the torque exactly when it is needed
+        (a hard climb, or a low thrust in the air while the attitude is off)."""
+        mean = sum(thrusts) / len(thrusts)
+        differential = [t - mean for t in thrusts]
+        low, high = min(differential), max(differential)
+        span = high - low
+        if span > self._max_thrust:
+            scale = self._max_thrust / span
+            differential = [d * scale for d in differential]
+            low, high = low * scale, high * scale
+        collective = min(max(mean, -low), self._max_thrust - high)
+        return [collective + d for d in differential]

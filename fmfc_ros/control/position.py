@@ -41,6 +41,9 @@ LIMIT_SPECS = (
          low=0.0, low_open=True, high=1.2),
     Spec('limits.thrust_fraction', 'float', 'largest thrust command as a fraction of the '
          'nominal 4 C_f omega_max^2', '', low=0.0, low_open=True, high=1.0),
+    Spec('limits.min_airborne_thrust_fraction', 'float', 'smallest thrust command in the air '
+         '(above the ground-idle height), as a fraction of 4 C_f omega_max^2: at zero thrust '
+         'no rotor can give a torque and the attitude is lost', '', low=0.0, high=0.5),
     Spec('ground_idle_margin_m', 'float', 'height above the contact height within which the '
          'vehicle counts as on the ground', 'm', low=0.0, high=1.0),
     Spec('yaw_rate.gain_1_s', 'float', 'yaw-rate command per rad of heading error, for an inner '
@@ -57,6 +60,7 @@ class PositionLoopConfig:
     control_period_s: float
     max_tilt_rad: float
     max_thrust_n: float
+    min_airborne_thrust_n: float
     ground_idle_margin_m: float
     nominal_mass_kg: float
     yaw_rate_gain_1_s: float
@@ -72,6 +76,7 @@ class PositionLoopConfig:
             control_period_s=control_period_s,
             max_tilt_rad=v['limits.max_tilt_rad'],
             max_thrust_n=v['limits.thrust_fraction'] * vehicle.max_total_thrust_n(),
+            min_airborne_thrust_n=v['limits.min_airborne_thrust_fraction'] * vehicle.max_total_thrust_n(),
             ground_idle_margin_m=v['ground_idle_margin_m'],
             nominal_mass_kg=vehicle.mass_kg,
             yaw_rate_gain_1_s=v['yaw_rate.gain_1_s'],
@@ -201,7 +206,9 @@ class PositionController(ABC):
         tilt = self.loop.max_tilt_rad
         pitch = _clip((u_x * c + u_y * s) / g, -tilt, tilt)
         roll = _clip((u_x * s - u_y * c) / g, -tilt, tilt)
-        thrust = _clip(u1, 0.0, self.loop.max_thrust_n)
+        airborne = est.position_m[2] > self.loop.contact_height_m + self.loop.ground_idle_margin_m
+        thrust = _clip(u1, self.loop.min_airborne_thrust_n if airborne else 0.0,
+                       self.loop.max_thrust_n)
         # The inputs actually applied, from the limited angles (inverse of the map above).
         self.applied = (g * (pitch * c + roll * s), g * (pitch * s - roll * c), thrust)
         return self._remember(AttitudeThrustCommand(odom.stamp_ns, roll, pitch, yaw_ref, thrust,
