@@ -9,7 +9,11 @@ gravity forward,
     u_x  = a_x,   u_y = a_y,   u1 = m_nom (g + a_z) / (cos phi cos theta)
 
 The integral is clamped to +-``integral_limit`` and frozen while the applied input is
-saturated in the direction the integral would push it (anti-windup).
+saturated in the direction the integral would push it (anti-windup), and while the
+reference keeps the vehicle on the ground and it is there: the controller keeps thrusting
+there (the paper's Fuzzy PID does, Sec. 5.2), but the floor, not the controller, holds the
+vehicle, so the error it integrates there (0.06 m of landing gear for 5 s, before
+take-off) would only have to be unwound in flight.
 """
 from __future__ import annotations
 
@@ -47,7 +51,7 @@ class FuzzyPidController(PositionController):
         accel = [0.0, 0.0, 0.0]
         for k in range(3):
             e, de = errors.error_m[k], errors.error_rate_m_s[k]
-            if dt_s > 0.0 and not self._saturated_against(k, e):
+            if dt_s > 0.0 and not self.held_on_ground and not self._saturated_against(k, e):
                 limit = self._limit[k]
                 self.integral[k] = max(-limit, min(limit, self.integral[k] + e * dt_s))
             kp, kd = self._schedulers[k].gains(e, de)

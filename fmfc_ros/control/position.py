@@ -159,6 +159,7 @@ class PositionController(ABC):
         self.applied = (0.0, 0.0, 0.0)      # u_x, u_y (m/s^2), u1 (N) after saturation
         self.commanded = (0.0, 0.0, 0.0)    # before saturation
         self.idle = False
+        self.held_on_ground = False
         self._last_command: AttitudeThrustCommand | None = None
 
     # -- what a controller implements -------------------------------------------------
@@ -187,7 +188,10 @@ class PositionController(ABC):
         self._last_stamp_ns = odom.stamp_ns
         yaw_ref = yaw_of_quaternion(*ref.orientation_wxyz)
 
-        if self.ground_idle and self._on_ground_by_request(est, ref):
+        #: The reference keeps the vehicle on the ground and it is there (before take-off,
+        #: after landing): controllers that thrust there may want to hold their memory.
+        self.held_on_ground = self._on_ground_by_request(est, ref)
+        if self.ground_idle and self.held_on_ground:
             self.idle = True
             self.commanded = self.applied = (0.0, 0.0, 0.0)
             self._reset_state(self.applied)
