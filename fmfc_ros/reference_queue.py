@@ -43,6 +43,10 @@ class ReferenceQueue:
             del self._times[:i], self._points[:i]
         return self._points[0]
 
+    def ahead(self, stamp_ns: int) -> list[ReferenceSample]:
+        """The queued points after ``stamp_ns``, in time order (the queue is unchanged)."""
+        return self._points[bisect.bisect_right(self._times, stamp_ns):]
+
     def covers(self, stamp_ns: int) -> bool:
         """True when a point at or after ``stamp_ns`` is queued (no more can be in force)."""
         return bool(self._times) and self._times[-1] >= stamp_ns
