@@ -1,0 +1,151 @@
+"""The Foxglove bridge's rules (fmfc_ros.bridge_core) and JSON -> ROS messages
+(fmfc_ros.jsonmsg), without a server or a graph."""
+import pytest
+from geometry_msgs.msg import PoseStamped
+from rclpy.serialization import deserialize_message, serialize_message
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from fmfc_ros.bridge_core import (AddressError, FloodGuard, ParameterValueError,
+                                  SubscriptionPlan, TopicFilter, client_channel_refusal,
+                                  client_stamp_ns, coerce_parameter, parse_address,
+                                  split_parameter_name, websocket_url)
+from fmfc_ros.jsonmsg import message_from_json
+from fmfc_ros.wire import MessageError
+
+
+@pytest.mark.parametrize('text, expected', [
+    ('', ('127.0.0.1', 8765)), ('9000', ('127.0.0.1', 9000)), ('0', ('127.0.0.1', 0)),
+    ('0.0.0.0:8765', ('0.0.0.0', 8765)), ('localhost', ('localhost', 8765)),
+    ('[::1]:9001', ('::1', 9001)), ('[::1]', ('::1', 8765)), ('::1', ('::1', 8765)),
+])
+def test_listen_address_takes_port_host_or_both(text, expected):
+    assert parse_address(text, '127.0.0.1', 8765) == expected
+
+
+@pytest.mark.parametrize('text', ['70000', 'host:port', ':8765', '[::1', '[::1]x'])
+def test_bad_listen_addresses_are_refused_with_the_text(text):
+    with pytest.raises(AddressError, match=text.replace('[', r'\[')):
+        parse_address(text, '127.0.0.1', 8765)
+
+
+def test_websocket_url_brackets_ipv6_hosts():
+    assert websocket_url('127.0.0.1', 8765) == 'ws://127.0.0.1:8765'
+    assert websocket_url('::1', 1) == 'ws://[::1]:1'
+
+
+def test_topic_filter_includes_then_excludes_full_names():
+    serves = TopicFilter(['/hummingbird/.*', '/clock'], ['.*/lockstep/.*'])
+    assert serves('/clock') and serves('/hummingbird/metrics')
+    assert not serves('/hummingbird/lockstep/ready') and not serves('/rosout')
+    with pytest.raises(ValueError, match='serve_exclude'):
+        TopicFilter(['.*'], ['('])
+
+
+ALLOWED = {'/hummingbird/command/pose': 'geometry_msgs/msg/PoseStamped'}
+
+
+def test_client_channels_only_on_allowed_topics_in_cdr_or_json():
+    assert client_channel_refusal('/hummingbird/command/pose', 'json',
+                                  'geometry_msgs/msg/PoseStamped', ALLOWED) is None
+    assert client_channel_refusal('/hummingbird/command/pose', 'cdr',
+                                  'geometry_msgs/PoseStamped', ALLOWED) is None   # ROS 1 name
+    assert client_channel_refusal('/hummingbird/command/pose', 'json', '', ALLOWED) is None
+    assert 'only to /hummingbird/command/pose' in client_channel_refusal(
+        '/hummingbird/command/motor_speed', 'cdr', 'sensor_msgs/msg/JointState', ALLOWED)
+    assert "encoding 'protobuf'" in client_channel_refusal(
+        '/hummingbird/command/pose', 'protobuf', 'foxglove.PoseInFrame', ALLOWED)
+    assert "schema 'sensor_msgs/msg/JointState'" in client_channel_refusal(
+        '/hummingbird/command/pose', 'cdr', 'sensor_msgs/msg/JointState', ALLOWED)
+
+
+def test_client_stamps_keep_sim_times_and_zero_wall_clock_ones():
+    now, lead = 5_000_000_000, 1_000_000_000
+    assert client_stamp_ns(0, now, lead) == 0
+    assert client_stamp_ns(4_000_000_000, now, lead) == 4_000_000_000
+    assert client_stamp_ns(6_000_000_000, now, lead) == 6_000_000_000
+    assert client_stamp_ns(1_797_000_000 * 10 ** 9, now, lead) == 0     # a wall clock
+    assert client_stamp_ns(-5, now, lead) == 0
+
+
+@pytest.mark.parametrize('kind, given, expected', [
+    ('double', 3, 3.0), ('double', 0.5, 0.5), ('integer', 4.0, 4), ('integer', 7, 7),
+    ('bool', True, True), ('string', 'ipd', 'ipd'), ('double_array', [1, 2.5], [1.0, 2.5]),
+    ('string_array', ['a'], ['a']), ('integer_array', [1, 2.0], [1, 2]),
+])
+def test_client_values_become_the_parameters_ros_type(kind, given, expected):
+    value = coerce_parameter(kind, given, 'p')
+    assert value == expected and type(value) is type(expected)
+
+
+@pytest.mark.parametrize('kind, given', [
+    ('double', 'x'), ('double', True), ('double', float('inf')), ('integer', 1.5),
+    ('bool', 1), ('string', 3), ('double_array', 2.0), ('double_array', [1, 'a']),
+])
+def test_values_of_the_wrong_type_are_refused_naming_the_parameter(kind, given):
+    with pytest.raises(ParameterValueError, match="parameter 'p"):
+        coerce_parameter(kind, given, 'p')
+
+
+def test_parameter_names_split_into_node_and_parameter():
+    nodes = ['/hummingbird/position_controller', '/hummingbird/position']
+    assert split_parameter_name('/hummingbird/position_controller.fipd.kp_scale', nodes) == (
+        '/hummingbird/position_controller', 'fipd.kp_scale')
+    assert split_parameter_name('/hummingbird/position.x', nodes) == ('/hummingbird/position', 'x')
+    assert split_parameter_name('/other/node.x', nodes) is None
+    assert split_parameter_name('/hummingbird/position_controller.', nodes) is None
+
+
+def test_subscriptions_linger_after_the_last_viewer_and_are_not_churned():
+    plan = SubscriptionPlan(linger_s=2.0)
+    assert plan.update({'/a'}, set(), 0.0) == ({'/a'}, set())
+    # A viewer toggling its subscription: the ROS subscription stays.
+    for t in (0.1, 0.2, 0.3):
+        assert plan.update(set() if t != 0.2 else {'/a'}, {'/a'}, t) == (set(), set())
+    assert plan.update(set(), {'/a'}, 2.1) == (set(), set())
+    assert plan.update(set(), {'/a'}, 2.3) == (set(), {'/a'})
+    assert plan.update(set(), set(), 2.4) == (set(), set())
+
+
+def test_a_flood_is_reported_once_per_episode():
+    guard = FloodGuard(limit_per_s=10)
+    starts = [guard.note(1, i * 0.01) for i in range(100)]     # 100 requests a second
+    assert starts.count(True) == 1 and guard.flooding(1)
+    assert not any(guard.note(2, i * 0.5) for i in range(10))  # 2 a second: fine
+    guard.note(1, 5.0)                                         # calm again
+    assert not guard.flooding(1)
+    assert [guard.note(1, 6.0 + i * 0.01) for i in range(100)].count(True) == 1
+
+
+def test_json_pose_becomes_the_same_cdr_as_the_message():
+    msg = message_from_json(PoseStamped, b'{"header": {"stamp": {"sec": 3, "nsec": 5}, '
+                            b'"frame_id": "world"}, "pose": {"position": {"x": 1, "y": -0.5, '
+                            b'"z": 1.2}, "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}}}')
+    expected = PoseStamped()
+    expected.header.stamp.sec, expected.header.stamp.nanosec = 3, 5
+    expected.header.frame_id = 'world'
+    expected.pose.position.x, expected.pose.position.y, expected.pose.position.z = 1.0, -0.5, 1.2
+    expected.pose.orientation.w = 1.0
+    assert deserialize_message(serialize_message(msg), PoseStamped) == expected
+
+
+def test_json_trajectory_with_nested_lists():
+    msg = message_from_json(MultiDOFJointTrajectory, '{"joint_names": ["base_link"], "points": '
+                            '[{"transforms": [{"translation": {"x": 2}}], '
+                            '"time_from_start": {"sec": 1, "nanosec": 5}}]}')
+    assert msg.points[0].transforms[0].translation.x == 2.0
+    assert msg.points[0].time_from_start.nanosec == 5
+
+
+@pytest.mark.parametrize('text, fragment', [
+    ('{"pose": {"position": {"x": "one"}}}', 'command/pose.pose.position.x: expected a number'),
+    ('{"pose": {"positon": {}}}', 'command/pose.pose.positon: geometry_msgs/msg/Pose has no'),
+    ('{"header": {"stamp": {"sec": 1e12}}}', 'outside int32'),
+    ('{"header": {"stamp": {"sec": 1.5}}}', 'expected an integer'),
+    ('{"header": {"frame_id": 3}}', 'expected a string'),
+    ('[1, 2]', 'expected an object'),
+    ('{"pose": ', 'not valid JSON'),
+    (b'\xff\xfe', 'not valid JSON'),
+])
+def test_bad_json_names_the_field(text, fragment):
+    with pytest.raises(MessageError, match=fragment.replace('(', r'\(')):
+        message_from_json(PoseStamped, text, 'command/pose')
