@@ -17,6 +17,10 @@ launch:
 # `fmfc launch --trajectory external`: no trajectory generator; the references come from
 # your own nodes on command/trajectory or command/pose (docs/external_reference.md).
 - arg: {name: trajectory_generator, default: 'true'}
+# `fmfc launch --foxglove [HOST:]PORT`: the Foxglove bridge serves the flight live
+# (docs/foxglove.md); it watches, below the loop's priority, and takes no part in lockstep
+# (it reads the sim time from /clock itself, so it needs no use_sim_time).
+- arg: {name: foxglove, default: 'false'}
 
 - node:
     pkg: fmfc_ros
@@ -63,3 +67,11 @@ launch:
     param:
     - {name: reference_stream, value: $(var trajectory_generator)}
     - {name: use_sim_time, value: true}
+
+- node:
+    pkg: fmfc_ros
+    exec: foxglove_bridge
+    name: foxglove_bridge
+    namespace: $(var namespace)
+    launch-prefix: $(var support_prefix)
+    if: $(var foxglove)

@@ -10,4 +10,5 @@ EXECUTABLES = {
     'position_controller': 'fmfc_ros.nodes.position_controller',
     'attitude_controller': 'fmfc_ros.nodes.attitude_controller',
     'metrics_recorder': 'fmfc_ros.nodes.metrics_recorder',
+    'foxglove_bridge': 'fmfc_ros.nodes.foxglove_bridge',
 }

@@ -44,6 +44,9 @@ class GraphOptions:
     force: bool = False
     #: Real time: SCHED_FIFO priority of the loop nodes (0: normal scheduling).
     rt_priority: int = 20
+    #: Serve the flight to Foxglove: ``(host, port)`` of the bridge's WebSocket server
+    #: (None: no bridge).
+    foxglove: tuple[str, int] | None = None
     output: TextIO | None = None          # where the nodes' logs go (None: nowhere)
     keep_lines: bool = False              # keep the logs in LaunchResult.lines
 
@@ -99,6 +102,7 @@ class GraphRun:
         self.bag_path = (None if not options.record else
                          Path(options.bag_path) if options.bag_path else self.out / 'bag')
         graph_args = {**spec.graph_args(), 'namespace': options.namespace,
+                      **({'foxglove': 'true'} if options.foxglove else {}),
                       **scheduling_prefixes(options.mode, options.rt_priority, warn)}
         self.graph: Graph = load_graph(spec.graph_path, graph_args)
         self.extra = self._run_values()
@@ -122,9 +126,14 @@ class GraphRun:
         recorder = self.graph.node_by_executable('metrics_recorder')
         chosen = spec.node_overrides()
         extra: dict[str, dict[str, Any]] = {node.name: {} for node in self.graph.nodes}
+        from fmfc_ros.node_types import node_type
         extra[sim.name].update({
             'mode': options.mode, 'stats_path': str(self.stats_path.resolve()),
-            'lockstep.participants': [n.name for n in self.graph.nodes if n is not sim]})
+            'lockstep.participants': [n.name for n in self.graph.nodes if n is not sim
+                                      and node_type(n.executable).lockstep_participant]})
+        if options.foxglove is not None:
+            bridge = self.graph.node_by_executable('foxglove_bridge')
+            extra[bridge.name].update({'host': options.foxglove[0], 'port': options.foxglove[1]})
         if options.real_time_factor is not None:
             extra[sim.name]['real_time_factor'] = options.real_time_factor
         extra[recorder.name].update({

@@ -87,6 +87,9 @@ class NodeType:
     dynamic: Callable[[], frozenset[str]] = field(default=lambda: frozenset(), repr=False)
     #: Parameter blocks declared from the files and overrides (checked by the core).
     block_prefixes: tuple[str, ...] = ()
+    #: Takes part in the lockstep start handshake (sim_node waits for it before t = 0);
+    #: an observer such as the Foxglove bridge does not.
+    lockstep_participant: bool = True
 
     def specs(self) -> dict[str, Spec]:
         return _cached_specs(self.executable)
@@ -261,6 +264,16 @@ def _recorder_specs() -> dict[str, Spec]:
     ))}
 
 
+def _foxglove_bridge_specs() -> dict[str, Spec]:
+    from fmfc_ros.bridge_core import BRIDGE_SPECS
+    from fmfc_ros.loop import STAMP_LEAD_SPEC
+    from fmfc_ros.scene import SCENE_SPECS
+    from fmfc_ros.vehicle import VEHICLE_SPECS
+    arm = [s for s in VEHICLE_SPECS if s.name == 'arm_length_m']
+    return {**_common(), **spec_table(BRIDGE_SPECS, (STAMP_LEAD_SPEC,)),
+            **spec_table(SCENE_SPECS, prefix='scene.'), **spec_table(arm, prefix='vehicle.')}
+
+
 NODE_TYPES: dict[str, NodeType] = {t.executable: t for t in (
     NodeType('sim_node', ('topics.yaml', 'hummingbird.yaml', 'world.yaml', 'loop.yaml',
                           'scenarios.yaml', 'sim.yaml'), _sim_node_specs,
@@ -275,6 +288,8 @@ NODE_TYPES: dict[str, NodeType] = {t.executable: t for t in (
                                      'controllers.yaml'), _attitude_controller_specs,
              _attitude_dynamic),
     NodeType('metrics_recorder', ('topics.yaml', 'loop.yaml', 'recorder.yaml'), _recorder_specs),
+    NodeType('foxglove_bridge', ('topics.yaml', 'hummingbird.yaml', 'loop.yaml', 'foxglove.yaml'),
+             _foxglove_bridge_specs, lockstep_participant=False),
 )}
 
 

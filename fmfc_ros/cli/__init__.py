@@ -262,9 +262,23 @@ def prepare_run_directory(path: Path, force: bool) -> Path:
     return path
 
 
+def foxglove_address(text: str | None) -> tuple[str, int] | None:
+    """``--foxglove [HOST:]PORT`` as (host, port), defaults from config/foxglove.yaml."""
+    if text is None:
+        return None
+    from fmfc_ros.bridge_core import AddressError, parse_address
+    from fmfc_ros.node_types import node_type
+    defaults = node_type('foxglove_bridge').defaults()
+    try:
+        return parse_address(text, defaults['host'], defaults['port'])
+    except AddressError as exc:
+        raise CliError(f'--foxglove {exc}') from None
+
+
 def graph_options(args: argparse.Namespace, quiet: bool, keep_lines: bool = False):
     from fmfc_ros.graph_run import GraphOptions
     return GraphOptions(mode=args.mode, real_time_factor=args.real_time_factor,
+                        foxglove=foxglove_address(getattr(args, 'foxglove', None)),
                         namespace=args.namespace, domain_id=args.domain_id,
                         record=not args.no_bag, bag_path=Path(args.bag) if args.bag else None,
                         force=args.force, rt_priority=args.rt_priority,
@@ -289,6 +303,10 @@ def _cmd_launch(args: argparse.Namespace) -> int:
         out = default_run_directory(names['controller'], names['trajectory'], names['scenario'])
     prepare_run_directory(out, args.force)
     run = prepare_graph_run(args, out, args.quiet)
+    if run.options.foxglove is not None:
+        from fmfc_ros.bridge_core import websocket_url
+        print(f'fmfc launch: Foxglove: open a connection to {websocket_url(*run.options.foxglove)} '
+              '(docs/foxglove.md; layout config/foxglove_layout.json)', file=sys.stderr, flush=True)
     run.start()
     result = run.wait()
     if result.interrupted:
@@ -393,13 +411,16 @@ def build_parser() -> argparse.ArgumentParser:
     launch.add_argument('--bag', default=None, metavar='DIR',
                         help='where the recorder writes the bag (default: OUT/bag)')
     launch.add_argument('--no-bag', action='store_true', help='record no bag')
+    launch.add_argument('--foxglove', nargs='?', const='', default=None, metavar='[HOST:]PORT',
+                        help='serve the flight live to Foxglove on ws://HOST:PORT (default '
+                             '127.0.0.1:8765, config/foxglove.yaml; docs/foxglove.md)')
     launch.add_argument('--json', action='store_true', help='print one JSON object')
     launch.add_argument('--quiet', action='store_true', help='do not stream the nodes\' logs')
     launch.set_defaults(func=_cmd_launch)
 
     run = sub.add_parser('run', help='run one node: fmfc run NAME [--ros-args ...]')
     run.add_argument('name', help='sim_node, trajectory_generator, position_controller, '
-                     'attitude_controller or metrics_recorder')
+                     'attitude_controller, metrics_recorder or foxglove_bridge')
     run.add_argument('ros_args', nargs=argparse.REMAINDER, help='arguments for the node')
     run.set_defaults(func=_cmd_run)
 
