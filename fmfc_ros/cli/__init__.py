@@ -355,6 +355,16 @@ def _cmd_params(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_foxglove_layout(args: argparse.Namespace) -> int:
+    from fmfc_ros.foxglove_layout import layout_text
+    text = layout_text(args.namespace)
+    if args.output:
+        Path(args.output).write_text(text)
+    else:
+        print(text, end='')
+    return 0
+
+
 def _add_run_options(p: argparse.ArgumentParser, engine: bool = True) -> None:
     from fmfc_ros.control.registry import position_controller_names
     p.add_argument('--controller', default=None, choices=position_controller_names(),
@@ -428,6 +438,12 @@ def build_parser() -> argparse.ArgumentParser:
     params.add_argument('--markdown', action='store_true', help='(the only format)')
     params.add_argument('--output', metavar='FILE', help='write to FILE (docs/parameters.md)')
     params.set_defaults(func=_cmd_params)
+
+    layout = sub.add_parser('foxglove-layout', help='the Foxglove layout of a live flight '
+                            '(config/foxglove_layout.json, docs/foxglove.md)')
+    layout.add_argument('--namespace', default='hummingbird')
+    layout.add_argument('--output', metavar='FILE', help='write to FILE instead of stdout')
+    layout.set_defaults(func=_cmd_foxglove_layout)
 
     from fmfc_ros.cli.bag import add_bag_commands
     add_bag_commands(sub)
