@@ -11,6 +11,9 @@
     scene_topic: /foxglove/scene   # the 3D view, foxglove.SceneUpdate (protobuf)
     parameter_nodes: [position_controller]   # whose parameters clients get and set
     client_topics: [pose, trajectory]        # keys of topics.*: where clients may publish
+    # Foxglove's 3D "Publish pose" tool clicks on the ground plane (z = 0): such a set
+    # point is flown at this height (0: as sent, i.e. land there).
+    client_pose_height_m: 1.0
     subscription_linger_s: 2.0     # a topic stays subscribed this long after its last viewer
     discovery_period_s: 0.2        # wall time between looks for new topics and viewers
     service_timeout_s: 5.0         # wait for a node's parameter services

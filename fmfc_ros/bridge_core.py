@@ -32,6 +32,9 @@ BRIDGE_SPECS = (
          low=0.0, low_open=True, high=60.0),
     Spec('service_timeout_s', 'float', 'wall time to wait for a node\'s parameter service', 's',
          low=0.0, low_open=True, high=3600.0),
+    Spec('client_pose_height_m', 'float', 'height a client\'s pose at z = 0 is flown at '
+         '(Foxglove\'s 3D publish tool clicks on the ground plane); 0 keeps z = 0', 'm',
+         low=0.0, high=1000.0),
     Spec('flood_requests_per_s', 'float', 'subscribe/unsubscribe requests per second above '
          'which a client counts as flooding', '1/s', low=0.0, low_open=True, high=1e9),
 )
@@ -131,6 +134,12 @@ def client_stamp_ns(stamp_ns: int, now_ns: int, max_lead_ns: int) -> int:
     if 0 <= stamp_ns <= now_ns + max_lead_ns:
         return stamp_ns
     return 0
+
+
+def client_pose_z_m(z_m: float, height_m: float) -> float:
+    """The height a client's set point is flown at: its own, or ``height_m`` for a pose on
+    the ground plane (z = 0 exactly, as Foxglove's 3D panel publishes a clicked point)."""
+    return height_m if z_m == 0.0 else z_m
 
 
 # -- parameters ---------------------------------------------------------------------------

@@ -7,7 +7,8 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from fmfc_ros.bridge_core import (AddressError, FloodGuard, ParameterValueError,
                                   SubscriptionPlan, TopicFilter, client_channel_refusal,
-                                  client_stamp_ns, coerce_parameter, parse_address,
+                                  client_pose_z_m, client_stamp_ns, coerce_parameter,
+                                  parse_address,
                                   split_parameter_name, websocket_url)
 from fmfc_ros.jsonmsg import message_from_json
 from fmfc_ros.wire import MessageError
@@ -65,6 +66,11 @@ def test_client_stamps_keep_sim_times_and_zero_wall_clock_ones():
     assert client_stamp_ns(6_000_000_000, now, lead) == 6_000_000_000
     assert client_stamp_ns(1_797_000_000 * 10 ** 9, now, lead) == 0     # a wall clock
     assert client_stamp_ns(-5, now, lead) == 0
+
+
+def test_a_pose_on_the_ground_plane_is_flown_at_the_configured_height():
+    assert client_pose_z_m(0.0, 1.0) == 1.0
+    assert client_pose_z_m(0.5, 1.0) == 0.5 and client_pose_z_m(-0.0, 0.0) == 0.0
 
 
 @pytest.mark.parametrize('kind, given, expected', [
@@ -149,3 +155,13 @@ def test_json_trajectory_with_nested_lists():
 def test_bad_json_names_the_field(text, fragment):
     with pytest.raises(MessageError, match=fragment.replace('(', r'\(')):
         message_from_json(PoseStamped, text, 'command/pose')
+
+
+@pytest.mark.parametrize('type_name, stamped', [
+    ('nav_msgs/msg/Odometry', True), ('rosgraph_msgs/msg/Clock', True),
+    ('sensor_msgs/msg/JointState', True), ('rcl_interfaces/msg/Log', True),
+    ('std_msgs/msg/String', False), ('geometry_msgs/msg/Vector3', False),
+])
+def test_types_whose_cdr_starts_with_their_stamp(type_name, stamped):
+    from fmfc_ros.bag.msgdefs import starts_with_stamp
+    assert starts_with_stamp(type_name) is stamped

@@ -95,3 +95,20 @@ def full_text(type_name: str) -> str:
         blocks.append(f'{DELIMITER}\nMSG: {dep}\n{msg_text(dep).rstrip(chr(10))}')
         queue.extend(d for d in dependencies(dep) if d not in seen)
     return '\n'.join(blocks) + '\n'
+
+
+STAMP_TYPES = frozenset({'Header', 'std_msgs/Header', 'std_msgs/msg/Header',
+                         'builtin_interfaces/Time', 'builtin_interfaces/msg/Time'})
+
+
+def starts_with_stamp(type_name: str) -> bool:
+    """True when the first field of ``type_name`` is a std_msgs/Header or a
+    builtin_interfaces/Time, so that its CDR starts with the message's stamp (int32 sec,
+    uint32 nanosec after the encapsulation): nav_msgs/Odometry, rosgraph_msgs/Clock, ..."""
+    for line in msg_text(type_name).splitlines():
+        line = line.split('#', 1)[0].strip()
+        if not line or re.match(r'\S+\s+\w+\s*=', line):
+            continue   # a blank line, a comment or a constant (``uint8 DEBUG=10``)
+        match = _FIELD_TYPE.match(line)
+        return match is not None and match.group(1) in STAMP_TYPES
+    return False

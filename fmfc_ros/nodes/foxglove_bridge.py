@@ -51,10 +51,11 @@ from rclpy.serialization import deserialize_message
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from fmfc_ros import cdr, scene as core
-from fmfc_ros.bag.msgdefs import MessageDefinitionError, full_text
+from fmfc_ros.bag.msgdefs import MessageDefinitionError, full_text, starts_with_stamp
 from fmfc_ros.bridge_core import (PARAMETER_KINDS, FloodGuard, ParameterValueError,
                                   SubscriptionPlan, TopicFilter, client_channel_refusal,
-                                  client_stamp_ns, coerce_parameter, foxglove_parameter_name,
+                                  client_pose_z_m, client_stamp_ns, coerce_parameter,
+                                  foxglove_parameter_name,
                                   split_parameter_name, websocket_url)
 from fmfc_ros.jsonmsg import message_from_json
 from fmfc_ros.nodes.base import FmfcNode, run_node
@@ -164,7 +165,11 @@ class RemoteParameters:
 
 class _SdkLogHandler(logging.Handler):
     """The SDK's warnings and errors (a client's malformed or oversized frames, a broken
-    connection) as this node's log lines, one per kind every 2 s with a count."""
+    connection) as this node's log lines: one per kind every 2 s with a count, and one
+    per client for the errors of a dropped connection (sending to it and receiving from
+    it both fail when it goes)."""
+
+    _CONNECTION = re.compile(r'Error (?:sending|receiving) .*client (\S+): ')
 
     def __init__(self, node: FmfcNode) -> None:
         super().__init__(logging.WARNING)
@@ -172,7 +177,9 @@ class _SdkLogHandler(logging.Handler):
 
     def emit(self, record: logging.LogRecord) -> None:
         text = record.getMessage()
-        kind = re.sub(r'[0-9a-fA-F.:\[\]]{2,}', '#', text)[:80]
+        connection = self._CONNECTION.search(text)
+        kind = (f'connection {connection.group(1)}' if connection
+                else re.sub(r'[0-9a-fA-F.:\[\]]{2,}', '#', text)[:80])
         self._node.rejections(f'sdk-{kind}', f'Foxglove server: {text}',
                               'error' if record.levelno >= logging.ERROR else 'warning')
 
@@ -202,6 +209,7 @@ class FoxgloveBridgeNode(FmfcNode):
         self._types: dict[str, str] = {}
         self._ros_subscriptions: dict[str, Any] = {}
         self._skipped: set[str] = set()
+        self._stamped: set[str] = set()      # topics whose CDR starts with the stamp
         self._handlers: dict[str, Callable[[bytes], None]] = {'/clock': self._on_clock}
         for key, handler in (('ground_truth', self._on_truth), ('wind_speed', self._on_wind),
                              ('trajectory', self._on_trajectory), ('pose', self._on_pose)):
@@ -270,6 +278,8 @@ class FoxgloveBridgeNode(FmfcNode):
                 self.get_logger().warning(f'not serving {topic}: {exc}')
                 continue
             self._types[topic] = types[0]
+            if starts_with_stamp(types[0]):
+                self._stamped.add(topic)
             self.channels[topic] = foxglove.Channel(
                 topic, message_encoding='cdr', context=self._fg_context,
                 schema=Schema(name=types[0], encoding='ros2msg', data=schema.encode()))
@@ -308,7 +318,17 @@ class FoxgloveBridgeNode(FmfcNode):
                 self.rejections(f'input-{topic}', f'{topic}: message ignored: {exc}')
         channel = self.channels.get(topic)
         if channel is not None and channel.has_sinks():
-            channel.log(data, log_time=self._now_ns)
+            channel.log(data, log_time=self._log_time(topic, data))
+
+    def _log_time(self, topic: str, data: bytes) -> int:
+        """A message's own stamp (the sim time it is for) when it has one, else the sim
+        time it arrived at."""
+        if topic in self._stamped:
+            try:
+                return max(0, cdr.decode_header_stamp(data))
+            except MessageError:
+                pass
+        return self._now_ns
 
     # -- time and the scene ------------------------------------------------------------------
     def _on_clock(self, data: bytes) -> None:
@@ -499,6 +519,9 @@ class FoxgloveBridgeNode(FmfcNode):
         fixed = client_stamp_ns(stamp, self._now_ns, self._lead_ns)
         if fixed != stamp:
             msg.header.stamp = to_time(fixed)
+        if isinstance(msg, PoseStamped):
+            msg.pose.position.z = client_pose_z_m(msg.pose.position.z,
+                                                  self.params['client_pose_height_m'])
         publisher.publish(msg)
 
     # -- life cycle --------------------------------------------------------------------------
