@@ -1,0 +1,250 @@
+"""fmfc launch --foxglove: the graph served live over the Foxglove WebSocket protocol, probed
+with a client written from the protocol's spec (foxglove_client.py), over loopback."""
+import base64
+import json
+import math
+import os
+import socket
+import struct
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from nav_msgs.msg import Odometry
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
+
+from fmfc_ros.bag.msgdefs import full_text
+from fmfc_ros.engine import RunSpec, simulate
+from fmfc_ros.node_types import node_type
+from foxglove_client import FoxgloveClient, decode, double, free_port, message_fields
+
+pytestmark = pytest.mark.dds
+
+NS = '/hummingbird'
+ODOMETRY = f'{NS}/odometry_sensor1/odometry'
+STATE = f'{NS}/position_controller/state'
+CONTROLLER_TYPE = f'{NS}/position_controller.controller_type'
+SCENE = node_type('foxglove_bridge').defaults()['scene_topic']
+PERIOD_NS = 10_000_000
+
+
+class Launch:
+    """``fmfc launch --foxglove PORT ...`` in the background, its logs kept."""
+
+    def __init__(self, out: Path, *args: str) -> None:
+        self.port = free_port()
+        self.log_path = out.parent / f'{out.name}.log'
+        self.log = open(self.log_path, 'w')
+        self.proc = subprocess.Popen(
+            [sys.executable, '-m', 'fmfc_ros.cli', 'launch', '--out', str(out), '--json',
+             '--no-bag', '--foxglove', str(self.port), *args],
+            stdout=self.log, stderr=subprocess.STDOUT, text=True)
+        self.url = f'ws://127.0.0.1:{self.port}'
+
+    def client(self) -> FoxgloveClient:
+        return FoxgloveClient.connect(self.url, alive=lambda: self.proc.poll() is None)
+
+    def finish(self, timeout_s: float = 300.0) -> dict:
+        try:
+            code = self.proc.wait(timeout_s)
+        finally:
+            if self.proc.poll() is None:
+                self.proc.kill()
+            self.log.close()
+        text = self.log_path.read_text()
+        assert code == 0, text[-5000:]
+        assert 'Traceback' not in text, text[-5000:]
+        return json.loads(text.strip().splitlines()[-1])
+
+    def lines(self, fragment: str) -> list[str]:
+        return [line for line in self.log_path.read_text().splitlines() if fragment in line]
+
+
+def header_stamp_ns(msg) -> int:
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+def test_lockstep_flight_is_served_in_native_ros2_form_and_keeps_the_engines_numbers(
+        ros_domain, tmp_path):
+    launch = Launch(tmp_path / 'run')
+    client = launch.client()
+    try:
+        info = client.server_info
+        assert {'time', 'parameters', 'clientPublish'} <= set(info['capabilities'])
+        assert {'cdr', 'json'} <= set(info['supportedEncodings'])
+        channel = client.wait_channel(ODOMETRY)
+        assert (channel['encoding'], channel['schemaEncoding'], channel['schemaName']) == (
+            'cdr', 'ros2msg', 'nav_msgs/msg/Odometry')
+        assert channel['schema'] == full_text('nav_msgs/msg/Odometry')   # the bags' text
+        for topic in ('/clock', f'{NS}/ground_truth/odometry', f'{NS}/command/motor_speed',
+                      f'{NS}/command/trajectory', STATE, f'{NS}/metrics'):
+            client.wait_channel(topic)
+        odometry, scene = client.subscribe(ODOMETRY), client.subscribe(SCENE)
+        assert client.pump(lambda: len(client.messages[odometry]) >= 300
+                           and len(client.messages[scene]) >= 10, 240.0)
+        scene_schema = message_fields(client.channel(SCENE)['schema'])
+        served = client.messages[odometry]
+        served_scene = client.messages[scene][-1].payload
+        time_frames = client.time_ns
+    finally:
+        client.close()
+    report = launch.finish()
+
+    msgs = [deserialize_message(m.payload, Odometry) for m in served]
+    stamps = [header_stamp_ns(m) for m in msgs]
+    assert stamps == sorted(stamps) and len(set(stamps)) >= 250
+    assert stamps[-1] - stamps[0] >= 250 * PERIOD_NS              # sim time advances
+    # Each message goes out with its own stamp as the log time: the sim time it is for.
+    assert [m.log_time_ns for m in served] == stamps
+    assert time_frames is not None and time_frames >= stamps[-1] - PERIOD_NS
+
+    update = decode(served_scene, 'foxglove.SceneUpdate', scene_schema)
+    entities = {e['id'][0].decode(): e for e in update['entities']}
+    assert {'vehicle', 'reference', 'path_ahead'} <= set(entities)
+    assert any(i.startswith('flown_path/') for i in entities)
+    vehicle = entities['vehicle']
+    assert vehicle['frame_id'][0] == b'world'
+    body_z = double(vehicle['cubes'][0]['pose'][0]['position'][0]['z'][0])
+    assert 0.0 < body_z < 2.0
+
+    engine = simulate(RunSpec()).summary().as_dict()
+    assert (report['ise'], report['isci']) == (engine['ise'], engine['isci'])
+    assert report['samples'] == engine['samples']
+
+
+def _state(received) -> dict[str, float]:
+    msg = deserialize_message(received.payload, JointState)
+    return {'stamp_ns': header_stamp_ns(msg), **dict(zip(msg.name, msg.position))}
+
+
+def test_parameters_swap_the_controller_mid_flight_and_refusals_carry_the_nodes_reason(
+        ros_domain, tmp_path):
+    table4 = node_type('position_controller').defaults(NS)['ipd.kp']
+    launch = Launch(tmp_path / 'run', '--duration', '30')
+    client = launch.client()
+    try:
+        state = client.subscribe(STATE)
+        # In the air, on the square's first leg (the take-off starts at 5 s).
+        assert client.pump(lambda: (client.time_ns or 0) >= 12_000_000_000, 180.0)
+        everything = client.get_parameters([])
+        assert everything[CONTROLLER_TYPE] == 'fipd'
+        assert everything[f'{NS}/position_controller.ipd.kp'] == table4
+        refused = client.set_parameters({CONTROLLER_TYPE: 'lqr'})
+        assert refused == {CONTROLLER_TYPE: 'fipd'}
+        reason = [s for s in client.statuses if s['level'] == 2][-1]['message']
+        assert "'lqr'" in reason and 'fipd, ipd, fuzzy_pid' in reason, reason
+        wrong_type = client.set_parameters({CONTROLLER_TYPE: 3})
+        assert wrong_type == {CONTROLLER_TYPE: 'fipd'}
+        assert 'is not a string' in client.statuses[-1]['message']
+        assert client.set_parameters({CONTROLLER_TYPE: 'ipd'}) == {CONTROLLER_TYPE: 'ipd'}
+        swapped_at = client.time_ns
+        assert client.get_parameters([CONTROLLER_TYPE]) == {CONTROLLER_TYPE: 'ipd'}
+        assert client.pump(lambda: _state(client.messages[state][-1])['stamp_ns']
+                           > swapped_at + 3_000_000_000, 180.0)
+        states = [_state(m) for m in client.messages[state]]
+    finally:
+        client.close()
+    report = launch.finish()
+    kp = lambda s: [s[f'kp_{a}'] for a in 'xyz']  # noqa: E731
+    flying = [s for s in states if s['stamp_ns'] > 7_000_000_000 and not s['idle']]
+    before = [s for s in flying if s['stamp_ns'] < swapped_at]
+    after = [s for s in flying if s['stamp_ns'] > swapped_at + 500_000_000]
+    # FiPD schedules its gains; iPD flies Table 4's constants (the same internal names).
+    assert before and any(kp(s) != table4 for s in before)
+    assert after and all(kp(s) == table4 for s in after), [kp(s) for s in after][:3]
+    assert max(report['max_abs_error_m']) < 0.5
+    assert launch.lines('a Foxglove client set /hummingbird/position_controller.controller_type')
+
+
+def test_poses_published_from_foxglove_fly_an_external_reference_flight_there(
+        ros_domain, tmp_path):
+    climb, target = (0.0, 0.0, 1.0), (0.5, -0.3, 1.0)
+    launch = Launch(tmp_path / 'run', '--trajectory', 'external', '--duration', '25')
+    client = launch.client()
+    try:
+        client.wait_channel(ODOMETRY)
+        refused = client.advertise(f'{NS}/command/motor_speed', 'cdr', 'sensor_msgs/msg/JointState')
+        assert client.pump(lambda: any('motor_speed' in s['message'] and s['level'] == 2
+                                       for s in client.statuses), 60.0)
+        client.publish(refused, serialize_message(JointState()))
+        pose = client.advertise(f'{NS}/command/pose', 'json', 'geometry_msgs/msg/PoseStamped')
+
+        def send(position):
+            # Stamped with a wall clock, as a viewer may: the bridge makes it "now".
+            client.publish(pose, json.dumps({
+                'header': {'stamp': {'sec': int(time.time()), 'nsec': 0}, 'frame_id': 'world'},
+                'pose': {'position': dict(zip('xyz', position)),
+                         'orientation': {'x': 0, 'y': 0, 'z': 0, 'w': 1}}}).encode())
+        # The vehicle idles on the ground until the first reference: up, then across (a
+        # step of both at once from the ground flips it: FiPD's gains saturate).
+        assert client.pump(lambda: (client.time_ns or 0) >= 1_000_000_000, 180.0)
+        send(climb)
+        assert client.pump(lambda: (client.time_ns or 0) >= 8_000_000_000, 180.0)
+        send(target)
+    finally:
+        client.close()
+    launch.finish()
+    summary = json.loads((tmp_path / 'run' / 'summary.json').read_text())
+    assert summary['final_reference_m'] == list(target)
+    assert math.dist(summary['final_position_m'], target) < 0.05
+    assert len(launch.lines('client channel on \'/hummingbird/command/motor_speed\' refused')) == 1
+    assert len(launch.lines('message on refused channel')) == 1
+
+
+def _raw_handshake(port: int) -> socket.socket:
+    s = socket.create_connection(('127.0.0.1', port), timeout=10)
+    key = base64.b64encode(os.urandom(16)).decode()
+    s.sendall((f'GET / HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n'
+               f'Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n'
+               'Sec-WebSocket-Protocol: foxglove.sdk.v1\r\n\r\n').encode())
+    assert b' 101 ' in s.recv(4096)
+    return s
+
+
+def test_bad_clients_are_dropped_with_one_line_each_and_the_flight_is_unchanged(
+        ros_domain, tmp_path):
+    launch = Launch(tmp_path / 'run', '--duration', '20')
+    good = launch.client()
+    try:
+        odometry = good.subscribe(ODOMETRY)
+        assert good.pump(lambda: good.messages[odometry], 120.0)
+        # Closed mid-message: a frame announcing 1000 bytes, 10 sent.
+        s = _raw_handshake(launch.port)
+        closed_port = s.getsockname()[1]
+        s.sendall(bytes([0x82, 0x80 | 126]) + struct.pack('>H', 1000) + os.urandom(4) + b'x' * 10)
+        s.close()
+        # Malformed frames: not JSON, an unknown binary opcode, an unknown channel.
+        bad = FoxgloveClient.connect(launch.url)
+        bad.ws.send('{not json')
+        bad.ws.send(b'\x09garbage')
+        bad.send({'op': 'subscribe', 'subscriptions': [{'id': 1, 'channelId': 99999}]})
+        # Flooding subscribe/unsubscribe.
+        channel = bad.wait_channel(ODOMETRY)['id']
+        for i in range(500):
+            bad.send({'op': 'subscribe', 'subscriptions': [{'id': 1000 + i, 'channelId': channel}]})
+            bad.send({'op': 'unsubscribe', 'subscriptionIds': [1000 + i]})
+        bad.pump(lambda: False, 2.0)
+        # A huge frame (17 MiB): the server closes the connection.
+        huge = FoxgloveClient.connect(launch.url)
+        try:
+            huge.ws.send('x' * (17 << 20))
+        except Exception:   # noqa: BLE001 - the server may close while it is sent
+            pass
+        assert huge.pump(lambda: huge.ws.state.name == 'CLOSED', 30.0)
+        # The good client is still served.
+        count = len(good.messages[odometry])
+        assert good.pump(lambda: len(good.messages[odometry]) > count + 50, 120.0)
+        bad.close()
+    finally:
+        good.close()
+    report = launch.finish()
+    engine = simulate(RunSpec(duration_s=20.0)).summary().as_dict()
+    assert (report['ise'], report['isci']) == (engine['ise'], engine['isci'])
+    assert len(launch.lines(f'client 127.0.0.1:{closed_port}:')) == 1
+    assert len(launch.lines('floods subscribe/unsubscribe')) == 1
+    assert len(launch.lines('Message too long')) == 1
+    assert len(launch.lines('key must be a string')) == 1
+    assert len(launch.lines('Unknown binary opcode')) == 1
