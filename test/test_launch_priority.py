@@ -89,3 +89,26 @@ def test_an_out_of_range_priority_is_refused(tmp_path, priority):
     assert result.returncode == 2
     assert f'--rt-priority {priority}: must be 0 (normal scheduling) or 1-99' in result.stderr
     assert not (tmp_path / 'run' / 'bag').exists()
+
+
+def test_the_foxglove_bridge_runs_below_the_loop_and_outside_lockstep(tmp_path):
+    from fmfc_ros.engine import RunSpec
+    graph = load_graph(None, {'loop_prefix': 'chrt --fifo 20', 'support_prefix': 'chrt --fifo 10',
+                              'foxglove': 'true'})
+    assert graph.node('foxglove_bridge').launch_prefix == ('chrt', '--fifo', '10')
+    assert 'foxglove_bridge' not in {n.name for n in load_graph().nodes}   # only when asked
+    run = graph_run.GraphRun(RunSpec(), tmp_path / 'run',
+                             graph_run.GraphOptions(foxglove=('0.0.0.0', 9001)))
+    assert 'foxglove_bridge' not in run.extra['sim_node']['lockstep.participants']
+    assert {'trajectory_generator', 'metrics_recorder'} <= set(
+        run.extra['sim_node']['lockstep.participants'])
+    assert run.parameters['foxglove_bridge']['host'] == '0.0.0.0'
+    assert run.parameters['foxglove_bridge']['port'] == 9001
+
+
+def test_foxglove_addresses_on_the_command_line(capsys, tmp_path):
+    from fmfc_ros.cli import main
+    assert main(['launch', '--foxglove', 'localhost:99999', '--out', str(tmp_path / 'run')]) == 2
+    assert not (tmp_path / 'run').exists()
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and 'fmfc launch: error: --foxglove' in err[0] and '0..65535' in err[0]

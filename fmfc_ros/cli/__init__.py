@@ -296,6 +296,7 @@ def _cmd_launch(args: argparse.Namespace) -> int:
     from fmfc_ros.graph_run import GraphRunError
     if not 0 <= args.rt_priority <= 99:
         raise CliError(f'--rt-priority {args.rt_priority}: must be 0 (normal scheduling) or 1-99')
+    foxglove_address(args.foxglove)   # refused before any output directory is made
     if args.out:
         out = Path(args.out)
     else:
