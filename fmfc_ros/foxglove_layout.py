@@ -86,10 +86,11 @@ def layout(namespace: str = DEFAULT_NAMESPACE) -> dict:
         fl.SplitItem(content=plot(f'fuzzy gains {kind}_* ({state})', [
             (f'{state}.position[{state_index(f"{kind}_{a}", controllers)}]', f'{kind}_{a}')
             for a in 'xyz'], '')) for kind in ('kp', 'kd')])
-    three_d = fl.ThreeDeePanel(title='3D: vehicle, reference, paths, wind', config=fl.ThreeDeeConfig(
+    three_d_config = fl.ThreeDeeConfig(
         fixed_frame='world', follow_tf='world',
         topics={topics['scene_topic']: fl.BaseRendererSceneUpdateTopicSettings(visible=True)},
-        publish=fl.ThreeDeePublishSettings(type='pose', pose_topic=pose)))
+        publish=fl.ThreeDeePublishSettings(type='pose', pose_topic=pose))
+    three_d = fl.ThreeDeePanel(title='3D: vehicle, reference, paths, wind', config=three_d_config)
     # Fuzzy PID's state has other fields before the failsafe's: the model-free pair's index.
     model_free = {c: n for c, n in controllers.items() if c in MODEL_FREE}
     failsafe = fl.StateTransitionsPanel(title='failsafes', config=fl.StateTransitionsConfig(paths=[
@@ -103,8 +104,8 @@ def layout(namespace: str = DEFAULT_NAMESPACE) -> dict:
         fl.SplitItem(proportion=2, content=three_d),
         fl.SplitItem(content=fl.SplitContainer(direction='column', items=[
             fl.SplitItem(content=failsafe),
-            fl.SplitItem(content=fl.RawMessagesPanel(title='metrics (ISE, ISCI)',
-                                                     config=fl.RawMessagesConfig(topic_path=metrics))),
+            fl.SplitItem(content=fl.RawMessagesPanel(
+                title='metrics (ISE, ISCI)', config=fl.RawMessagesConfig(topic_path=metrics))),
             fl.SplitItem(content=fl.ParametersPanel(title='parameters'))]))])
     content = fl.TabContainer(tabs=[
         fl.TabItem(title='Flight', content=flight), fl.TabItem(title='Tracking', content=tracking),

@@ -127,13 +127,15 @@ class FoxgloveClient:
 
     def wait_channel(self, topic: str, timeout_s: float = 60.0) -> dict:
         assert self.pump(lambda: self.channel(topic), timeout_s), (
-            f'{topic} never advertised; channels: {sorted(c["topic"] for c in self.channels.values())}')
+            f'{topic} never advertised; channels: '
+            f'{sorted(c["topic"] for c in self.channels.values())}')
         return self.channel(topic)
 
     def subscribe(self, topic: str, timeout_s: float = 60.0) -> int:
         channel = self.wait_channel(topic, timeout_s)
         sub_id = self._id()
-        self.send({'op': 'subscribe', 'subscriptions': [{'id': sub_id, 'channelId': channel['id']}]})
+        self.send({'op': 'subscribe',
+                   'subscriptions': [{'id': sub_id, 'channelId': channel['id']}]})
         self.messages.setdefault(sub_id, [])
         return sub_id
 

@@ -20,7 +20,8 @@ def settings(**changes) -> SceneSettings:
 
 
 def point(t_s: float, position) -> ReferenceSample:
-    return ReferenceSample(int(round(t_s * NS_PER_S)), tuple(position), LEVEL, ZERO, ZERO, ZERO, ZERO)
+    return ReferenceSample(int(round(t_s * NS_PER_S)), tuple(position), LEVEL, ZERO, ZERO, ZERO,
+                           ZERO)
 
 
 def by_id(update):

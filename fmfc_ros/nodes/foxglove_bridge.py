@@ -38,7 +38,7 @@ import foxglove
 from foxglove import Parameter, ParameterType, Schema
 from foxglove.channels import SceneUpdateChannel
 from foxglove.websocket import Capability, StatusLevel
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, Vector3Stamped
 from rcl_interfaces.msg import ParameterEvent
 from rcl_interfaces.msg import ParameterType as RosType
 from rcl_interfaces.msg import ParameterValue as RosValue
@@ -348,7 +348,6 @@ class FoxgloveBridgeNode(FmfcNode):
         self.scene.truth(odom.stamp_ns, odom.position_m, odom.orientation_wxyz)
 
     def _on_wind(self, data: bytes) -> None:
-        from geometry_msgs.msg import Vector3Stamped
         v = deserialize_message(data, Vector3Stamped).vector
         self.scene.wind((v.x, v.y, v.z))
 
