@@ -109,6 +109,10 @@ def test_lockstep_flight_is_served_in_native_ros2_form_and_keeps_the_engines_num
     assert vehicle['frame_id'][0] == b'world'
     body_z = double(vehicle['cubes'][0]['pose'][0]['position'][0]['z'][0])
     assert 0.0 < body_z < 2.0
+    # The path ahead is the generator's trajectory (read from its parameters), sampled
+    # over scene.path_ahead_s, not just the few points it has published ahead.
+    ahead = entities['path_ahead']['lines'][0]['points']
+    assert len(ahead) == node_type('foxglove_bridge').defaults()['scene.path_ahead_points']
 
     engine = simulate(RunSpec()).summary().as_dict()
     assert (report['ise'], report['isci']) == (engine['ise'], engine['isci'])
