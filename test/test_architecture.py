@@ -14,7 +14,7 @@ LAYERS = [
                'fmfc_ros.rotation', 'fmfc_ros.reference_queue', 'fmfc_ros.trajectories',
                'fmfc_ros.metrics', 'fmfc_ros.loop', 'fmfc_ros.summary', 'fmfc_ros.stop',
                'fmfc_ros.domains', 'fmfc_ros.handshake', 'fmfc_ros.executables', 'fmfc_ros.paper',
-               'fmfc_ros.progress', 'fmfc_ros.provenance']),
+               'fmfc_ros.progress', 'fmfc_ros.provenance', 'fmfc_ros.scene', 'fmfc_ros.bridge_core']),
     ('storage', ['fmfc_ros.bag.writer', 'fmfc_ros.bag.msgdefs', 'fmfc_ros.bag.reader',
                  'fmfc_ros.bag.recover', 'fmfc_ros.bag']),
     ('control', ['fmfc_ros.control']),
@@ -23,10 +23,11 @@ LAYERS = [
     ('in-process runs', ['fmfc_ros.engine', 'fmfc_ros.experiments', 'fmfc_ros.studies',
                          'fmfc_ros.tuning', 'fmfc_ros.inner_loop', 'fmfc_ros.timeseries',
                          'fmfc_ros.plots']),
-    ('messages', ['fmfc_ros.wire', 'fmfc_ros.cdr', 'fmfc_ros.bag.analysis', 'fmfc_ros.bag.replay']),
+    ('messages', ['fmfc_ros.wire', 'fmfc_ros.cdr', 'fmfc_ros.bag.analysis', 'fmfc_ros.bag.replay',
+                  'fmfc_ros.jsonmsg']),
     ('ROS shells', ['fmfc_ros.nodes']),
     ('graph runs', ['fmfc_ros.launcher', 'fmfc_ros.graph_run', 'fmfc_ros.table',
-                    'fmfc_ros.report', 'fmfc_ros.parameter_docs']),
+                    'fmfc_ros.report', 'fmfc_ros.parameter_docs', 'fmfc_ros.foxglove_layout']),
     ('command line', ['fmfc_ros.cli', 'fmfc_ros.entry']),
 ]
 ALLOWED: set[tuple[str, str]] = set()
