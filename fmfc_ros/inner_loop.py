@@ -9,23 +9,16 @@ T = m g / (cos roll_d cos pitch_d), so the step is an attitude test, not an alti
 from __future__ import annotations
 
 import math
-from typing import Any, Callable, Mapping
+from typing import Any, Mapping
 
 import numpy as np
 
 from fmfc_ros.control.factory import make_attitude_controller
-from fmfc_ros.control.mav_attitude import MavPidAttitudeController
 from fmfc_ros.loop import control_period_ns
 from fmfc_ros.rotation import euler_zyx
 from fmfc_ros.samples import NS_PER_S, AttitudeThrustCommand, seconds
 from fmfc_ros.vehicle import VehicleParams, World
 from sim_node.plant import Quadrotor
-
-#: Attitude controllers by the name ``attitude_step_response`` takes.
-ATTITUDE_CONTROLLERS: dict[str, Callable[[Mapping[str, Any], str], Any]] = {
-    'pid': make_attitude_controller,
-    MavPidAttitudeController.name: MavPidAttitudeController,
-}
 
 START_HEIGHT_M = 2.0          # above the ground: room for the transient, no contact
 SETTLING_BAND = 0.02          # +-2 % of the step
@@ -36,7 +29,7 @@ def attitude_step_response(params: Mapping[str, Any], controller_type: str,
                            step_rad: float = math.radians(10), duration_s: float = 2.0,
                            where: str = 'attitude_step_response') -> dict[str, Any]:
     """Fly a roll step of ``step_rad`` for ``duration_s`` with the attitude controller
-    ``controller_type`` ('pid' or 'mav_pid') built from the attitude controller's
+    ``controller_type`` (any of fmfc_ros.control.registry's) built from the attitude controller's
     ``params`` (vehicle, world and loop included); the plant is the same nominal vehicle.
 
     Returns rise time (10 % to 90 % of the step), settling time (after the last exit from
@@ -44,14 +37,11 @@ def attitude_step_response(params: Mapping[str, Any], controller_type: str,
     and the roll at every control instant. Crossing times are interpolated linearly
     between control instants.
     """
-    if controller_type not in ATTITUDE_CONTROLLERS:
-        raise ValueError(f'controller_type = {controller_type!r} is not a known attitude '
-                         f'controller; valid: {", ".join(ATTITUDE_CONTROLLERS)}')
     if not (math.isfinite(step_rad) and 0.0 < abs(step_rad) < 0.5 * math.pi):
         raise ValueError(f'step_rad = {step_rad!r} must be finite, non-zero and below pi/2 in size')
     if not (math.isfinite(duration_s) and duration_s > 0.0):
         raise ValueError(f'duration_s = {duration_s!r} must be positive')
-    controller = ATTITUDE_CONTROLLERS[controller_type](params, where)
+    controller = make_attitude_controller(params, where, controller_type)
     vehicle = VehicleParams.from_params(params, where)
     world = World.from_params(params, where)
     period_ns = control_period_ns(params, where)

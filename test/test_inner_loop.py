@@ -69,7 +69,7 @@ def test_step_response_series_starts_level_at_every_control_instant(responses):
 
 
 @pytest.mark.parametrize('kwargs, message', [
-    ({'controller_type': 'lqr'}, "controller_type = 'lqr'"),
+    ({'controller_type': 'lqr'}, "'controller_type' = 'lqr' is not a known attitude controller"),
     ({'controller_type': 'pid', 'step_rad': 0.0}, 'step_rad = 0.0'),
     ({'controller_type': 'pid', 'step_rad': math.nan}, 'step_rad = nan'),
     ({'controller_type': 'pid', 'duration_s': -1.0}, 'duration_s = -1.0'),

@@ -248,13 +248,26 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    from fmfc_ros.tuning import GROUPS, run_full_tuning, tuning_markdown, tuning_run_count
-    progress = _study_progress(tuning_run_count(), 'runs')
-    rows = run_full_tuning(scheduler=args.scheduler, jobs=args.jobs, duration_s=args.duration,
-                           progress=progress)
-    text = '\n\n'.join(f'{group} axes, best of {len([r for r in rows if r["group"] == group])}:\n\n'
-                        + tuning_markdown([r for r in rows if r['group'] == group])
-                        for group in GROUPS)
+    from fmfc_ros.tuning import (GROUPS, TUNED_CONTROLLERS, run_full_tuning, tuned_overrides,
+                                 tuning_markdown, tuning_run_count)
+    controllers = tuple(args.controllers or ('fipd',))
+    for name in controllers:
+        if name not in TUNED_CONTROLLERS:
+            raise CliError(f'--controllers: {name!r} has no tuning grid; grids: '
+                           f'{", ".join(TUNED_CONTROLLERS)}')
+    progress = _study_progress(tuning_run_count(controllers), 'runs')
+    rows, parts = [], []
+    for controller in controllers:
+        mine = run_full_tuning(scheduler=args.scheduler, jobs=args.jobs, duration_s=args.duration,
+                               progress=progress, controller=controller)
+        rows += mine
+        for group in GROUPS:
+            group_rows = [r for r in mine if r['group'] == group]
+            parts.append(f'{controller}, {group} axes, best of {len(group_rows)}:\n\n'
+                         + tuning_markdown(group_rows))
+        parts.append(f'{controller}: tuned overrides (position_controller): '
+                     + json.dumps(tuned_overrides(mine, anchored=controller == 'fipd')))
+    text = '\n\n'.join(parts)
     _write_outputs(Path(args.out) if args.out else None, 'tuning', text, rows)
     print(json.dumps(rows) if args.json else text)
     return 0
@@ -265,8 +278,9 @@ def _cmd_report(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if not out.parent.is_dir():
         raise CliError(f'directory {out.parent} does not exist')
+    readme = Path(args.readme) if args.readme else None
     path = run_report(out, Path(args.runs), quick=args.quick, jobs=args.jobs,
-                      scheduler=args.scheduler)
+                      scheduler=args.scheduler, readme=readme)
     print(f'written: {path} and its figures in {path.parent / "figures"}')
     return 0
 
@@ -514,6 +528,8 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument('--out', default='docs/results.md', help='the Markdown report to write')
     report.add_argument('--runs', default='runs/report',
                         help='directory for the node-graph runs and bags (reused if complete)')
+    report.add_argument('--readme', default='README.md',
+                        help="the README whose headline block is rewritten ('' for none)")
     report.add_argument('--quick', action='store_true',
                         help='a reduced report (short runs, fewer cases, no tuning)')
     report.add_argument('--jobs', type=int, default=os.cpu_count() or 1)
