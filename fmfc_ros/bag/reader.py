@@ -144,7 +144,10 @@ class BagReader:
 
     # -- messages ------------------------------------------------------------------------
     def messages(self, topics: set[str] | None = None) -> Iterator[tuple[str, int, bytes]]:
-        """(topic, log time ns, CDR bytes) in file order."""
+        """(topic, log time ns, CDR bytes) in file order: of every topic (``None``) or of
+        the topics in ``topics`` (full names; an empty set gives nothing)."""
+        if topics is not None and not topics:
+            return
         try:
             for _, channel, message in self._reader.iter_messages(
                     topics=sorted(topics) if topics else None, log_time_order=False):

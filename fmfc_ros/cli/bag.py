@@ -128,28 +128,59 @@ def _cmd_recover(args: argparse.Namespace) -> int:
 
 
 def _cmd_play(args: argparse.Namespace) -> int:
-    import rclpy
+    """Select and check everything first (a bad option is one line, exit 2), then play
+    until the end or SIGINT/SIGTERM (exit 0 either way, rclpy's signal handlers not
+    installed: ``fmfc_ros.stop``)."""
+    import sys
 
-    from fmfc_ros.nodes.bag_player import BagPlayer, PlayOptions
-    if args.rate <= 0:
-        raise BagError(f'--rate {args.rate} must be positive')
+    from fmfc_ros import stop
+    from fmfc_ros.bag.play import check_rate, parse_patterns, select_topics
+    if args.wait_for_subscribers < 0:
+        raise BagError(f'--wait-for-subscribers {args.wait_for_subscribers:g} must not be negative')
+    rate = check_rate(args.rate)
+    include = parse_patterns('--topics', args.topics)
+    exclude = parse_patterns('--exclude', args.exclude)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    options = PlayOptions(rate=args.rate, clock=args.clock, topics=tuple(args.topics or ()),
-                          exclude=tuple(args.exclude or ()), loop=args.loop,
-                          wait_for_subscribers_s=args.wait_for_subscribers)
-    rclpy.init(args=['fmfc', '--ros-args', *(args.ros_args or [])])
-    player = None
+    stop.install()
+    reader = player = None
+    rclpy = None
     try:
-        player = BagPlayer(Path(args.bag), options)
-        published = player.play()
-        print(f'played {sum(published.values())} messages on {len(published)} topics', flush=True)
-    except KeyboardInterrupt:
-        pass
+        with stop.raising():
+            reader = _open(args.bag)
+            selection = select_topics(reader.topics(), include, exclude, args.clock)
+            for text in selection.unused_excludes:
+                print(f'fmfc bag play: note: --exclude {text} matches no topic of the bag',
+                      file=sys.stderr, flush=True)
+            import rclpy
+            from rclpy.signals import SignalHandlerOptions
+
+            from fmfc_ros.nodes.bag_player import BagPlayer, PlayOptions
+            options = PlayOptions(rate=rate, clock=args.clock, loop=args.loop,
+                                  wait_for_subscribers_s=args.wait_for_subscribers)
+            from rclpy.impl.implementation_singleton import rclpy_implementation
+            try:
+                rclpy.init(args=['fmfc', '--ros-args', *(args.ros_args or [])],
+                           signal_handler_options=SignalHandlerOptions.NO)
+            except rclpy_implementation.RCLError as exc:
+                raise BagError(f'--ros-args {" ".join(args.ros_args or [])}: {exc}') from exc
+            player = BagPlayer(reader, selection.topics, options)
+        finished = player.play()
+        what = f'{sum(player.published.values())} messages on {len(player.published)} topics'
+        if args.clock:
+            what += f' and {player.clock_ticks} /clock ticks'
+        if args.loop:
+            what += f' ({player.passes} complete passes)'
+        print(f'played {what}' if finished
+              else f'stopped by {stop.signal_name() or "a stop"} after {what}', flush=True)
+    except stop.StopRequested:
+        print(f'stopped by {stop.signal_name() or "a stop"} before playing', flush=True)
     finally:
         if player is not None:
             player.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+        if reader is not None:
+            reader.close()
+        if rclpy is not None:
+            rclpy.try_shutdown()
     return 0
 
 

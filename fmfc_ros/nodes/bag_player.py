@@ -1,26 +1,38 @@
 """bag_player: republish a bag's messages with their original timing (``fmfc bag play``).
 
-Each recorded topic gets a publisher of its recorded type and QoS (reliability and
-durability as the original publishers offered them); the messages go out as the exact
-bytes recorded, at their recorded (log) times scaled by ``rate``. With ``clock`` the
-player publishes /clock from the bag's time (every ``clock_period_s`` of bag time) and
-does not replay the recorded /clock, so nodes with ``use_sim_time`` follow the replay.
+Each selected topic (``fmfc_ros.bag.play.select_topics``) gets a publisher of its
+recorded type and QoS (reliability and durability as the original publishers offered
+them); the messages go out as the exact bytes recorded, in file order, at their recorded
+(log) times divided by ``rate``. With ``clock`` the player publishes /clock from the
+bag's time (every ``clock_period_s`` of bag time, whatever the rate) and does not replay
+the recorded /clock, so nodes with ``use_sim_time`` follow the replay.
+
+At the end it waits (up to ``ACK_TIMEOUT_S``) until its readers have acknowledged every
+message of a reliable topic, so the last ones are not lost with the process.
+
+Stops: the loops poll ``fmfc_ros.stop`` (SIGINT, SIGTERM), never sleeping more than
+``POLL_S`` at a time, so the player ends where it stands, waiting or playing.
 """
 from __future__ import annotations
 
-import re
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
-import rclpy
 import yaml
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
+from fmfc_ros import stop
+from fmfc_ros.bag.play import CLOCK_TOPIC, schedule, wall_offset_s
 from fmfc_ros.bag.reader import BagReader, message_class
-from fmfc_ros.wire import clock_message
+from fmfc_ros.cdr import encode_clock
+
+POLL_S = 0.05
+#: At the end, how long to wait for the readers to acknowledge what was published
+#: (reliable topics): without it the last messages die with the process.
+ACK_TIMEOUT_S = 5.0
 
 
 @dataclass(frozen=True)
@@ -28,8 +40,6 @@ class PlayOptions:
     rate: float = 1.0
     clock: bool = False
     clock_period_s: float = 0.01
-    topics: tuple[str, ...] = ()          # regular expressions; empty plays every topic
-    exclude: tuple[str, ...] = ()
     loop: bool = False
     wait_for_subscribers_s: float = 0.0   # wait up to this for each topic to have a reader
 
@@ -46,66 +56,91 @@ def qos_from_bag(text: str, depth: int = 1000) -> QoSProfile:
                       else DurabilityPolicy.VOLATILE)
 
 
+def sleep_until(deadline: float) -> bool:
+    """Sleep until ``time.monotonic()`` reaches ``deadline``; False if a stop came first."""
+    while not stop.requested():
+        remaining = deadline - time.monotonic()
+        if remaining <= 0:
+            return True
+        time.sleep(min(remaining, POLL_S))
+    return False
+
+
 class BagPlayer(Node):
-    def __init__(self, bag: Path, options: PlayOptions) -> None:
+    def __init__(self, reader: BagReader, topics: tuple[str, ...], options: PlayOptions) -> None:
         super().__init__('bag_player')
         self.options = options
-        self.reader = BagReader(bag)
-        include = [re.compile(p) for p in options.topics]
-        exclude = [re.compile(p) for p in options.exclude]
+        self.reader = reader
+        recorded = reader.topics()
+        self.publishers_by_topic = {
+            topic: self.create_publisher(message_class(recorded[topic].type), topic,
+                                         qos_from_bag(recorded[topic].offered_qos_profiles))
+            for topic in topics}
+        self.clock_publisher = None
         if options.clock:
-            exclude.append(re.compile('/clock'))
-        self.publishers_by_topic = {}
-        for topic, info in self.reader.topics().items():
-            if include and not any(p.fullmatch(topic) for p in include):
-                continue
-            if any(p.fullmatch(topic) for p in exclude):
-                continue
-            self.publishers_by_topic[topic] = self.create_publisher(
-                message_class(info.type), topic, qos_from_bag(info.offered_qos_profiles))
-        self.clock_publisher = self.create_publisher(Clock, '/clock', 10) if options.clock else None
+            # What the recorded /clock offered (the simulator's), else reliable, volatile.
+            clock_qos = (qos_from_bag(recorded[CLOCK_TOPIC].offered_qos_profiles, depth=10)
+                         if CLOCK_TOPIC in recorded else QoSProfile(depth=10))
+            self.clock_publisher = self.create_publisher(Clock, CLOCK_TOPIC, clock_qos)
         self.published = {topic: 0 for topic in self.publishers_by_topic}
+        self.clock_ticks = 0
+        self.passes = 0
 
-    def _wait(self, until: float) -> None:
-        while True:
-            remaining = until - time.monotonic()
-            if remaining <= 0:
-                return
-            rclpy.spin_once(self, timeout_sec=min(remaining, 0.05))
+    def _all_publishers(self):
+        extra = [self.clock_publisher] if self.clock_publisher is not None else []
+        return list(self.publishers_by_topic.values()) + extra
 
-    def wait_for_subscribers(self) -> None:
+    def wait_for_subscribers(self) -> bool:
+        """Wait up to ``wait_for_subscribers_s`` for every topic (and /clock) to have a
+        subscriber; False if a stop came first."""
         deadline = time.monotonic() + self.options.wait_for_subscribers_s
-        while time.monotonic() < deadline and any(
-                p.get_subscription_count() == 0 for p in self.publishers_by_topic.values()):
-            rclpy.spin_once(self, timeout_sec=0.05)
+        while any(p.get_subscription_count() == 0 for p in self._all_publishers()):
+            if stop.requested():
+                return False
+            if time.monotonic() >= deadline:
+                break
+            time.sleep(POLL_S)
+        return not stop.requested()
 
-    def play(self) -> dict[str, int]:
-        if self.options.wait_for_subscribers_s > 0:
-            self.wait_for_subscribers()
+    def play(self) -> bool:
+        """Play (again and again with ``loop``) until the end or a stop; True if it played
+        to the end."""
+        if self.options.wait_for_subscribers_s > 0 and not self.wait_for_subscribers():
+            return False
         while True:
-            self._play_once()
-            if not self.options.loop or not rclpy.ok():
-                return self.published
+            if not self._play_once():
+                return False
+            self.passes += 1
+            if not self.options.loop:
+                return self.wait_for_acknowledgements()
 
-    def _play_once(self) -> None:
-        topics = set(self.publishers_by_topic)
+    def wait_for_acknowledgements(self) -> bool:
+        """Wait up to ``ACK_TIMEOUT_S`` until every reader has acknowledged every message
+        (a reader that never does, e.g. one that went away, does not hold the player
+        longer); False if a stop came first."""
+        deadline = time.monotonic() + ACK_TIMEOUT_S
+        pending = self._all_publishers()
+        while pending and time.monotonic() < deadline:
+            if stop.requested():
+                return False
+            pending = [p for p in pending
+                       if not p.wait_for_all_acked(Duration(nanoseconds=int(POLL_S * 1e9)))]
+        return not stop.requested()
+
+    def _play_once(self) -> bool:
         start_wall = time.monotonic()
-        start_bag = self.reader.start_ns
-        rate = self.options.rate
-        next_clock = start_bag
-        clock_step = int(self.options.clock_period_s * 1e9)
-        for topic, log_time, data in self.reader.messages(topics):
-            if not rclpy.ok():
-                return
-            if self.clock_publisher is not None:
-                while next_clock <= log_time:
-                    self._wait(start_wall + (next_clock - start_bag) / 1e9 / rate)
-                    self.clock_publisher.publish(clock_message(next_clock))
-                    next_clock += clock_step
-            self._wait(start_wall + (log_time - start_bag) / 1e9 / rate)
-            self.publishers_by_topic[topic].publish(data)
-            self.published[topic] += 1
-
-    def destroy_node(self) -> None:
-        self.reader.close()
-        super().destroy_node()
+        start_bag, rate = self.reader.start_ns, self.options.rate
+        clock_step = (int(round(self.options.clock_period_s * 1e9))
+                      if self.clock_publisher is not None else None)
+        topics = set(self.publishers_by_topic)
+        for due in schedule(self.reader.messages(topics), start_bag, self.reader.end_ns,
+                            clock_step):
+            if not sleep_until(start_wall + wall_offset_s(due.bag_ns, start_bag, rate)):
+                return False
+            if due.topic is None:
+                self.clock_publisher.publish(encode_clock(due.bag_ns))
+                self.clock_ticks += 1
+            else:
+                self.publishers_by_topic[due.topic].publish(due.data)
+                self.published[due.topic] += 1
+        return True

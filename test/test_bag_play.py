@@ -1,0 +1,370 @@
+"""`fmfc bag play`: which topics its patterns select, what it publishes and in which order
+(bag time, /clock), every combination of its options, and clean stops at any moment.
+
+The DDS tests play a small bag made here, shaped like a recorded run's (namespace
+hummingbird, the lockstep handshake's messages first, transient-local publishers), to a
+probe in the test process that subscribes to every topic with default QoS (reliable,
+volatile; a deep history so that a slow probe loses nothing) and takes the raw bytes with
+each message's source timestamp: sorted by it, the messages are in the order the player
+published them, whatever order the probe's executor took them in.
+"""
+import itertools
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
+from std_msgs.msg import String
+
+from fmfc_ros import cdr, stop
+from fmfc_ros.bag.play import (Due, TopicPattern, check_rate, name_forms, schedule,
+                               select_topics, wall_offset_s)
+from fmfc_ros.bag.reader import BagReader, message_class
+from fmfc_ros.bag.writer import BagError, BagWriter, TopicInfo, qos_dict
+from fmfc_ros.samples import OdometrySample, ReferenceSample
+from graph_helpers import Probe
+
+PERIOD_NS = 10_000_000
+STEPS = 41                      # 0 .. 0.4 s
+NS = '/hummingbird'
+ODOMETRY = f'{NS}/odometry_sensor1/odometry'
+TRUTH = f'{NS}/ground_truth/odometry'
+TRAJECTORY = f'{NS}/command/trajectory'
+READY = f'{NS}/lockstep/ready'
+CLOCK = '/clock'
+ALL = (CLOCK, READY, ODOMETRY, TRUTH, TRAJECTORY)
+TYPES = {CLOCK: 'rosgraph_msgs/msg/Clock', READY: 'std_msgs/msg/String',
+         ODOMETRY: 'nav_msgs/msg/Odometry', TRUTH: 'nav_msgs/msg/Odometry',
+         TRAJECTORY: 'trajectory_msgs/msg/MultiDOFJointTrajectory'}
+OFFERED = [qos_dict('keep_last', 100, 'reliable', 'transient_local', 0, 0, 'automatic', 0,
+                    False)]
+
+
+def make_bag(path):
+    """The small bag: two handshake messages, then per 10 ms /clock, the odometries and
+    the reference, logged at their stamps."""
+    writer = BagWriter(path)
+    channels = {t: writer.add_topic(TopicInfo(t, TYPES[t], OFFERED)) for t in ALL}
+    for i in range(2):
+        writer.write(channels[READY], 0, serialize_message(String(data=f'node {i} ready')))
+    for k in range(STEPS):
+        t = k * PERIOD_NS
+        odom = OdometrySample(t, (0.01 * k, 0.0, 1.0), (1.0, 0.0, 0.0, 0.0), (0.1, 0, 0), (0, 0, 0))
+        ref = ReferenceSample(t + 5 * PERIOD_NS, (0.0, 0.0, 1.0), (1.0, 0, 0, 0), (0, 0, 0),
+                              (0, 0, 0), (0, 0, 0), (0, 0, 0))
+        writer.write(channels[CLOCK], t, cdr.encode_clock(t))
+        writer.write(channels[ODOMETRY], t, cdr.encode_odometry(odom, 'hummingbird/odometry_sensor1'))
+        writer.write(channels[TRAJECTORY], t, cdr.encode_trajectory([ref]))
+        writer.write(channels[TRUTH], t, cdr.encode_odometry(odom, 'hummingbird/base_link'))
+    writer.close()
+    return path
+
+
+@pytest.fixture(scope='module')
+def small_bag(tmp_path_factory):
+    return make_bag(tmp_path_factory.mktemp('play') / 'bag')
+
+
+def recorded(bag):
+    """(topic, log time, bytes) in file order."""
+    with BagReader(bag) as reader:
+        return list(reader.messages())
+
+
+# -- what the patterns select (no DDS) -------------------------------------------------------
+@pytest.mark.parametrize('pattern, selected', [
+    ('odometry_sensor1', {ODOMETRY}),                       # a namespace, relative
+    ('odometry_sensor1/odometry', {ODOMETRY}),              # a relative name
+    ('command/trajectory', {TRAJECTORY}),
+    ('trajectory', {TRAJECTORY}),
+    ('odometry', {ODOMETRY, TRUTH}),                        # the last component of both
+    ('odom.*', {ODOMETRY, TRUTH}),
+    ('odom', set()),                                        # never part of a component
+    ('sensor1/odometry', set()),
+    (ODOMETRY, {ODOMETRY}),                                 # the full name
+    ('/hummingbird', {READY, ODOMETRY, TRUTH, TRAJECTORY}), # an absolute namespace
+    ('hummingbird', {READY, ODOMETRY, TRUTH, TRAJECTORY}),
+    ('/odometry_sensor1', set()),                           # absolute: from the root only
+    ('clock', {CLOCK}),
+    ('.*/lockstep/ready', {READY}),
+    ('.*', set(ALL)),
+])
+def test_a_pattern_selects_the_topics_it_matches_in_whole_name_components(pattern, selected):
+    p = TopicPattern.parse('--topics', pattern)
+    assert {t for t in ALL if p.matches(t)} == selected
+
+
+def test_name_forms_are_the_full_name_and_every_run_of_whole_components():
+    assert set(name_forms('/a/b/c')) == {'/a/b/c', 'a/b/c', 'a/b', '/a/b', 'b/c', 'a', '/a',
+                                         'b', 'c'}
+
+
+def test_the_reported_bug_command_selects_the_odometry_and_the_reference():
+    include = [TopicPattern.parse('--topics', p) for p in ('odometry_sensor1', 'command/trajectory')]
+    selection = select_topics(ALL, include, [], clock=True)
+    assert selection.topics == (TRAJECTORY, ODOMETRY)
+
+
+def test_with_clock_the_recorded_clock_is_never_selected_and_may_leave_only_the_players():
+    include = [TopicPattern.parse('--topics', 'clock')]
+    assert select_topics(ALL, include, [], clock=True).topics == ()
+    assert select_topics(ALL, include, [], clock=False).topics == (CLOCK,)
+    assert CLOCK not in select_topics(ALL, [], [], clock=True).topics
+
+
+@pytest.mark.parametrize('include, exclude, message', [
+    (['odom'], [], "--topics odom: no topic of the bag matches"),
+    (['clock', 'nothing', 'odom'], [], '--topics nothing odom: no topic of the bag matches'),
+    ([], ['.*'], 'nothing to play'),
+    (['odometry'], ['hummingbird'], 'nothing to play'),
+])
+def test_a_selection_that_plays_nothing_or_a_pattern_that_matches_nothing_is_refused(
+        include, exclude, message):
+    with pytest.raises(BagError, match=message):
+        select_topics(ALL, [TopicPattern.parse('--topics', p) for p in include],
+                      [TopicPattern.parse('--exclude', p) for p in exclude], clock=False)
+
+
+def test_an_exclude_that_matches_nothing_is_reported_not_refused():
+    exclude = [TopicPattern.parse('--exclude', p) for p in ('wind_speed', 'clock')]
+    selection = select_topics(ALL, [], exclude, clock=False)
+    assert selection.unused_excludes == ('wind_speed',) and CLOCK not in selection.topics
+
+
+def test_bad_patterns_and_rates_are_refused_naming_them():
+    with pytest.raises(BagError, match=r"--exclude '\(' is not a regular expression"):
+        TopicPattern.parse('--exclude', '(')
+    for rate in (0.0, -1.0, float('nan'), float('inf')):
+        with pytest.raises(BagError, match='must be a positive finite number'):
+            check_rate(rate)
+
+
+def test_an_empty_topic_set_reads_no_message_and_none_reads_all(small_bag):
+    with BagReader(small_bag) as reader:
+        assert list(reader.messages(set())) == []
+        assert len(list(reader.messages(None))) == 2 + 4 * STEPS
+
+
+# -- the schedule (no DDS) -------------------------------------------------------------------
+def test_clock_ticks_come_before_the_messages_logged_at_or_after_them_up_to_the_end():
+    messages = [('/a', 0, b'0'), ('/a', 15, b'1'), ('/b', 15, b'2'), ('/a', 20, b'3')]
+    out = list(schedule(messages, 0, 35, clock_period_ns=10))
+    assert out == [Due(0), Due(0, '/a', b'0'), Due(10), Due(15, '/a', b'1'), Due(15, '/b', b'2'),
+                   Due(20), Due(20, '/a', b'3'), Due(30)]
+    assert list(schedule(messages, 0, 35)) == [Due(t, topic, d) for topic, t, d in messages]
+
+
+def test_the_rate_divides_the_wall_time_of_every_bag_instant():
+    for rate in (0.5, 1.0, 4.0):
+        assert [wall_offset_s(t, 1_000_000_000, rate) for t in (1_000_000_000, 3_000_000_000)] \
+            == [0.0, 2.0 / rate]
+
+
+# -- over DDS --------------------------------------------------------------------------------
+def fmfc_play(bag, *args):
+    return [sys.executable, '-m', 'fmfc_ros.cli', 'bag', 'play', str(bag), *args]
+
+
+class Listener:
+    """The probe's subscriptions to every topic of the bag: raw bytes with their source
+    timestamps, default QoS."""
+
+    def __init__(self, name='play_probe', topics=ALL):
+        self.probe = Probe(name)
+        self.received = []          # (source timestamp, topic, bytes)
+        qos = QoSProfile(depth=100_000, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+        for topic in topics:
+            self.probe.node.create_subscription(
+                message_class(TYPES[topic]), topic,
+                lambda data, info, t=topic: self.received.append(
+                    (info['source_timestamp'], t, bytes(data))), qos, raw=True)
+
+    def ordered(self):
+        return [(t, d) for _, t, d in sorted(self.received, key=lambda r: r[0])]
+
+    def of(self, topic):
+        return [d for t, d in self.ordered() if t == topic]
+
+    def close(self):
+        self.probe.close()
+
+
+def _play_and_listen(bag, args, timeout=120):
+    listener = Listener()
+    try:
+        proc = subprocess.Popen(fmfc_play(bag, '--wait-for-subscribers', '30', *args),
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + timeout
+        while proc.poll() is None and time.monotonic() < deadline:
+            listener.probe.executor.spin_once(timeout_sec=0.05)
+        if proc.poll() is None:
+            proc.kill()
+        out, err = proc.communicate()
+        listener.probe.drain([listener.received], quiet_s=0.5)
+        return proc.returncode, out, err, listener.ordered()
+    finally:
+        listener.close()
+
+
+TOPIC_CHOICES = {
+    'all': ((), set(ALL)),
+    'relative': (('--topics', 'odometry_sensor1', 'command/trajectory', 'clock'),
+                 {ODOMETRY, TRAJECTORY, CLOCK}),
+    'full': (('--topics', '/hummingbird/.*'), {READY, ODOMETRY, TRUTH, TRAJECTORY}),
+}
+EXCLUDE_CHOICES = {'none': ((), set()), 'odometry': (('--exclude', 'odometry'), {ODOMETRY, TRUTH})}
+
+
+def same_messages(received, expected) -> bool:
+    """The same topics and bytes in the same order; the DDS layer may pad a raw message
+    to a multiple of 4 bytes with zeros (seen on std_msgs/String), which is not a change."""
+    def padded_equal(got, want):
+        tail = got[len(want):]
+        return got[:len(want)] == want and len(tail) == (-len(want)) % 4 and not any(tail)
+    for i, ((t, d), (u, e)) in enumerate(zip(received, expected)):
+        assert t == u and padded_equal(d, e), (
+            f'message {i} of {len(expected)}: got {t} {d[:16].hex()}..., expected {u} '
+            f'{e[:16].hex()}...; received topics {[t for t, _ in received[:i + 3]][-6:]}')
+    assert len(received) == len(expected), f'{len(received)} received, {len(expected)} expected'
+    return True
+
+
+def expected_order(bag, topics, clock):
+    """What the player must publish, in order: the selected messages in file order, and
+    with --clock a tick every 10 ms of bag time before the messages logged at or after it
+    (computed here from the bag, not with the player's code)."""
+    out, tick = [], 0
+    for topic, log_ns, data in recorded(bag):
+        if topic not in topics:
+            continue
+        while clock and tick <= log_ns:
+            out.append((CLOCK, cdr.encode_clock(tick)))
+            tick += PERIOD_NS
+        out.append((topic, data))
+    while clock and tick <= (STEPS - 1) * PERIOD_NS:
+        out.append((CLOCK, cdr.encode_clock(tick)))
+        tick += PERIOD_NS
+    return out
+
+
+@pytest.mark.dds
+@pytest.mark.parametrize('topics, exclude, clock, rate', list(itertools.product(
+    TOPIC_CHOICES, EXCLUDE_CHOICES, (False, True), ('1', '8'))))
+def test_play_publishes_the_selected_messages_and_clock_in_bag_order_for_every_combination(
+        small_bag, ros_domain, topics, exclude, clock, rate):
+    topic_args, selected = TOPIC_CHOICES[topics]
+    exclude_args, excluded = EXCLUDE_CHOICES[exclude]
+    expected_topics = selected - excluded - ({CLOCK} if clock else set())
+    args = [*topic_args, *exclude_args, '--rate', rate] + (['--clock'] if clock else [])
+    code, out, err, received = _play_and_listen(small_bag, args)
+    assert code == 0 and 'Traceback' not in err, err
+    # Exactly the selected topics' recorded bytes (so their counts and stamps) and, with
+    # --clock, the player's own ticks from the bag's time, in the order the bag says.
+    assert same_messages(received, expected_order(small_bag, expected_topics, clock))
+    assert out.startswith(f'played {len(received) - (STEPS if clock else 0)} messages on '
+                          f'{len(expected_topics)} topics')
+
+
+@pytest.mark.dds
+def test_the_reported_bug_command_plays_the_odometry_and_reference_with_the_bags_clock(
+        small_bag, ros_domain):
+    code, out, err, received = _play_and_listen(
+        small_bag, ['--clock', '--topics', 'odometry_sensor1', 'command/trajectory'])
+    assert code == 0 and 'Traceback' not in err and 'KeyError' not in err, err
+    assert same_messages(received, expected_order(small_bag, {ODOMETRY, TRAJECTORY}, clock=True))
+
+
+@pytest.mark.dds
+def test_loop_plays_the_bag_again_until_sigint_which_ends_it_with_exit_0(small_bag, ros_domain):
+    listener = Listener('loop_probe')
+    try:
+        proc = subprocess.Popen(fmfc_play(small_bag, '--loop', '--clock', '--rate', '4',
+                                          '--topics', 'odometry_sensor1', '--wait-for-subscribers', '30'),
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        # Until the third pass has begun: two whole passes seen.
+        assert listener.probe.spin_until(
+            lambda: sum(t == ODOMETRY for _, t, _ in listener.received) > 2 * STEPS, 120)
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=30)
+        listener.probe.drain([listener.received], quiet_s=0.5)
+        received = listener.ordered()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        listener.close()
+    assert proc.returncode == 0 and 'Traceback' not in err, err
+    assert out.startswith('stopped by SIGINT after') and '(' in out
+    passes = int(out.rsplit('(', 1)[1].split()[0])
+    one_pass = expected_order(small_bag, {ODOMETRY}, clock=True)
+    assert passes >= 2 and received[:2 * len(one_pass)] == one_pass * 2
+    # The third pass starts again from the bag's beginning, clock included.
+    assert received[2 * len(one_pass):] == one_pass[:len(received) - 2 * len(one_pass)]
+
+
+def _signal_when(bag, sig, ready, args=(), listener=None):
+    """Start a player (signals blocked until it has taken them over, so that one sent
+    at once is delivered to it), wait until ``ready()``, signal it; (exit code, stdout,
+    stderr)."""
+    with stop.blocked_in_children():
+        proc = subprocess.Popen(fmfc_play(bag, *args), stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not ready(proc) and time.monotonic() < deadline:
+            if listener is not None:
+                listener.probe.executor.spin_once(timeout_sec=0.02)
+            else:
+                time.sleep(0.02)
+        assert proc.poll() is None, 'the player ended before it was signalled'
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    return proc.returncode, out, err
+
+
+@pytest.mark.dds
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize('delay_s', [0.0, 0.3, 1.0])
+def test_a_stop_signal_while_starting_ends_play_with_exit_0_and_no_traceback(
+        small_bag, ros_domain, sig, delay_s):
+    start = time.monotonic()
+    code, out, err = _signal_when(small_bag, sig, lambda p: time.monotonic() - start >= delay_s,
+                                  ('--wait-for-subscribers', '60'))
+    assert code == 0 and 'Traceback' not in err, err
+
+
+@pytest.mark.dds
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_a_stop_signal_while_waiting_for_subscribers_ends_play_with_exit_0(
+        small_bag, ros_domain, sig):
+    probe = Probe('waiting_probe')
+    try:
+        def waiting(_):
+            probe.executor.spin_once(timeout_sec=0.02)
+            return probe.node.count_publishers(ODOMETRY) > 0   # the player is up, no reader
+        code, out, err = _signal_when(small_bag, sig, waiting,
+                                      ('--topics', 'odometry', '--wait-for-subscribers', '60'))
+    finally:
+        probe.close()
+    assert code == 0 and 'Traceback' not in err, err
+    assert out.startswith(f'stopped by {sig.name} after 0 messages')
+
+
+@pytest.mark.dds
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_a_stop_signal_while_playing_ends_play_with_exit_0(small_bag, ros_domain, sig):
+    listener = Listener('playing_probe')
+    try:
+        code, out, err = _signal_when(
+            small_bag, sig, lambda _: len(listener.received) > 10,
+            ('--rate', '0.05', '--wait-for-subscribers', '30'), listener=listener)
+    finally:
+        listener.close()
+    assert code == 0 and 'Traceback' not in err, err
+    assert out.startswith(f'stopped by {sig.name} after')
