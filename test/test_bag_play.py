@@ -56,7 +56,8 @@ def make_bag(path):
         ref = ReferenceSample(t + 5 * PERIOD_NS, (0.0, 0.0, 1.0), (1.0, 0, 0, 0), (0, 0, 0),
                               (0, 0, 0), (0, 0, 0), (0, 0, 0))
         writer.write(channels[CLOCK], t, cdr.encode_clock(t))
-        writer.write(channels[ODOMETRY], t, cdr.encode_odometry(odom, 'hummingbird/odometry_sensor1'))
+        writer.write(channels[ODOMETRY], t,
+                     cdr.encode_odometry(odom, 'hummingbird/odometry_sensor1'))
         writer.write(channels[TRAJECTORY], t, cdr.encode_trajectory([ref]))
         writer.write(channels[TRUTH], t, cdr.encode_odometry(odom, 'hummingbird/base_link'))
     writer.close()
@@ -103,7 +104,8 @@ def test_name_forms_are_the_full_name_and_every_run_of_whole_components():
 
 
 def test_the_reported_bug_command_selects_the_odometry_and_the_reference():
-    include = [TopicPattern.parse('--topics', p) for p in ('odometry_sensor1', 'command/trajectory')]
+    include = [TopicPattern.parse('--topics', p)
+               for p in ('odometry_sensor1', 'command/trajectory')]
     selection = select_topics(ALL, include, [], clock=True)
     assert selection.topics == (TRAJECTORY, ODOMETRY)
 
@@ -283,7 +285,8 @@ def test_loop_plays_the_bag_again_until_sigint_which_ends_it_with_exit_0(small_b
     listener = Listener('loop_probe')
     try:
         proc = subprocess.Popen(fmfc_play(small_bag, '--loop', '--clock', '--rate', '4',
-                                          '--topics', 'odometry_sensor1', '--wait-for-subscribers', '30'),
+                                          '--topics', 'odometry_sensor1',
+                                          '--wait-for-subscribers', '30'),
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         # Until the third pass has begun: two whole passes seen.
         assert listener.probe.spin_until(
@@ -303,6 +306,25 @@ def test_loop_plays_the_bag_again_until_sigint_which_ends_it_with_exit_0(small_b
     assert passes >= 2 and received[:2 * len(one_pass)] == one_pass * 2
     # The third pass starts again from the bag's beginning, clock included.
     assert received[2 * len(one_pass):] == one_pass[:len(received) - 2 * len(one_pass)]
+
+
+def test_a_node_to_wait_for_is_found_by_its_full_or_relative_name():
+    from fmfc_ros.nodes.bag_player import missing_nodes
+    readers = frozenset({'/hummingbird/position_controller', '/play_probe'})
+    assert missing_nodes(('/hummingbird/position_controller', 'position_controller',
+                          'hummingbird/position_controller', 'play_probe'), readers) == []
+    assert missing_nodes(('controller', '/position_controller', 'attitude_controller'),
+                         readers) == ['controller', '/position_controller', 'attitude_controller']
+
+
+@pytest.mark.dds
+def test_play_refuses_to_start_without_a_node_it_was_told_to_wait_for(small_bag, ros_domain):
+    code, out, err, received = _play_and_listen(
+        small_bag, ['--wait-for', '/hummingbird/position_controller', '--wait-for-subscribers',
+                    '3', '--topics', 'odometry_sensor1/odometry'])
+    assert code == 2 and 'Traceback' not in err and received == []
+    assert 'waited 3 s for /hummingbird/position_controller to read the played topics' in err
+    assert '/play_probe' in err
 
 
 def _signal_when(bag, sig, ready, args=(), listener=None):

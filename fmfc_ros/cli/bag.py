@@ -135,8 +135,10 @@ def _cmd_play(args: argparse.Namespace) -> int:
 
     from fmfc_ros import stop
     from fmfc_ros.bag.play import check_rate, parse_patterns, select_topics
-    if args.wait_for_subscribers < 0:
+    if not args.wait_for_subscribers >= 0:
         raise BagError(f'--wait-for-subscribers {args.wait_for_subscribers:g} must not be negative')
+    if args.wait_for and not args.wait_for_subscribers:
+        raise BagError('--wait-for NODE needs --wait-for-subscribers S (how long to wait)')
     rate = check_rate(args.rate)
     include = parse_patterns('--topics', args.topics)
     exclude = parse_patterns('--exclude', args.exclude)
@@ -156,7 +158,8 @@ def _cmd_play(args: argparse.Namespace) -> int:
 
             from fmfc_ros.nodes.bag_player import BagPlayer, PlayOptions
             options = PlayOptions(rate=rate, clock=args.clock, loop=args.loop,
-                                  wait_for_subscribers_s=args.wait_for_subscribers)
+                                  wait_for_subscribers_s=args.wait_for_subscribers,
+                                  wait_for_nodes=tuple(args.wait_for or ()))
             from rclpy.impl.implementation_singleton import rclpy_implementation
             try:
                 rclpy.init(args=['fmfc', '--ros-args', *(args.ros_args or [])],
@@ -201,7 +204,11 @@ def add_bag_commands(sub) -> None:
     p.add_argument('--exclude', nargs='+', metavar='REGEX', help='topics not to play')
     p.add_argument('--loop', action='store_true', help='play again and again')
     p.add_argument('--wait-for-subscribers', type=float, default=0.0, metavar='S',
-                   help='wait up to S seconds for every topic to have a subscriber')
+                   help='wait up to S seconds for every topic to have a subscriber, every '
+                   'subscriber seen to be matched, and no change for 1 s')
+    p.add_argument('--wait-for', nargs='+', metavar='NODE',
+                   help='with --wait-for-subscribers: also for these nodes to subscribe '
+                   '(refused after S seconds without them)')
     p.add_argument('--ros-args', nargs=argparse.REMAINDER, help='ROS arguments for the player')
     p.set_defaults(func=_cmd_play)
 

@@ -7,7 +7,10 @@ them); the messages go out as the exact bytes recorded, in file order, at their 
 bag's time (every ``clock_period_s`` of bag time, whatever the rate) and does not replay
 the recorded /clock, so nodes with ``use_sim_time`` follow the replay.
 
-At the end it waits (up to ``ACK_TIMEOUT_S``) until its readers have acknowledged every
+With ``wait_for_subscribers_s`` it starts once every topic has a reader (and each node of
+``wait_for_nodes`` reads), every reader it sees is matched, and that has not changed for
+``SETTLE_S`` (``wait_for_subscribers``). At the end
+it waits (up to ``ACK_TIMEOUT_S``) until its readers have acknowledged every
 message of a reliable topic, so the last ones are not lost with the process.
 
 Stops: the loops poll ``fmfc_ros.stop`` (SIGINT, SIGTERM), never sleeping more than
@@ -27,12 +30,16 @@ from rosgraph_msgs.msg import Clock
 from fmfc_ros import stop
 from fmfc_ros.bag.play import CLOCK_TOPIC, schedule, wall_offset_s
 from fmfc_ros.bag.reader import BagReader, message_class
+from fmfc_ros.bag.writer import BagError
 from fmfc_ros.cdr import encode_clock
 
 POLL_S = 0.05
 #: At the end, how long to wait for the readers to acknowledge what was published
 #: (reliable topics): without it the last messages die with the process.
 ACK_TIMEOUT_S = 5.0
+#: With ``wait_for_subscribers_s``: how long the set of matched readers must stay the
+#: same before playing starts.
+SETTLE_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -42,6 +49,7 @@ class PlayOptions:
     clock_period_s: float = 0.01
     loop: bool = False
     wait_for_subscribers_s: float = 0.0   # wait up to this for each topic to have a reader
+    wait_for_nodes: tuple[str, ...] = ()  # ... and for these nodes (full names) to read
 
 
 def qos_from_bag(text: str, depth: int = 1000) -> QoSProfile:
@@ -64,6 +72,16 @@ def sleep_until(deadline: float) -> bool:
             return True
         time.sleep(min(remaining, POLL_S))
     return False
+
+
+def missing_nodes(wanted: tuple[str, ...], readers: frozenset[str]) -> list[str]:
+    """The nodes of ``wanted`` that are not among ``readers`` (full names): a name with a
+    leading slash is a full name, one without is relative to any namespace."""
+    def reads(name: str) -> bool:
+        if name.startswith('/'):
+            return name.rstrip('/') in readers
+        return any(r.endswith('/' + name.rstrip('/')) for r in readers)
+    return [n for n in wanted if not reads(n)]
 
 
 class BagPlayer(Node):
@@ -91,16 +109,47 @@ class BagPlayer(Node):
         return list(self.publishers_by_topic.values()) + extra
 
     def wait_for_subscribers(self) -> bool:
-        """Wait up to ``wait_for_subscribers_s`` for every topic (and /clock) to have a
-        subscriber; False if a stop came first."""
+        """Wait up to ``wait_for_subscribers_s`` until every topic (and /clock) has a
+        subscriber, every node of ``wait_for_nodes`` reads one of them, every reader this
+        player sees is matched, and then no reader has come or gone for ``SETTLE_S``;
+        False if a stop came first.
+
+        A volatile reader gets only what is sent after this player's writer has matched
+        it. When several nodes read a topic (a controller and a recorder), the first match
+        says nothing about the others, and a node discovered late (a busy machine: over a
+        second here) is not waited for unless it is named in ``wait_for_nodes``."""
         deadline = time.monotonic() + self.options.wait_for_subscribers_s
-        while any(p.get_subscription_count() == 0 for p in self._all_publishers()):
-            if stop.requested():
-                return False
-            if time.monotonic() >= deadline:
-                break
+        state, since = None, time.monotonic()
+        while not stop.requested():
+            now = time.monotonic()
+            current = self._reader_state()
+            if current != state:
+                state, since = current, now
+            counts, readers, matched = state
+            missing = missing_nodes(self.options.wait_for_nodes, readers)
+            if all(counts) and matched and not missing and now - since >= SETTLE_S:
+                return True
+            if now >= deadline:
+                if missing:
+                    raise BagError(f'waited {self.options.wait_for_subscribers_s:g} s for '
+                                   f'{", ".join(missing)} to read the played topics; it did '
+                                   f'not (readers: {", ".join(sorted(readers)) or "none"}): '
+                                   'nothing played')
+                return True
             time.sleep(POLL_S)
-        return not stop.requested()
+        return False
+
+    def _reader_state(self):
+        """(matched readers per publisher, the nodes reading any of them, whether every
+        reader seen is matched)."""
+        counts, readers, matched = [], set(), True
+        for publisher in self._all_publishers():
+            infos = self.get_subscriptions_info_by_topic(publisher.topic_name)
+            count = publisher.get_subscription_count()
+            counts.append(count)
+            readers |= {f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in infos}
+            matched = matched and count >= len(infos)
+        return counts, frozenset(readers), matched
 
     def play(self) -> bool:
         """Play (again and again with ``loop``) until the end or a stop; True if it played
