@@ -28,6 +28,7 @@ class TopicSummary:
     type: str
     count: int
     offered_qos_profiles: str
+    type_description_hash: str = ''
 
 
 def find_mcap(path: Path) -> Path:
@@ -95,7 +96,8 @@ class BagReader:
             schema = self._summary.schemas.get(channel.schema_id)
             out[channel.topic] = TopicSummary(channel.topic, schema.name if schema else '',
                                               counts.get(channel_id, 0),
-                                              channel.metadata.get('offered_qos_profiles', ''))
+                                              channel.metadata.get('offered_qos_profiles', ''),
+                                              channel.metadata.get('topic_type_hash', ''))
         return out
 
     @property

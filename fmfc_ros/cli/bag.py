@@ -1,4 +1,4 @@
-"""``fmfc bag ...``: info, play, metrics, plot, compare, recover."""
+"""``fmfc bag ...``: info, play, replay, metrics, plot, compare, recover."""
 from __future__ import annotations
 
 import argparse
@@ -39,14 +39,15 @@ def _cmd_info(args: argparse.Namespace) -> int:
         run = config.get('run')
         if run:
             print('\nrecorded configuration:')
-            for key in ('controller', 'trajectory', 'scenario', 'mode', 'duration_s', 'namespace',
-                        'package_version', 'git_commit', 'created_utc', 'command'):
+            for key in ('controller', 'trajectory', 'scenario', 'mode', 'replay_of',
+                        'recorded_controller', 'duration_s', 'namespace', 'package_version',
+                        'git_commit', 'created_utc', 'command', 'note'):
                 if key in run:
-                    print(f'  {key:16s} {run[key]}')
+                    print(f'  {key:19s} {run[key]}')
         nodes = sorted(name.removeprefix('parameters') for name in config
                        if name.startswith('parameters'))
         if nodes:
-            print(f'  parameters of   {", ".join(nodes)} (fmfc bag info --json shows them)')
+            print(f'  {"parameters of":19s} {", ".join(nodes)} (fmfc bag info --json shows them)')
     return 0
 
 
@@ -187,6 +188,17 @@ def _cmd_play(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from fmfc_ros.bag.analysis import offline_metrics
+    from fmfc_ros.bag.reader import BagReader
+    from fmfc_ros.bag.replay import describe, replay_bag, report_json
+    report = replay_bag(args.bag, args.controller, args.out, args.force)
+    with BagReader(report.out) as reader:
+        metrics, _ = offline_metrics(reader)
+    print(report_json(report, metrics) if args.json else describe(report, metrics))
+    return 0
+
+
 def add_bag_commands(sub) -> None:
     bag = sub.add_parser('bag', help='read, replay and analyse bags')
     bag_sub = bag.add_subparsers(dest='bag_command', metavar='BAG_COMMAND', required=True)
@@ -211,6 +223,17 @@ def add_bag_commands(sub) -> None:
                    '(refused after S seconds without them)')
     p.add_argument('--ros-args', nargs=argparse.REMAINDER, help='ROS arguments for the player')
     p.set_defaults(func=_cmd_play)
+
+    p = bag_sub.add_parser('replay', help='a run\'s recorded inputs through a position '
+                           'controller, in process: commands against the recorded ones')
+    p.add_argument('bag')
+    p.add_argument('--controller', required=True, metavar='NAME',
+                   help='position controller type (fipd, ipd, fuzzy_pid, or a plugin\'s)')
+    p.add_argument('--out', default=None, help='the replay bag (default: beside BAG, '
+                   '<BAG>-replay-<NAME>)')
+    p.add_argument('--force', action='store_true', help='overwrite an existing replay bag')
+    p.add_argument('--json', action='store_true')
+    p.set_defaults(func=_cmd_replay)
 
     p = bag_sub.add_parser('metrics', help='ISE, ISCI, RMS and max errors recomputed offline')
     p.add_argument('bag')
