@@ -28,6 +28,7 @@ class TopicSummary:
     type: str
     count: int
     offered_qos_profiles: str
+    type_description_hash: str = ''
 
 
 def find_mcap(path: Path) -> Path:
@@ -95,7 +96,8 @@ class BagReader:
             schema = self._summary.schemas.get(channel.schema_id)
             out[channel.topic] = TopicSummary(channel.topic, schema.name if schema else '',
                                               counts.get(channel_id, 0),
-                                              channel.metadata.get('offered_qos_profiles', ''))
+                                              channel.metadata.get('offered_qos_profiles', ''),
+                                              channel.metadata.get('topic_type_hash', ''))
         return out
 
     @property
@@ -144,7 +146,10 @@ class BagReader:
 
     # -- messages ------------------------------------------------------------------------
     def messages(self, topics: set[str] | None = None) -> Iterator[tuple[str, int, bytes]]:
-        """(topic, log time ns, CDR bytes) in file order."""
+        """(topic, log time ns, CDR bytes) in file order: of every topic (``None``) or of
+        the topics in ``topics`` (full names; an empty set gives nothing)."""
+        if topics is not None and not topics:
+            return
         try:
             for _, channel, message in self._reader.iter_messages(
                     topics=sorted(topics) if topics else None, log_time_order=False):

@@ -1,4 +1,4 @@
-"""``fmfc bag ...``: info, play, metrics, plot, compare, recover."""
+"""``fmfc bag ...``: info, play, replay, metrics, plot, compare, recover."""
 from __future__ import annotations
 
 import argparse
@@ -39,14 +39,15 @@ def _cmd_info(args: argparse.Namespace) -> int:
         run = config.get('run')
         if run:
             print('\nrecorded configuration:')
-            for key in ('controller', 'trajectory', 'scenario', 'mode', 'duration_s', 'namespace',
-                        'package_version', 'git_commit', 'created_utc', 'command'):
+            for key in ('controller', 'trajectory', 'scenario', 'mode', 'replay_of',
+                        'recorded_controller', 'duration_s', 'namespace', 'package_version',
+                        'git_commit', 'created_utc', 'command', 'note'):
                 if key in run:
-                    print(f'  {key:16s} {run[key]}')
+                    print(f'  {key:19s} {run[key]}')
         nodes = sorted(name.removeprefix('parameters') for name in config
                        if name.startswith('parameters'))
         if nodes:
-            print(f'  parameters of   {", ".join(nodes)} (fmfc bag info --json shows them)')
+            print(f'  {"parameters of":19s} {", ".join(nodes)} (fmfc bag info --json shows them)')
     return 0
 
 
@@ -128,28 +129,73 @@ def _cmd_recover(args: argparse.Namespace) -> int:
 
 
 def _cmd_play(args: argparse.Namespace) -> int:
-    import rclpy
+    """Select and check everything first (a bad option is one line, exit 2), then play
+    until the end or SIGINT/SIGTERM (exit 0 either way, rclpy's signal handlers not
+    installed: ``fmfc_ros.stop``)."""
+    import sys
 
-    from fmfc_ros.nodes.bag_player import BagPlayer, PlayOptions
-    if args.rate <= 0:
-        raise BagError(f'--rate {args.rate} must be positive')
+    from fmfc_ros import stop
+    from fmfc_ros.bag.play import check_rate, parse_patterns, select_topics
+    if not args.wait_for_subscribers >= 0:
+        raise BagError(f'--wait-for-subscribers {args.wait_for_subscribers:g} must not be negative')
+    if args.wait_for and not args.wait_for_subscribers:
+        raise BagError('--wait-for NODE needs --wait-for-subscribers S (how long to wait)')
+    rate = check_rate(args.rate)
+    include = parse_patterns('--topics', args.topics)
+    exclude = parse_patterns('--exclude', args.exclude)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    options = PlayOptions(rate=args.rate, clock=args.clock, topics=tuple(args.topics or ()),
-                          exclude=tuple(args.exclude or ()), loop=args.loop,
-                          wait_for_subscribers_s=args.wait_for_subscribers)
-    rclpy.init(args=['fmfc', '--ros-args', *(args.ros_args or [])])
-    player = None
+    stop.install()
+    reader = player = None
+    rclpy = None
     try:
-        player = BagPlayer(Path(args.bag), options)
-        published = player.play()
-        print(f'played {sum(published.values())} messages on {len(published)} topics', flush=True)
-    except KeyboardInterrupt:
-        pass
+        with stop.raising():
+            reader = _open(args.bag)
+            selection = select_topics(reader.topics(), include, exclude, args.clock)
+            for text in selection.unused_excludes:
+                print(f'fmfc bag play: note: --exclude {text} matches no topic of the bag',
+                      file=sys.stderr, flush=True)
+            import rclpy
+            from rclpy.signals import SignalHandlerOptions
+
+            from fmfc_ros.nodes.bag_player import BagPlayer, PlayOptions
+            options = PlayOptions(rate=rate, clock=args.clock, loop=args.loop,
+                                  wait_for_subscribers_s=args.wait_for_subscribers,
+                                  wait_for_nodes=tuple(args.wait_for or ()))
+            from rclpy.impl.implementation_singleton import rclpy_implementation
+            try:
+                rclpy.init(args=['fmfc', '--ros-args', *(args.ros_args or [])],
+                           signal_handler_options=SignalHandlerOptions.NO)
+            except rclpy_implementation.RCLError as exc:
+                raise BagError(f'--ros-args {" ".join(args.ros_args or [])}: {exc}') from exc
+            player = BagPlayer(reader, selection.topics, options)
+        finished = player.play()
+        what = f'{sum(player.published.values())} messages on {len(player.published)} topics'
+        if args.clock:
+            what += f' and {player.clock_ticks} /clock ticks'
+        if args.loop:
+            what += f' ({player.passes} complete passes)'
+        print(f'played {what}' if finished
+              else f'stopped by {stop.signal_name() or "a stop"} after {what}', flush=True)
+    except stop.StopRequested:
+        print(f'stopped by {stop.signal_name() or "a stop"} before playing', flush=True)
     finally:
         if player is not None:
             player.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+        if reader is not None:
+            reader.close()
+        if rclpy is not None:
+            rclpy.try_shutdown()
+    return 0
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from fmfc_ros.bag.analysis import offline_metrics
+    from fmfc_ros.bag.reader import BagReader
+    from fmfc_ros.bag.replay import describe, replay_bag, report_json
+    report = replay_bag(args.bag, args.controller, args.out, args.force)
+    with BagReader(report.out) as reader:
+        metrics, _ = offline_metrics(reader)
+    print(report_json(report, metrics) if args.json else describe(report, metrics))
     return 0
 
 
@@ -170,9 +216,24 @@ def add_bag_commands(sub) -> None:
     p.add_argument('--exclude', nargs='+', metavar='REGEX', help='topics not to play')
     p.add_argument('--loop', action='store_true', help='play again and again')
     p.add_argument('--wait-for-subscribers', type=float, default=0.0, metavar='S',
-                   help='wait up to S seconds for every topic to have a subscriber')
+                   help='wait up to S seconds for every topic to have a subscriber, every '
+                   'subscriber seen to be matched, and no change for 1 s')
+    p.add_argument('--wait-for', nargs='+', metavar='NODE',
+                   help='with --wait-for-subscribers: also for these nodes to subscribe '
+                   '(refused after S seconds without them)')
     p.add_argument('--ros-args', nargs=argparse.REMAINDER, help='ROS arguments for the player')
     p.set_defaults(func=_cmd_play)
+
+    p = bag_sub.add_parser('replay', help='a run\'s recorded inputs through a position '
+                           'controller, in process: commands against the recorded ones')
+    p.add_argument('bag')
+    p.add_argument('--controller', required=True, metavar='NAME',
+                   help='position controller type (fipd, ipd, fuzzy_pid, or a plugin\'s)')
+    p.add_argument('--out', default=None, help='the replay bag (default: beside BAG, '
+                   '<BAG>-replay-<NAME>)')
+    p.add_argument('--force', action='store_true', help='overwrite an existing replay bag')
+    p.add_argument('--json', action='store_true')
+    p.set_defaults(func=_cmd_replay)
 
     p = bag_sub.add_parser('metrics', help='ISE, ISCI, RMS and max errors recomputed offline')
     p.add_argument('bag')
