@@ -45,7 +45,7 @@ from fmfc_ros.bag.reader import BagReader
 from fmfc_ros.bag.writer import BagError, BagWriter, TopicInfo, qos_dict
 from fmfc_ros.loops.attitude import AttitudeLoop
 from fmfc_ros.loops.position import PositionLoop
-from fmfc_ros.nodes.inputs import StampedPairing
+from fmfc_ros.loops.pairing import StampedPairing
 from fmfc_ros.samples import (AttitudeThrustCommand, MotorSpeedCommand, OdometrySample,
                               ReferenceSample)
 from fmfc_ros.wire import MessageError, cdr_header_stamp_ns

@@ -19,7 +19,7 @@ from sensor_msgs.msg import JointState
 
 from fmfc_ros.loop import control_period_ns
 from fmfc_ros.nodes.base import FmfcNode
-from fmfc_ros.nodes.inputs import StampedPairing
+from fmfc_ros.loops.pairing import StampedPairing
 from fmfc_ros.paramfile import ParameterError
 from fmfc_ros.wire import (MessageError, cdr_header_stamp_ns, from_time, odometry_sample,
                            state_message)
