@@ -3,6 +3,12 @@ import os
 import sys
 
 import pytest
+from hypothesis import settings
+
+# Hypothesis draws the same examples on every run and machine (CI reproduces a failure
+# from its seed-free log), and has no deadline: a timing is never a test assertion.
+settings.register_profile('fmfc', derandomize=True, deadline=None, print_blob=True)
+settings.load_profile(os.environ.get('HYPOTHESIS_PROFILE', 'fmfc'))
 
 # The venv is an ament prefix (share/<pkg>/...); ament_index_python needs to be told.
 os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)

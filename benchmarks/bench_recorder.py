@@ -5,6 +5,11 @@
    loop speed of both (their ratio is what recording costs), the recorder's share of
    the graph's CPU time, and whether every message was recorded.
 3. Replay: ``fmfc bag play --rate 1000`` of that bag with no subscriber, messages/s.
+4. Real time at 1 kHz odometry (``sim_node.odometry_rate_multiplier=10``, 5 s hover, every
+   node at normal priority): published, received, recorded and dropped per odometry
+   topic. This was a test once; whether it keeps up depends on the machine's speed and
+   load, so it is measured here (the tests check that drops are counted, not that there
+   are none).
 
     python benchmarks/bench_recorder.py
 """
@@ -110,6 +115,19 @@ def main(argv: Sequence[str] | None = None) -> dict:
     figures['replay_messages_per_s'] = recorded / replay_s
     print(f'replay (--rate 1000, no subscriber): {recorded} messages in {replay_s:.2f} s = '
           f'{figures["replay_messages_per_s"]:,.0f} messages/s ({proc.stdout.strip()})')
+
+    fast, fast_stats, _ = graph_cpu_share('--mode', 'realtime', '--rt-priority', '0',
+                                          '--trajectory', 'hover', '--duration', '5',
+                                          '--set', 'sim_node.odometry_rate_multiplier=10')
+    for topic in ('/hummingbird/odometry_sensor1/odometry', '/hummingbird/ground_truth/odometry'):
+        counts = fast['topics'][topic]
+        figures[f'realtime_1khz {topic}'] = {'published': fast_stats['published'][topic], **counts}
+        print(f'real time, 1 kHz odometry, normal priority: {topic} published '
+              f'{fast_stats["published"][topic]}, received {counts["received"]}, recorded '
+              f'{counts["recorded"]}')
+    from fmfc_ros.graph_run import dropped_messages
+    figures['realtime_1khz_dropped'] = dropped_messages(fast, fast_stats)
+    print(f'  drops reported by the recorder: {figures["realtime_1khz_dropped"] or "none"}')
     return figures
 
 

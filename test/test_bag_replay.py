@@ -71,7 +71,6 @@ def commands_by_stamp(bag):
 
 
 @pytest.mark.dds
-@pytest.mark.slow
 @pytest.mark.parametrize('controller', ['fipd', 'ipd', 'fuzzy_pid'])
 def test_replaying_a_bag_through_its_own_controller_gives_its_commands_bit_for_bit(
         recorded, tmp_path, controller):
@@ -96,7 +95,6 @@ def test_replaying_a_bag_through_its_own_controller_gives_its_commands_bit_for_b
 
 
 @pytest.mark.dds
-@pytest.mark.slow
 def test_replaying_through_another_controller_keeps_the_recorded_ise_and_reports_the_differences(
         recorded, tmp_path):
     out, report = recorded('fipd')
@@ -134,7 +132,6 @@ def test_replaying_through_another_controller_keeps_the_recorded_ise_and_reports
 
 
 @pytest.mark.dds
-@pytest.mark.slow
 def test_replay_refuses_bad_requests_with_one_line_and_writes_nothing(recorded, tmp_path):
     out, _ = recorded('fipd')
     bag = out / 'bag'
@@ -223,7 +220,6 @@ def test_compare_matches_by_stamp_and_counts_the_stamps_of_one_side():
 
 # -- over DDS into a position controller node ------------------------------------------------
 @pytest.mark.dds
-@pytest.mark.slow
 def test_a_bag_played_into_a_position_controller_node_gives_the_recorded_commands(
         recorded, ros_domain):
     out, _ = recorded('fipd')

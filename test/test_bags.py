@@ -2,6 +2,7 @@
 replayed, recovered after crashes, and refused clearly when bad."""
 import errno
 import json
+import os
 import shutil
 import signal
 import subprocess
@@ -17,6 +18,8 @@ from rosbags.typesys import Stores, get_typestore
 from fmfc_ros.bag.reader import BagReader
 from fmfc_ros.bag.writer import BagError, BagWriter, TopicInfo
 from graph_helpers import Probe, launch_command
+
+REPO = Path(__file__).resolve().parent.parent
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
@@ -96,7 +99,11 @@ def test_bag_records_the_runs_configuration(recorded_run):
         config = reader.run_configuration()
     run = config['run']
     assert (run['controller'], run['scenario'], run['trajectory']) == ('fipd', 'wind', 'square')
-    assert run['package_version'] and run['git_commit']
+    assert run['package_version'] and 'unknown' not in run['package_version']
+    # The commit of this checkout (CI runs a fresh clone), '-dirty' when it has changes.
+    head = subprocess.run(['git', '-C', str(REPO), 'rev-parse', 'HEAD'], capture_output=True,
+                          text=True, check=True).stdout.strip()
+    assert run['git_commit'] in (head, f'{head}-dirty')
     position = config['parameters/hummingbird/position_controller']
     assert position['controller_type'] == 'fipd' and position['ipd.kp'] == [0.65, 0.65, 8.3]
     assert config['parameters/hummingbird/sim_node']['scenario'] == 'wind'
@@ -184,11 +191,19 @@ def test_sigterm_to_the_recorder_mid_run_leaves_a_complete_bag(ros_domain, tmp_p
 
 def _signal_recorder(out: Path, signal_name: str) -> None:
     """Signal the recorder of the run whose outputs go to ``out`` (its params file is
-    under ``out``, so the pattern matches that run only)."""
-    import re
-    pattern = f'metrics_recorder .*{re.escape(str(out))}/params'
-    result = subprocess.run(['pkill', f'-{signal_name}', '-f', pattern], check=False)
-    assert result.returncode == 0, f'no recorder process matched {pattern}'
+    under ``out``, so only that run's recorder matches); reads /proc, needs no pkill."""
+    wanted = f'{out}/params'
+    matched = []
+    for cmdline in Path('/proc').glob('[0-9]*/cmdline'):
+        try:
+            args = cmdline.read_bytes().decode(errors='replace').split('\0')
+        except OSError:
+            continue                    # gone meanwhile
+        if any('metrics_recorder' in a for a in args) and any(wanted in a for a in args):
+            matched.append(int(cmdline.parent.name))
+    assert matched, f'no recorder process of {out} found'
+    for pid in matched:
+        os.kill(pid, getattr(signal, f'SIG{signal_name}'))
 
 
 def _wait_for_metrics(seconds: float, timeout: float = 120.0) -> float:
@@ -205,6 +220,28 @@ def _wait_for_metrics(seconds: float, timeout: float = 120.0) -> float:
         probe.close()
 
 
+def _ground_truth_stamps(bag: Path) -> list[float]:
+    with BagReader(bag) as reader:
+        return sorted(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+                      for _, _, msg in reader.decoded({'/hummingbird/ground_truth/odometry'}))
+
+
+def _flushed_ground_truth_stamps(bag: Path, copy: Path, until_s: float,
+                                 timeout_s: float = 120.0) -> list[float]:
+    """Copy the bag being written and recover the copy until it holds ground truth up to
+    ``until_s`` of sim time; the stamps of that copy (what was on disk)."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        shutil.rmtree(copy, ignore_errors=True)
+        shutil.copytree(bag, copy)
+        if fmfc('bag', 'recover', str(copy)).returncode == 0:
+            stamps = _ground_truth_stamps(copy)
+            if stamps and stamps[-1] >= until_s:
+                return stamps
+        assert time.monotonic() < deadline, f'nothing past {until_s} s flushed to {bag}'
+        time.sleep(0.2)
+
+
 @pytest.mark.dds
 def test_sigkill_leaves_a_file_that_recover_restores_losing_only_the_last_flush(ros_domain,
                                                                                 tmp_path):
@@ -214,7 +251,10 @@ def test_sigkill_leaves_a_file_that_recover_restores_losing_only_the_last_flush(
                                              '--set', 'sim_node.lockstep.command_timeout_s=3'),
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        seen = _wait_for_metrics(seconds=8.0)
+        _wait_for_metrics(seconds=8.0)
+        # What the recorder has flushed by now, read from a copy of its open bag (the
+        # recorder keeps writing): the kill must not lose any of it.
+        flushed = _flushed_ground_truth_stamps(out / 'bag', tmp_path / 'copy', until_s=5.0)
         _signal_recorder(out, 'KILL')
         launch.communicate(timeout=120)
     finally:
@@ -227,13 +267,10 @@ def test_sigkill_leaves_a_file_that_recover_restores_losing_only_the_last_flush(
     recovered = fmfc('bag', 'recover', str(bag))
     assert recovered.returncode == 0, recovered.stderr
     counts = independent_counts(bag)
-    with BagReader(bag) as reader:
-        stamps = sorted(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-                        for _, _, msg in reader.decoded({'/hummingbird/ground_truth/odometry'}))
-    # Contiguous from t = 0, and at most the last flush interval (0.2 s wall, a few
-    # seconds of lockstep sim time) short of what the recorder had reported.
+    stamps = _ground_truth_stamps(bag)
+    # Contiguous from t = 0 and holding everything that had been flushed before the kill.
     assert stamps[0] == 0.0 and len(stamps) == round(stamps[-1] * 100) + 1
-    assert stamps[-1] >= seen - 3.0
+    assert stamps[:len(flushed)] == flushed
     assert counts['/hummingbird/ground_truth/odometry'] == len(stamps)
 
 

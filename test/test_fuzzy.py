@@ -3,7 +3,7 @@ the exact fast path against two skfuzzy references, saturation, scaling and vali
 
 skfuzzy.control costs ~28 ms and the skfuzzy-functions reference ~4 ms (0.5 ms at
 resolution 0.01) per evaluation on this machine; the grids are sized to keep this file
-under a minute.
+under half a minute (the benchmark, bench_fuzzy.py, compares the same on more points).
 """
 import inspect
 import math
@@ -87,17 +87,25 @@ def test_rule_tables_match_the_paper_cell_by_cell(module_table, text, name):
 
 
 def test_sets_and_universes_are_those_of_the_paper():
+    """Figures 6-7: five input and seven output triangles, evenly spaced on their universes,
+    each foot at its neighbour's peak, half triangles at the ends (written out here)."""
     assert INPUT_SETS == LABELS
     assert OUTPUT_SETS == ('PVS', 'PS', 'PMS', 'PM', 'PML', 'PL', 'PVL')
     assert INPUT_UNIVERSE == (-1.0, 1.0)
     assert OUTPUT_UNIVERSE == (0.1, 5.0)
-    np.testing.assert_allclose(INPUT_TRIANGLES[:, 1], [-1.0, -0.5, 0.0, 0.5, 1.0], atol=1e-15)
-    np.testing.assert_allclose(OUTPUT_TRIANGLES[:, 1], OUTPUT_PEAKS, atol=1e-14)
-    for tri in (INPUT_TRIANGLES, OUTPUT_TRIANGLES):
-        # Feet at the neighbours' peaks, half triangles at the ends.
-        np.testing.assert_array_equal(tri[1:, 0], tri[:-1, 1])
-        np.testing.assert_array_equal(tri[:-1, 2], tri[1:, 1])
-        assert tri[0, 0] == tri[0, 1] and tri[-1, 1] == tri[-1, 2]
+    np.testing.assert_allclose(INPUT_TRIANGLES, [
+        [-1.0, -1.0, -0.5], [-1.0, -0.5, 0.0], [-0.5, 0.0, 0.5], [0.0, 0.5, 1.0], [0.5, 1.0, 1.0]],
+        atol=1e-15)
+    step = 4.9 / 6
+    np.testing.assert_allclose(OUTPUT_TRIANGLES, [
+        [0.1, 0.1, 0.1 + step], [0.1, 0.1 + step, 0.1 + 2 * step],
+        [0.1 + step, 0.1 + 2 * step, 2.55], [0.1 + 2 * step, 2.55, 0.1 + 4 * step],
+        [2.55, 0.1 + 4 * step, 5.0 - step], [0.1 + 4 * step, 5.0 - step, 5.0],
+        [5.0 - step, 5.0, 5.0]], atol=1e-14)
+    # Membership half-way between two peaks is 1/2 in each (skfuzzy's trimf as the reference).
+    for abc, x in ((INPUT_TRIANGLES[1], -0.25), (INPUT_TRIANGLES[2], -0.25),
+                   (OUTPUT_TRIANGLES[3], 2.55 + step / 2)):
+        assert skfuzzy.trimf(np.array([x]), list(abc))[0] == pytest.approx(0.5, abs=1e-12)
 
 
 def test_worked_example_e_ns_and_rate_ze_fires_kp_pvs_and_kd_pl(fast):
@@ -150,18 +158,19 @@ def test_fast_path_is_the_exact_continuous_centroid(fast):
 
 
 def test_fast_path_matches_skfuzzy_control_on_grid_and_random_points(fast, reference):
-    # 17 x 17 holds the set peaks, the midpoints between them and the quarter points.
-    points = grid(17) + np.random.default_rng(2024).uniform(-1, 1, (200, 2)).tolist()
+    # 9 x 9 holds the set peaks and the midpoints between them (where two rules tie);
+    # the random points fall inside the cells.
+    points = grid(9) + np.random.default_rng(2024).uniform(-1, 1, (100, 2)).tolist()
     worst, where = max_difference(fast, reference.normalized_gains, points)
     # Measured: 1.6e-6 (skfuzzy.control, input and output step 0.001).
     assert worst < TOLERANCE, f'max |fast - skfuzzy.control| = {worst:.3g} at {where}'
 
 
 def test_fast_path_matches_skfuzzy_functions_on_dense_grid(fast):
-    # 161 x 161 (step 0.0125: holds peaks and midpoints) at output step 0.01, ~14 s;
-    # step 0.001 would take ~2 min.
+    # 81 x 81 (step 0.025: holds peaks, midpoints and quarter points) at output step
+    # 0.01, ~4 s; step 0.001 would take ~30 s.
     worst, where = max_difference(
-        fast, lambda e, de: mamdani_with_skfuzzy_functions(e, de, resolution=0.01), grid(161))
+        fast, lambda e, de: mamdani_with_skfuzzy_functions(e, de, resolution=0.01), grid(81))
     # Measured: 4.7e-5 at step 0.01 (1.4e-4 on a 201 x 201 grid).
     assert worst < TOLERANCE, f'max |fast - skfuzzy functions| = {worst:.3g} at {where}'
 

@@ -1,7 +1,9 @@
 """Real-time scheduling of the control loop: ``launch-prefix`` in the graph file and
 ``fmfc launch --rt-priority`` (chrt --fifo where the OS permits it)."""
+import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -73,12 +75,32 @@ def test_the_priority_check_names_a_missing_chrt(monkeypatch):
     assert fifo_priority_problem(20) == 'chrt (util-linux) is not installed'
 
 
-def test_the_priority_check_agrees_with_chrt_itself():
-    chrt = launcher.shutil.which('chrt')
-    if chrt is None:
-        pytest.skip('no chrt on this machine')
-    permitted = subprocess.run([chrt, '--fifo', '20', 'true'], capture_output=True).returncode == 0
-    assert (fifo_priority_problem(20) is None) == permitted
+def _fake_chrt(tmp_path, monkeypatch, script: str) -> Path:
+    """A chrt on PATH that records its arguments and behaves as ``script`` says."""
+    chrt = tmp_path / 'chrt'
+    chrt.write_text(f'#!/bin/sh\necho "$@" >> {tmp_path}/calls\n{script}\n')
+    chrt.chmod(0o755)
+    monkeypatch.setenv('PATH', f'{tmp_path}{os.pathsep}{os.environ["PATH"]}')
+    return tmp_path / 'calls'
+
+
+def test_the_priority_check_tries_chrt_and_reports_its_refusal(tmp_path, monkeypatch):
+    calls = _fake_chrt(tmp_path, monkeypatch,
+                       "echo \"chrt: failed to set pid 0's policy: Operation not permitted\" >&2\n"
+                       'exit 1')
+    assert fifo_priority_problem(20) == "chrt: failed to set pid 0's policy: Operation not permitted"
+    assert calls.read_text().split() == ['--fifo', '20', 'true']
+
+
+def test_the_priority_check_passes_when_chrt_runs_the_command(tmp_path, monkeypatch):
+    calls = _fake_chrt(tmp_path, monkeypatch, 'shift 2; exec "$@"')
+    assert fifo_priority_problem(7) is None
+    assert calls.read_text().split() == ['--fifo', '7', 'true']
+
+
+def test_a_silent_chrt_failure_reports_its_exit_code(tmp_path, monkeypatch):
+    _fake_chrt(tmp_path, monkeypatch, 'exit 4')
+    assert fifo_priority_problem(20) == 'exit code 4'
 
 
 @pytest.mark.parametrize('priority', ['100', '-1'])

@@ -119,15 +119,20 @@ def test_linear_margin_predicts_the_nonlinear_engine(time_constant_s, stable):
     assert predicted is stable and flew is stable
 
 
-def test_scheduled_radii_match_the_frozen_loop_and_the_table_4_anchor():
-    from fmfc_ros.control.fuzzy import FuzzyGainScheduler, FuzzyScaling
+def test_scheduled_radii_find_where_a_scheduler_reaches_an_unstable_gain_pair():
+    """radii[i, j] belongs to e_n = grid[i], de_n = grid[j]: a scheduler that multiplies kp
+    by 30 (unstable: radius 1.04) for e_n > 0.5 and kd by 30 (1.03) for de_n < -0.5 is
+    flagged exactly there, and nowhere else (Table 4's gains alone: radius 0.97)."""
     from fmfc_ros.control.stability import scheduled_radii
-    _, vertical, pos = configured_loops()
-    constant = scheduled_radii(vertical, 'vertical', lambda e, de: (vertical.kp, vertical.kd), 5)[1]
-    assert np.allclose(constant, spectral_radius(vertical, 'vertical'))
-    # FiPD's scaling is anchored so that at zero error it has iPD's Table 4 gains.
-    z = FuzzyGainScheduler(FuzzyScaling(1.0, 1.0, pos['fipd.kp_scale'][2], pos['fipd.kd_scale'][2]))
-    grid, radii = scheduled_radii(vertical, 'vertical', z.gains, 5)
-    centre = int(np.argmin(np.abs(grid)))
-    assert radii[centre, centre] == pytest.approx(spectral_radius(vertical, 'vertical'), rel=1e-3)
-    assert radii.shape == (5, 5) and np.all(radii > 0)
+    _, vertical, _ = configured_loops()
+
+    def gains(e_n, de_n):
+        return (vertical.kp * (30.0 if e_n > 0.5 else 1.0),
+                vertical.kd * (30.0 if de_n < -0.5 else 1.0))
+    grid, radii = scheduled_radii(vertical, 'vertical', gains, 9)
+    assert radii.shape == (9, 9)
+    expected_unstable = (grid[:, None] > 0.5) | (grid[None, :] < -0.5)
+    assert expected_unstable.any() and not expected_unstable.all()
+    np.testing.assert_array_equal(radii > 1.0, expected_unstable)
+
+

@@ -224,12 +224,19 @@ def test_recorder_metrics_stay_finite_whatever_arrives(nodes, events):
     node = built['recorder']
     topics = {Odometry: 'ground_truth', MultiDOFJointTrajectory: 'trajectory',
               PoseStamped: 'pose', JointState: 'attitude_thrust'}
+    before = node.stamped.metrics.result()
     for msg in events:
         topic = node.resolve_topic_name(node.topic(topics[type(msg)]))
+        received = node.received[topic]
         node._on_raw(topic, serialize_message(msg))
-    result = node.stamped.metrics.result()
-    assert math.isfinite(result.ise) and math.isfinite(result.isci)
-    assert all(math.isfinite(v) for v in result.rms_error_m)
+        # Every message is counted, however bad (the bag stays faithful) ...
+        assert node.received[topic] == received + 1
+        result = node.stamped.metrics.result()
+        assert math.isfinite(result.ise) and math.isfinite(result.isci)
+        assert all(math.isfinite(v) and v >= 0.0 for v in result.rms_error_m)
+        # ... and the metrics are integrals of squares: they never decrease.
+        assert result.ise >= before.ise and result.isci >= before.isci
+        before = result
 
 
 def test_each_kind_of_bad_message_is_refused_counted_and_the_last_safe_output_kept(nodes):

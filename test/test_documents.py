@@ -1,0 +1,145 @@
+"""The documents print what the code gives today.
+
+Every figure of the marked headline tables of README.md and docs/results.md (a
+`<!-- fmfc-table: KEY -->` line before the table, written by `fmfc report`) is recomputed
+with the in-process engine (bit-identical to the node graph, test_graph.py) from the run
+docs/results.json names for it, and compared at the printed precision; a mismatch names
+the document, the table and the cell. The ranking the tables show and the headline values
+are pinned too, so that a regression that moves the code and regenerated documents alike
+still fails here.
+"""
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from fmfc_ros.engine import RunSpec
+from fmfc_ros.experiments import run_specs
+from fmfc_ros.paper import CONTROLLER_TITLES, SCENARIO_TITLES
+
+REPO = Path(__file__).resolve().parent.parent
+DOCUMENTS = ('README.md', 'docs/results.md')
+MARKER = re.compile(r'<!-- fmfc-table: (\w+) -->')
+CONTROLLER_BY_TITLE = {v: k for k, v in CONTROLLER_TITLES.items()}
+SCENARIO_BY_TITLE = {v: k for k, v in SCENARIO_TITLES.items()}
+FORMATS = {'ISE': '{:.4f}', 'ISCI': '{:.0f}'}
+
+# Table 5 on the square, nominal inner loop and gains: ISE (m^2 s) as this session's code
+# gave it. Refactors that keep the arithmetic leave these bit for bit; a change of a few
+# percent in one parameter moves them by 0.4-6 % (measured: the x/y estimator's time
+# constant 0.1 -> 0.12 s +1.1 %, the attitude kp -10 % +0.4 %, lambda_z 5 -> 4.5 -5.6 %).
+# A deliberate change of the controllers or the plant updates them here, with the reason.
+PINNED_ISE = {
+    ('nominal', 'fipd'): 0.06716, ('nominal', 'ipd'): 0.07421, ('nominal', 'fuzzy_pid'): 0.18340,
+    ('parameter_uncertainty', 'fipd'): 0.05300, ('parameter_uncertainty', 'ipd'): 0.05528,
+    ('parameter_uncertainty', 'fuzzy_pid'): 0.34699,
+    ('payload', 'fipd'): 0.09131, ('payload', 'ipd'): 0.10061, ('payload', 'fuzzy_pid'): 0.33925,
+    ('wind', 'fipd'): 0.07519, ('wind', 'ipd'): 0.08419, ('wind', 'fuzzy_pid'): 1.65760,
+}
+PIN_TOLERANCE = 2e-3    # relative: 0.2 %, below what any of the changes above moves
+
+
+def marked_tables(text: str) -> dict[str, list[str]]:
+    """KEY -> the lines of the markdown table after its marker."""
+    tables, lines = {}, text.splitlines()
+    for i, line in enumerate(lines):
+        match = MARKER.search(line)
+        if match:
+            body = []
+            for row in lines[i + 1:]:
+                if not row.startswith('|'):
+                    if body:
+                        break
+                    continue
+                body.append(row)
+            tables[match.group(1)] = body
+    return tables
+
+
+def table5_cells(rows: list[str]) -> dict[tuple[str, str, str], str]:
+    """(scenario, controller, metric) -> the printed value (the number before any '(')."""
+    header = [c.strip() for c in rows[0].strip('|').split('|')]
+    controllers = [CONTROLLER_BY_TITLE[t] for t in header[2:]]
+    cells, scenario = {}, None
+    for row in rows[2:]:
+        parts = [c.strip() for c in row.strip('|').split('|')]
+        scenario = SCENARIO_BY_TITLE.get(parts[0], scenario) if parts[0] else scenario
+        metric = parts[1]
+        for controller, cell in zip(controllers, parts[2:]):
+            cells[(scenario, controller, metric)] = cell.split('(')[0].strip()
+    return cells
+
+
+def _key(run: dict) -> tuple:
+    return (run['controller'], run['scenario'], json.dumps(run['overrides'], sort_keys=True),
+            run.get('duration_s'))
+
+
+@pytest.fixture(scope='module')
+def recorded() -> dict:
+    return json.loads((REPO / 'docs' / 'results.json').read_text())['tables']
+
+
+@pytest.fixture(scope='module')
+def computed(recorded) -> dict[tuple, dict]:
+    """Every run the marked tables name, flown now with the engine."""
+    runs = {_key(r): r for table in recorded.values() for r in table}
+    specs = [RunSpec(controller=r['controller'], trajectory='square', scenario=r['scenario'],
+                     duration_s=r.get('duration_s'), overrides=r['overrides'])
+             for r in runs.values()]
+    results = run_specs(specs, jobs=2)
+    return {key: result for key, result in zip(runs, results)}
+
+
+def documents_tables():
+    for document in DOCUMENTS:
+        for key in marked_tables((REPO / document).read_text()):
+            yield document, key
+
+
+@pytest.mark.parametrize('document, key', list(documents_tables()))
+def test_every_cell_of_a_marked_table_is_what_the_code_gives(document, key, recorded, computed):
+    cells = table5_cells(marked_tables((REPO / document).read_text())[key])
+    runs = {(r['scenario'], r['controller']): r for r in recorded[key]}
+    wrong = []
+    for (scenario, controller, metric), printed in cells.items():
+        run = runs.get((scenario, controller))
+        assert run is not None, f'{document}, table {key}: no run in docs/results.json for ' \
+                                f'{scenario} / {controller}'
+        value = computed[_key(run)][metric.lower()]
+        if printed != FORMATS[metric].format(value):
+            wrong.append(f'{document}, table {key}, {SCENARIO_TITLES[scenario]} / '
+                         f'{CONTROLLER_TITLES[controller]} {metric}: printed {printed}, the code '
+                         f'gives {FORMATS[metric].format(value)}')
+    assert wrong == [], 'stale figures (run fmfc report):\n' + '\n'.join(wrong)
+
+
+def test_the_documents_mark_their_headline_tables():
+    readme = marked_tables((REPO / 'README.md').read_text())
+    results = marked_tables((REPO / 'docs' / 'results.md').read_text())
+    assert 'table5' in readme
+    assert {'table5', 'table5_mav_pid', 'table5_tuned'} <= set(results)
+    for tables in (readme, results):
+        for key, rows in tables.items():
+            assert len(table5_cells(rows)) == 4 * 3 * 2, key   # scenarios x controllers x metrics
+
+
+def test_the_ranking_the_headline_shows_is_the_codes(computed, recorded):
+    """Where the README's table ranks FiPD < iPD < Fuzzy PID, so does the code now."""
+    cells = table5_cells(marked_tables((REPO / 'README.md').read_text())['table5'])
+    runs = {(r['scenario'], r['controller']): r for r in recorded['table5']}
+    for scenario in {s for s, _, _ in cells}:
+        printed = sorted(('fipd', 'ipd', 'fuzzy_pid'),
+                         key=lambda c: float(cells[(scenario, c, 'ISE')]))
+        now = sorted(('fipd', 'ipd', 'fuzzy_pid'),
+                     key=lambda c: computed[_key(runs[(scenario, c)])]['ise'])
+        assert now == printed, scenario
+
+
+def test_the_headline_values_are_pinned(computed, recorded):
+    runs = {(r['scenario'], r['controller']): r for r in recorded['table5']}
+    for cell, pinned in PINNED_ISE.items():
+        assert computed[_key(runs[cell])]['ise'] == pytest.approx(pinned, rel=PIN_TOLERANCE), cell
