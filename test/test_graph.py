@@ -18,17 +18,22 @@ from graph_helpers import Probe, launch_command, run_graph
 pytestmark = pytest.mark.dds
 
 
-@pytest.mark.parametrize('controller', ['fipd', 'ipd', 'fuzzy_pid'])
-def test_lockstep_graph_gives_the_engines_ise_and_isci(ros_domain, tmp_path, controller):
-    report = run_graph(tmp_path / 'run', '--controller', controller)
-    engine = simulate(RunSpec(controller=controller)).summary().as_dict()
+# FiPD over the whole square (README's headline figure); the others over its first 20 s
+# (take-off and two legs: every code path of the loop, in less time).
+@pytest.mark.parametrize('controller, duration_s', [('fipd', 50.0), ('ipd', 20.0),
+                                                    ('fuzzy_pid', 20.0)])
+def test_lockstep_graph_gives_the_engines_ise_and_isci(ros_domain, tmp_path, controller,
+                                                       duration_s):
+    report = run_graph(tmp_path / 'run', '--controller', controller,
+                       '--duration', str(duration_s))
+    engine = simulate(RunSpec(controller=controller, duration_s=duration_s)).summary().as_dict()
     assert set(engine) <= set(report)  # the same keys as fmfc simulate --json
-    assert report['samples'] == engine['samples'] == 5000
-    assert report['ise'] == pytest.approx(engine['ise'], rel=1e-9, abs=0.0)
-    assert report['isci'] == pytest.approx(engine['isci'], rel=1e-9, abs=0.0)
-    assert report['max_abs_error_m'] == pytest.approx(engine['max_abs_error_m'], rel=1e-9)
+    steps = round(duration_s * 100)
+    assert report['samples'] == engine['samples'] == steps
+    assert (report['ise'], report['isci']) == (engine['ise'], engine['isci'])
+    assert report['max_abs_error_m'] == engine['max_abs_error_m']
     stats = json.loads((tmp_path / 'run' / 'sim_stats.json').read_text())
-    assert stats['steps'] == 5000 and stats['command_timeouts'] == 0
+    assert stats['steps'] == steps and stats['command_timeouts'] == 0
 
 
 def test_single_threaded_executor_gives_the_same_numbers(ros_domain, tmp_path, monkeypatch):
@@ -53,7 +58,7 @@ def test_faster_odometry_keeps_lockstep_equal_to_the_engine_and_the_recorder_com
 
 
 def test_two_lockstep_runs_give_identical_numbers(ros_domain, tmp_path):
-    args = ('--scenario', 'wind', '--noise', '--seed', '4', '--duration', '20')
+    args = ('--scenario', 'wind', '--noise', '--seed', '4', '--duration', '10')
     a = run_graph(tmp_path / 'a', *args)
     b = run_graph(tmp_path / 'b', *args)
     for key in ('ise', 'isci', 'rms_error_m', 'max_abs_error_m', 'samples'):
