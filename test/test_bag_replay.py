@@ -236,11 +236,16 @@ def test_a_bag_played_into_a_position_controller_node_gives_the_recorded_command
     # lockstep recording the simulator ticked /clock only after each command; the player
     # ticks it on its own schedule, and on a loaded machine the controller's odometry was
     # once seen 0.5 s of sim time behind its /clock (failsafe.stale_after_s), so the
-    # failsafe took over. Only the failsafe reads the threshold.
+    # failsafe took over. Only the failsafe reads the threshold. And its histories hold
+    # the whole bag (qos.depth: 300 odometry samples and commands; the default 100 is 1 s
+    # of them): once, at load average 6 on 2 cores, a stretch of commands from 1.2 s on
+    # never reached the probe, a keep-last history (the controller's input or output)
+    # having dropped what a starved process had not taken yet. Reliable delivery with
+    # histories that hold everything loses nothing, however slow a process is.
     controller = subprocess.Popen(
         [sys.executable, '-m', 'fmfc_ros.cli', 'run', 'position_controller', '--ros-args',
          '-r', '__ns:=/hummingbird', '-p', 'use_sim_time:=true',
-         '-p', 'failsafe.stale_after_s:=30.0'],
+         '-p', 'failsafe.stale_after_s:=30.0', '-p', 'qos.depth:=10000'],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         assert probe.spin_until(lambda: probe.node.count_publishers(COMMANDS) > 0, 120)

@@ -17,6 +17,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -95,11 +96,30 @@ def test_a_launch_stops_cleanly_starting_flying_and_writing(ros_domain, tmp_path
             assert json.loads(stats.read_text())['stopped_by'] in ('SIGINT', 'SIGTERM')
 
 
+def catches_sigterm(pid: int) -> bool:
+    """Whether the process has a SIGTERM handler (/proc: SigCgt). Python installs none of
+    its own, so this is the moment the package's entry point took the signals over."""
+    try:
+        status = Path(f'/proc/{pid}/status').read_text()
+    except OSError:
+        return False
+    caught = int(next(line.split()[1] for line in status.splitlines()
+                      if line.startswith('SigCgt:')), 16)
+    return bool(caught & (1 << (signal.SIGTERM - 1)))
+
+
 def test_started_from_a_shell_a_node_stops_cleanly_once_its_code_runs(ros_domain):
-    """Without the blocked start: from the moment the package's code runs (0.3 s is well
-    past the interpreter's start-up here), any moment."""
+    """Without the blocked start: from the moment the package's code has taken the
+    signals over (seen in /proc, not guessed from a delay: at load 6 a fixed 0.3 s once
+    fell inside the interpreter's start-up), at any moment after it."""
     sigs = signals()
-    for delay in (0.3, 0.9, 2.0):
+    for delay in (0.0, 0.3, 1.5):
         process = fmfc('run', 'position_controller', blocked=False)
+        deadline = time.monotonic() + 120.0
+        while not catches_sigterm(process.pid):
+            assert process.poll() is None and time.monotonic() < deadline, \
+                'the node never installed its signal handlers'
+            time.sleep(0.01)
         out, err = stop_at(process, delay, next(sigs))
-        check_clean(process, out, err, f'position_controller from a shell after {delay} s')
+        check_clean(process, out, err, f'position_controller from a shell, {delay} s after '
+                                       'its handlers were installed')
