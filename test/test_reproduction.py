@@ -12,6 +12,7 @@ from fmfc_ros.table import protocol_runs, run_engine, run_graph, table5_markdown
 
 
 @pytest.mark.dds
+@pytest.mark.timeout(1200)    # 83 s idle; several graph runs
 def test_reduced_table_over_the_graph_equals_the_engine_and_resumes(ros_domain, tmp_path):
     runs = protocol_runs(square_scenarios=('nominal', 'wind'), aggressive_scenarios=(),
                          duration_s=10.0)
@@ -52,6 +53,7 @@ def test_a_study_on_a_dask_cluster_gives_the_process_pools_numbers():
 
 
 @pytest.mark.dds
+@pytest.mark.timeout(1500)    # 166 s idle; the report subprocess has its own 900 s
 def test_report_runs_end_to_end_on_a_small_configuration(ros_domain, tmp_path):
     from fmfc_ros.report import README_BEGIN, README_END
     out = tmp_path / 'docs' / 'results.md'

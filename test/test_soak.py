@@ -10,6 +10,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.mark.dds
+@pytest.mark.timeout(900)     # 45 s of real time plus start-up and checks
 def test_short_soak_records_everything_in_a_valid_bag_within_the_memory_bound(ros_domain, tmp_path):
     out = tmp_path / 'soak'
     # 45 s: take-off, hover and the first 2 m lap (from 20 s), with the full soak's wind
