@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import random
 import statistics
 import subprocess
 import sys
@@ -29,6 +28,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / 'test'))   # the protocol client the tests use
 
 from foxglove_client import FoxgloveClient, free_port  # noqa: E402
+from fmfc_ros.domains import process_domain_id  # noqa: E402
 
 CONFIGS = ('no bridge', 'bridge, no viewer', 'bridge, viewer on every channel')
 
@@ -67,7 +67,7 @@ def _view_everything(url: str, proc: subprocess.Popen, counts: dict) -> None:
 def fly(config: str) -> dict:
     out = Path(tempfile.mkdtemp(prefix='fmfc-bench-foxglove-')) / 'run'
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    env.setdefault('ROS_DOMAIN_ID', str(random.randint(150, 230)))
+    env.setdefault('ROS_DOMAIN_ID', str(process_domain_id()))
     args = [sys.executable, '-m', 'fmfc_ros.cli', 'launch', '--out', str(out), '--json',
             '--quiet', '--no-bag', '--controller', 'fipd', '--trajectory', 'square']
     port = free_port()

@@ -87,7 +87,8 @@ def graph_cpu_share(*args: str) -> tuple[dict, dict, dict[str, float]]:
 
 def main(argv: Sequence[str] | None = None) -> dict:
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    os.environ.setdefault('ROS_DOMAIN_ID', '211')
+    from fmfc_ros.domains import process_domain_id
+    os.environ.setdefault('ROS_DOMAIN_ID', str(process_domain_id()))
     figures = {'writer_messages_per_s': writer_throughput()}
     print(f'bag writer alone: {figures["writer_messages_per_s"]:,.0f} Odometry messages/s (zstd chunks)')
 

@@ -5,18 +5,20 @@ from __future__ import annotations
 
 import json
 import os
-import random
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from fmfc_ros.domains import process_domain_id  # noqa: E402
 
 
 def launch(*args: str, env: dict[str, str] | None = None, timeout: float = 900.0) -> tuple[dict, dict]:
     out = Path(tempfile.mkdtemp(prefix='fmfc-bench-')) / 'run'
     environment = dict(os.environ, **(env or {}))
     environment['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    environment.setdefault('ROS_DOMAIN_ID', str(random.randint(150, 230)))
+    environment.setdefault('ROS_DOMAIN_ID', str(process_domain_id()))
     proc = subprocess.run([sys.executable, '-m', 'fmfc_ros.cli', 'launch', '--out', str(out),
                            '--json', '--quiet', *args], capture_output=True, text=True,
                           timeout=timeout, env=environment)

@@ -18,12 +18,14 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import random
 import subprocess
 import sys
 import time
 from pathlib import Path
 from typing import Sequence
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from fmfc_ros.domains import process_domain_id  # noqa: E402
 
 NODES = ('sim_node', 'trajectory_generator', 'position_controller', 'attitude_controller',
          'metrics_recorder')
@@ -92,7 +94,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         import shutil
         shutil.rmtree(out)
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-    env.setdefault('ROS_DOMAIN_ID', str(random.randint(150, 230)))
+    env.setdefault('ROS_DOMAIN_ID', str(process_domain_id()))
     cmd = [sys.executable, '-m', 'fmfc_ros.cli', 'launch', '--mode', 'realtime', '--trajectory',
            'soak', '--scenario', args.scenario, *([] if args.no_noise else ['--noise']),
            '--duration', repr(args.duration), '--out', str(out), '--json', '--quiet']

@@ -62,3 +62,15 @@ def reserve_domain() -> DomainReservation:
         return DomainReservation(domain, f)
     raise NoDomainFree(f'every ROS domain id {FIRST_ID}..{LAST_ID} is reserved on this machine '
                        f'(lock files in {directory})')
+
+
+_process_reservation: DomainReservation | None = None
+
+
+def process_domain_id() -> int:
+    """An id reserved for the rest of this process's life (benchmarks and scripts that
+    start graphs one after another on the same domain)."""
+    global _process_reservation
+    if _process_reservation is None:
+        _process_reservation = reserve_domain()
+    return _process_reservation.domain_id

@@ -87,3 +87,23 @@ def test_two_graphs_at_once_on_their_own_domains_do_not_hear_each_other(ros_doma
         assert report['samples'] == engine['samples'] == 1200
         assert report['ise'] == engine['ise'] and report['isci'] == engine['isci']
     assert reports['fipd']['ise'] != reports['ipd']['ise']
+
+
+def test_a_reserved_domain_is_never_handed_out_twice_while_held(tmp_path, monkeypatch):
+    """Lock files: held ids are skipped, in this process and in another one; a
+    process-wide id (benchmarks) stays the same and stays reserved."""
+    from fmfc_ros import domains
+    monkeypatch.setenv('FMFC_DOMAIN_LOCK_DIR', str(tmp_path))
+    monkeypatch.setattr(domains, '_process_reservation', None)
+    first = domains.process_domain_id()
+    assert domains.process_domain_id() == first
+    held = [domains.reserve_domain() for _ in range(5)]
+    ids = [r.domain_id for r in held]
+    assert first not in ids and len(set(ids)) == 5
+    other = subprocess.run([sys.executable, '-c', 'from fmfc_ros.domains import reserve_domain; '
+                            'print(reserve_domain().domain_id)'], capture_output=True,
+                           text=True, check=True, env=dict(os.environ)).stdout
+    assert int(other) not in ids + [first]
+    held[0].release()
+    again = domains.reserve_domain()
+    assert again.domain_id not in ids[1:] + [first]
