@@ -166,5 +166,17 @@ def advance(x, rotor_speed, landed, command, air, force, dt, lag, c):
     return landed
 
 
+@njit(cache=True)
+def advance_plain(x, rotor_speed, landed, command, air, force, dt, lag, c):
+    """``advance`` with ``lag`` and ``c`` as plain tuples (``tuple(MotorLag)``,
+    ``tuple(PlantConstants)``): numba types a plain tuple of floats and arrays in C, but a
+    NamedTuple through Python, which cost more per call than ten RK4 steps."""
+    return advance(x, rotor_speed, landed, command, air, force, dt,
+                   MotorLag(lag[0], lag[1], lag[2], lag[3]),
+                   PlantConstants(c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9],
+                                  c[10], c[11], c[12]))
+
+
 __all__ = ['STATE_SIZE', 'POSITION', 'VELOCITY', 'QUATERNION', 'BODY_RATE', 'PlantConstants',
-           'plant_constants', 'state_derivative', 'rk4_step', 'advance', 'MotorLag']
+           'plant_constants', 'state_derivative', 'rk4_step', 'advance', 'advance_plain',
+           'MotorLag']

@@ -15,7 +15,7 @@ import numpy as np
 from fmfc_ros.rotation import rotation_matrix
 from fmfc_ros.samples import NS_PER_S, OdometrySample
 from fmfc_ros.vehicle import VehicleParams, World
-from sim_node.dynamics import STATE_SIZE, advance, plant_constants
+from sim_node.dynamics import STATE_SIZE, advance_plain, plant_constants
 from sim_node.motors import motor_lag
 from sim_node.wind import Wind
 
@@ -69,6 +69,9 @@ class Quadrotor:
         self._dt_s = self.physics_period_ns / NS_PER_S
         self._constants = plant_constants(vehicle, world, ground_contact)
         self._lag = motor_lag(vehicle, self._dt_s)
+        self._constants_plain, self._lag_plain = tuple(self._constants), tuple(self._lag)
+        self._still_air = type(self.wind) is Wind
+        self._zeros: dict[int, np.ndarray] = {}
         self._max_speed = vehicle.max_rotor_speed_rad_s
         q = np.asarray(initial_orientation_wxyz, dtype=np.float64)
         if not np.isclose(np.linalg.norm(q), 1.0, atol=1e-9):
@@ -102,16 +105,34 @@ class Quadrotor:
         if rest or n_steps <= 0:
             raise ValueError(f'duration {duration_ns} ns is not a positive multiple of the physics '
                              f'period {self.physics_period_ns} ns')
-        command = np.clip(np.asarray(rotor_speed_command_rad_s, dtype=np.float64), 0.0, self._max_speed)
+        command = self._clipped_command(rotor_speed_command_rad_s)
+        if self._still_air:
+            # Still air is zero everywhere: the same arrays serve every call.
+            air = force = self._zeros.get(n_steps)
+            if air is None:
+                air = force = self._zeros[n_steps] = np.zeros((n_steps, 3, 3))
+        else:
+            starts = self.stamp_ns + self.physics_period_ns * np.arange(n_steps)
+            times_s = (starts[:, None] + self._stage_offsets_ns[None, :]) / NS_PER_S
+            air, force = self.wind.sample(times_s)
+            air, force = np.ascontiguousarray(air), np.ascontiguousarray(force)
+        self._landed = advance_plain(self._x, self._rotor_speed, self._landed, command, air, force,
+                                     self._dt_s, self._lag_plain, self._constants_plain)
+        self.stamp_ns += n_steps * self.physics_period_ns
+
+    def _clipped_command(self, speeds) -> np.ndarray:
+        """The command clipped to 0 .. max speed as np.clip does (NaN stays NaN, -0.0
+        stays -0.0); ValueError unless 4 values, none NaN. A tuple of 4 numbers (what the
+        loops hold) skips numpy's conversion of a sequence."""
+        top = self._max_speed
+        if type(speeds) is tuple and len(speeds) == 4:
+            clipped = [0.0 if v < 0.0 else top if v > top else v for v in speeds]
+            if clipped[0] + clipped[1] + clipped[2] + clipped[3] <= 4.0 * top:  # False for NaN
+                return np.array(clipped, dtype=np.float64)
+        command = np.clip(np.asarray(speeds, dtype=np.float64), 0.0, top)
         if command.shape != (4,) or not np.all(np.isfinite(command)):
             raise ValueError(f'rotor speed command must be 4 finite values, got {command!r}')
-        starts = self.stamp_ns + self.physics_period_ns * np.arange(n_steps)
-        times_s = (starts[:, None] + self._stage_offsets_ns[None, :]) / NS_PER_S
-        air, force = self.wind.sample(times_s)
-        self._landed = advance(self._x, self._rotor_speed, self._landed, command,
-                               np.ascontiguousarray(air), np.ascontiguousarray(force),
-                               self._dt_s, self._lag, self._constants)
-        self.stamp_ns += n_steps * self.physics_period_ns
+        return command
 
     def air_velocity_m_s(self, stamp_ns: int | None = None) -> np.ndarray:
         """Air velocity (world) at ``stamp_ns`` (default: the current time)."""
