@@ -50,13 +50,14 @@ def smooth_step(s: float, duration_s: float) -> tuple[float, float, float]:
 
 def _sample(stamp_ns: int, position, velocity, acceleration, yaw: float,
             yaw_rate: float = 0.0, yaw_accel: float = 0.0) -> ReferenceSample:
+    # Written out, not tuple(generator): this runs at every control step of a run.
     return ReferenceSample(
         stamp_ns=stamp_ns,
-        position_m=tuple(float(v) for v in position),
+        position_m=(float(position[0]), float(position[1]), float(position[2])),
         orientation_wxyz=yaw_quaternion(yaw),
-        velocity_m_s=tuple(float(v) for v in velocity),
+        velocity_m_s=(float(velocity[0]), float(velocity[1]), float(velocity[2])),
         angular_velocity_rad_s=(0.0, 0.0, float(yaw_rate)),
-        acceleration_m_s2=tuple(float(v) for v in acceleration),
+        acceleration_m_s2=(float(acceleration[0]), float(acceleration[1]), float(acceleration[2])),
         angular_acceleration_rad_s2=(0.0, 0.0, float(yaw_accel)),
     )
 

@@ -140,6 +140,19 @@ class Quadrotor:
         air, _ = self.wind.sample(np.array([stamp_ns / NS_PER_S]))
         return air[0]
 
+    def ground_truth(self) -> OdometrySample:
+        """``state().ground_truth()`` without the state's copies (once per instant in a run)."""
+        x = self._x
+        values = x.tolist()
+        r = rotation_matrix(values[6], values[7], values[8], values[9])
+        # The same product as PlantState.velocity_body_m_s, on a fresh copy as there: numpy's
+        # matrix-vector product does not round as the written-out sum does.
+        body_velocity = (r.T @ x[3:6].copy()).tolist()
+        return OdometrySample(self.stamp_ns, (values[0], values[1], values[2]),
+                              (values[6], values[7], values[8], values[9]),
+                              (body_velocity[0], body_velocity[1], body_velocity[2]),
+                              (values[10], values[11], values[12]))
+
     def state(self) -> PlantState:
         return PlantState(self.stamp_ns, self._x[0:3].copy(), self._x[3:6].copy(),
                           self._x[6:10].copy(), self._x[10:13].copy(),

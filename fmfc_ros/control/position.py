@@ -97,13 +97,19 @@ class VehicleEstimate:
 
 
 def check_finite(values, what: str) -> None:
+    """``values`` (a sequence) are all finite. A sum is finite only if every term is, so
+    valid input costs one C-level sum; only a non-finite sum (or an overflowing one) looks
+    at the values one by one."""
+    if math.isfinite(sum(values)):
+        return
     for v in values:
         if not math.isfinite(v):
             raise InvalidInputError(f'{what} contains a non-finite value: {tuple(values)}')
 
 
 def check_unit_quaternion(q, what: str) -> None:
-    norm = math.sqrt(sum(c * c for c in q))
+    # Written out: the terms in the order sum() adds them.
+    norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     if abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
         raise InvalidInputError(f'{what} has norm {norm:.6g}, not 1 '
                                 f'(tolerance {QUATERNION_NORM_TOLERANCE})')
@@ -117,11 +123,12 @@ def estimate_from_odometry(odom: OdometrySample) -> VehicleEstimate:
     check_finite(odom.angular_velocity_body_rad_s, 'odometry angular velocity')
     check_unit_quaternion(odom.orientation_wxyz, 'odometry orientation')
     q = odom.orientation_wxyz
-    r = rotation_matrix(q[0], q[1], q[2], q[3])
+    # As Python floats: numpy scalars round the same but cost several times more per operation.
+    r0, r1, r2 = rotation_matrix(q[0], q[1], q[2], q[3]).tolist()
     u, v, w = odom.linear_velocity_body_m_s
-    velocity = (r[0, 0] * u + r[0, 1] * v + r[0, 2] * w,
-                r[1, 0] * u + r[1, 1] * v + r[1, 2] * w,
-                r[2, 0] * u + r[2, 1] * v + r[2, 2] * w)
+    velocity = (r0[0] * u + r0[1] * v + r0[2] * w,
+                r1[0] * u + r1[1] * v + r1[2] * w,
+                r2[0] * u + r2[1] * v + r2[2] * w)
     roll, pitch, yaw = euler_zyx(q[0], q[1], q[2], q[3])
     return VehicleEstimate(odom.stamp_ns, odom.position_m, velocity, roll, pitch, yaw)
 

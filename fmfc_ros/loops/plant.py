@@ -45,7 +45,7 @@ class PlantLoop:
     def truth(self) -> OdometrySample:
         """The exact state at the current instant (computed once per instant)."""
         if self._truth is None or self._truth.stamp_ns != self.plant.stamp_ns:
-            self._truth = self.plant.state().ground_truth()
+            self._truth = self.plant.ground_truth()
         return self._truth
 
     def measure(self) -> OdometrySample:
