@@ -97,6 +97,8 @@ class SmoothWaypoints(Trajectory):
         v = [0.0, 0.0, 0.0]
         a = [0.0, 0.0, 0.0]
         yaw, yaw_rate, yaw_accel = self.start_yaw_rad, 0.0, 0.0
+        if self._legs is not None:
+            return self._sample_legs(stamp_ns, t, p, v, a, yaw)
         previous_p, previous_yaw = self.start_position_m, self.start_yaw_rad
         for t_k, p_k, yaw_k in zip(self.times_s, self.positions_m, self.yaws_rad):
             s, ds, dds = smooth_step(t - t_k, self.transition_s)
@@ -110,6 +112,47 @@ class SmoothWaypoints(Trajectory):
             yaw_rate += dyaw * ds
             yaw_accel += dyaw * dds
             previous_p, previous_yaw = p_k, yaw_k
+        return _sample(stamp_ns, p, v, a, yaw, yaw_rate, yaw_accel)
+
+    def __post_init__(self) -> None:
+        # Each leg's (start, position step, yaw step), for ``_sample_legs``; None when that
+        # shortcut would not give sample()'s bits (a -0.0 start, a non-finite step).
+        legs, previous_p, previous_yaw = [], self.start_position_m, self.start_yaw_rad
+        for t_k, p_k, yaw_k in zip(self.times_s, self.positions_m, self.yaws_rad):
+            legs.append((t_k, tuple(p_k[i] - previous_p[i] for i in range(3)), yaw_k - previous_yaw))
+            previous_p, previous_yaw = p_k, yaw_k
+        starts = (*self.start_position_m, self.start_yaw_rad)
+        exact = (all(isinstance(x, float) and not (x == 0.0 and math.copysign(1.0, x) < 0.0)
+                     for x in starts)
+                 and all(math.isfinite(x) for _, step, dyaw in legs for x in (*step, dyaw)))
+        object.__setattr__(self, '_legs', tuple(legs) if exact else None)
+
+    def _sample_legs(self, stamp_ns: int, t: float, p: list, v: list, a: list,
+                     yaw: float) -> ReferenceSample:
+        """sample()'s sums without the terms that cannot change them: a leg not yet
+        started adds step * 0.0 (+-0.0, a no-op on sums that start as floats other than
+        -0.0, which a sum of such terms never becomes) and a finished one adds only
+        step * 1.0 to the position."""
+        yaw_rate = yaw_accel = 0.0
+        duration = self.transition_s
+        for t_k, step, dyaw in self._legs:
+            since = t - t_k
+            if since <= 0.0:
+                continue
+            if since >= duration:
+                p[0] += step[0] * 1.0
+                p[1] += step[1] * 1.0
+                p[2] += step[2] * 1.0
+                yaw += dyaw * 1.0
+                continue
+            s, ds, dds = smooth_step(since, duration)
+            for i in range(3):
+                p[i] += step[i] * s
+                v[i] += step[i] * ds
+                a[i] += step[i] * dds
+            yaw += dyaw * s
+            yaw_rate += dyaw * ds
+            yaw_accel += dyaw * dds
         return _sample(stamp_ns, p, v, a, yaw, yaw_rate, yaw_accel)
 
 
