@@ -183,7 +183,7 @@ class Engine:
 
     def _odometry_cut(self, stamp_ns: int) -> bool:
         """The position controller's odometry is lost at ``stamp_ns`` (``odometry_outages``)."""
-        return any(start <= stamp_ns < end for start, end in self._outages)
+        return bool(self._outages) and any(start <= stamp_ns < end for start, end in self._outages)
 
     def run(self) -> RunResult:
         rows: list[list[float]] | None = [] if self.spec.record else None

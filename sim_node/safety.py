@@ -47,7 +47,8 @@ class SafetyLimits:
                         '(safety.geofence_min_m / safety.geofence_max_m)')
         w, x, y, z = orientation_wxyz
         cos_tilt = 1.0 - 2.0 * (x * x + y * y)   # R[2, 2]: body z against world z
-        finite = all(math.isfinite(c) for c in (w, x, y, z))
+        # A finite sum has finite terms; only a non-finite one needs the terms one by one.
+        finite = math.isfinite(w + x + y + z) or all(math.isfinite(c) for c in (w, x, y, z))
         tilt = math.acos(max(-1.0, min(1.0, cos_tilt))) if finite else math.inf
         if not tilt <= self.max_tilt_rad:
             return (f'tilted {tilt:.3f} rad past the limit {self.max_tilt_rad:g} rad '

@@ -96,7 +96,8 @@ class DescentFailsafe:
     def observe(self, command: AttitudeThrustCommand) -> None:
         """Track the hover thrust and heading from a normal command."""
         values = (command.thrust_n, command.roll_rad, command.pitch_rad, command.yaw_rad)
-        if not all(math.isfinite(v) for v in values):
+        # A finite sum has finite terms; only a non-finite one needs the terms one by one.
+        if not math.isfinite(sum(values)) and not all(math.isfinite(v) for v in values):
             return
         vertical = command.thrust_n * math.cos(command.roll_rad) * math.cos(command.pitch_rad)
         # What the rotors can give bounds what can have held the vehicle up.

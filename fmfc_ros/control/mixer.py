@@ -37,16 +37,22 @@ class Mixer:
 
     def rotor_thrusts_n(self, thrust_n: float, torque_n_m) -> list[float]:
         """Per-rotor thrusts (N) realising (u1, u2, u3, u4) exactly, before clipping."""
-        u = (thrust_n, torque_n_m[0], torque_n_m[1], torque_n_m[2])
-        return [r[0] * u[0] + r[1] * u[1] + r[2] * u[2] + r[3] * u[3] for r in self._inverse_rows]
+        u0, u1, u2, u3 = thrust_n, torque_n_m[0], torque_n_m[1], torque_n_m[2]
+        return [r[0] * u0 + r[1] * u1 + r[2] * u2 + r[3] * u3 for r in self._inverse_rows]
 
     def rotor_speeds_rad_s(self, thrust_n: float, torque_n_m) -> tuple[float, float, float, float]:
         """Rotor speeds within 0 .. omega_max for collective thrust and body torques; when
         a rotor would leave its range, the torques keep priority (``desaturate``)."""
         thrusts = self.rotor_thrusts_n(thrust_n, torque_n_m)
-        if not all(0.0 <= t <= self._max_thrust for t in thrusts):
+        top = self._max_thrust
+        if not (0.0 <= thrusts[0] <= top and 0.0 <= thrusts[1] <= top
+                and 0.0 <= thrusts[2] <= top and 0.0 <= thrusts[3] <= top):
             thrusts = self.desaturate(thrusts)
-        return tuple(math.sqrt(min(max(t, 0.0), self._max_thrust) / self._cf) for t in thrusts)
+        cf = self._cf
+        # Written out (this runs at every control step): the same operations per rotor.
+        t0, t1, t2, t3 = thrusts
+        return (math.sqrt(min(max(t0, 0.0), top) / cf), math.sqrt(min(max(t1, 0.0), top) / cf),
+                math.sqrt(min(max(t2, 0.0), top) / cf), math.sqrt(min(max(t3, 0.0), top) / cf))
 
     def desaturate(self, thrusts: list[float]) -> list[float]:
         """Per-rotor thrusts within 0 .. T_max that keep the torques: the collective part

@@ -205,10 +205,10 @@ class PositionController(ABC):
             return self._remember(AttitudeThrustCommand(odom.stamp_ns, 0.0, 0.0, yaw_ref, 0.0))
         self.idle = False
 
-        errors = AxisErrors(
-            tuple(est.position_m[k] - ref.position_m[k] for k in range(3)),
-            tuple(est.velocity_m_s[k] - ref.velocity_m_s[k] for k in range(3)),
-            ref.acceleration_m_s2)
+        p, p_ref, v, v_ref = est.position_m, ref.position_m, est.velocity_m_s, ref.velocity_m_s
+        errors = AxisErrors((p[0] - p_ref[0], p[1] - p_ref[1], p[2] - p_ref[2]),
+                            (v[0] - v_ref[0], v[1] - v_ref[1], v[2] - v_ref[2]),
+                            ref.acceleration_m_s2)
         u_x, u_y, u1 = self._virtual_inputs(est, errors, dt_s)
         self.commanded = (u_x, u_y, u1)
 
