@@ -32,6 +32,9 @@ $(VENV)/.installed: $(VENV)/.requirements $(SOURCES)
 	rm -rf build *.egg-info
 	$(BIN)/pip install --quiet --no-deps --no-build-isolation --force-reinstall .
 	rm -rf build *.egg-info
+	# Compile every numba kernel of the installed package into its cache, so that the
+	# first run is no slower than the next (run outside the source tree to import it).
+	cd / && $(abspath $(BIN))/python -m fmfc_ros.warm
 	touch $@
 
 clean:

@@ -39,6 +39,7 @@ from fmfc_ros.rotation import euler_zyx
 from fmfc_ros.samples import NS_PER_S, seconds
 from fmfc_ros.summary import RunSummary
 from fmfc_ros.trajectories import trajectory_from_params
+from fmfc_ros.warm import warm_up
 from sim_node.config import SimConfig
 
 
@@ -97,6 +98,10 @@ EXTERNAL_TRAJECTORY = 'external'
 
 @dataclass
 class RunResult:
+    """One run's outcome. ``wall_s`` is the wall time of the control loop alone: reading
+    the parameter files, building the loop cores and compiling or loading the numba
+    kernels (``fmfc_ros.warm``, in ``Engine.__init__``) happen before its clock starts."""
+
     spec: RunSpec
     names: dict[str, str]           # controller, trajectory, scenario, attitude_controller
     metrics: MetricsResult
@@ -161,6 +166,7 @@ class Engine:
         self.metrics = TrackingMetrics(seconds(self.period_ns))
         self.command_delay_ns = self._delay_ns(spec.command_delay_s)
         self._outages = self._outage_windows(spec.odometry_outages)
+        warm_up(self.sim_config)   # compile or load the kernels now, not inside wall_s
 
     def _delay_ns(self, delay_s: float) -> int:
         physics_ns = self.plant.physics_period_ns

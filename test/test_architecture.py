@@ -22,7 +22,7 @@ LAYERS = [
     ('loops and the graph file', ['fmfc_ros.loops', 'fmfc_ros.node_types', 'fmfc_ros.graph']),
     ('in-process runs', ['fmfc_ros.engine', 'fmfc_ros.experiments', 'fmfc_ros.studies',
                          'fmfc_ros.tuning', 'fmfc_ros.inner_loop', 'fmfc_ros.timeseries',
-                         'fmfc_ros.plots']),
+                         'fmfc_ros.plots', 'fmfc_ros.warm']),
     ('messages', ['fmfc_ros.wire', 'fmfc_ros.cdr', 'fmfc_ros.bag.analysis', 'fmfc_ros.bag.replay',
                   'fmfc_ros.jsonmsg']),
     ('ROS shells', ['fmfc_ros.nodes']),
