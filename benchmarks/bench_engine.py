@@ -5,7 +5,15 @@ same square in the same run.
 Claim measured: the engine runs at least 50x faster than real time on one core (it is
 single-threaded). The physics run at 1 kHz with RK4 and the control at 100 Hz.
 
-    python benchmarks/bench_engine.py [--repeats N] [--rotorpy-python /tmp/rotorpy-venv/bin/python]
+    python benchmarks/bench_engine.py [--repeats N] [--baseline COMMIT] [--rounds N]
+                                      [--rotorpy-python /tmp/rotorpy-venv/bin/python]
+
+With ``--baseline`` (default 3687679, the engine before issue 15's speed-up; ``none`` to
+skip) the same run also times that commit's engine: ``git archive`` of the commit into a
+temporary directory, run in a subprocess with PYTHONPATH set to it, alternating with the
+current tree's engine (also in a subprocess, so both pay the same process costs) for
+``--rounds`` rounds; it prints both medians and their ratio. The machine's load changes
+from second to second, so only figures from one such run compare.
 
 ``benchmarks/rotorpy_square.py`` documents how to make the rotorpy venv (rotorpy is not a
 dependency of this package).
@@ -15,8 +23,10 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Sequence
@@ -41,6 +51,51 @@ def engine_real_time_factor(repeats: int) -> tuple[float, float]:
     return best, sim_s / best
 
 
+ROOT = Path(__file__).resolve().parents[1]
+BASELINE_COMMIT = '3687679'
+#: One engine run of the square in a fresh process, kernels loaded first: prints wall s.
+_CHILD = (
+    'import json, sys, time\n'
+    'from fmfc_ros.engine import Engine, RunSpec\n'
+    'Engine(RunSpec(duration_s=6.0)).run()\n'       # past take-off: every kernel called once
+    'walls = []\n'
+    'for _ in range(int(sys.argv[1])):\n'
+    '    engine = Engine(RunSpec(controller="fipd", trajectory="square", scenario="nominal"))\n'
+    '    start = time.perf_counter()\n'
+    '    result = engine.run()\n'
+    '    walls.append(time.perf_counter() - start)\n'
+    'print(json.dumps({"walls": walls, "sim_s": result.sim_s}))\n')
+
+
+def _timed_runs(tree: Path, runs: int) -> dict:
+    env = {**os.environ, 'PYTHONPATH': str(tree)}
+    proc = subprocess.run([sys.executable, '-c', _CHILD, str(runs)], cwd=tree, env=env,
+                          capture_output=True, text=True, timeout=1800)
+    if proc.returncode != 0:
+        raise RuntimeError(f'engine run in {tree} failed: {proc.stderr.strip()[-800:]}')
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def old_vs_new(commit: str, rounds: int, runs_per_round: int = 2) -> dict:
+    """Median wall s of the square for ``commit``'s engine and this tree's, alternating."""
+    with tempfile.TemporaryDirectory(prefix='fmfc-baseline-') as tmp:
+        archive = subprocess.run(['git', '-C', str(ROOT), 'archive', commit],
+                                 capture_output=True, check=True).stdout
+        subprocess.run(['tar', '-x', '-C', tmp], input=archive, check=True)
+        trees = {'old': Path(tmp), 'new': ROOT}
+        walls: dict[str, list[float]] = {'old': [], 'new': []}
+        sim_s = 0.0
+        for _ in range(rounds):
+            for label, tree in trees.items():
+                out = _timed_runs(tree, runs_per_round)
+                walls[label] += out['walls']
+                sim_s = out['sim_s']
+    median = {label: statistics.median(w) for label, w in walls.items()}
+    return {'commit': commit, 'sim_s': sim_s, 'walls_s': walls, 'median_wall_s': median,
+            'real_time_factor': {label: sim_s / m for label, m in median.items()},
+            'speed_up': median['old'] / median['new']}
+
+
 def rotorpy_figures(python: str) -> dict | None:
     script = Path(__file__).with_name('rotorpy_square.py')
     proc = subprocess.run([python, str(script)], capture_output=True, text=True, timeout=900)
@@ -55,6 +110,10 @@ def main(argv: Sequence[str] | None = None) -> dict:
     parser.add_argument('--repeats', type=int, default=3)
     parser.add_argument('--rotorpy-python', default=os.environ.get('ROTORPY_PYTHON'),
                         help='python of a venv with rotorpy installed (optional)')
+    parser.add_argument('--baseline', default=BASELINE_COMMIT,
+                        help="commit whose engine to time against this tree's ('none': skip)")
+    parser.add_argument('--rounds', type=int, default=3,
+                        help='alternating old/new rounds (2 runs each) for --baseline')
     args = parser.parse_args(argv)
     Engine(RunSpec(duration_s=0.1)).run()  # load the compiled kernels once
     wall, factor = engine_real_time_factor(args.repeats)
@@ -63,6 +122,14 @@ def main(argv: Sequence[str] | None = None) -> dict:
     print(f'engine: 50 s square (FiPD, nominal, 1 kHz RK4, 100 Hz control) in {wall:.3f} s '
           f'= {factor:.1f}x real time (target {REAL_TIME_TARGET:.0f}x: ratio '
           f'{figures["target_ratio"]:.2f})')
+    if args.baseline != 'none':
+        both = old_vs_new(args.baseline, args.rounds)
+        figures['old_vs_new'] = both
+        old, new = both['median_wall_s']['old'], both['median_wall_s']['new']
+        rtf = both['real_time_factor']
+        print(f'old ({args.baseline}) vs new, {args.rounds} alternating rounds of 2 runs, medians: '
+              f'old {old:.3f} s = {rtf["old"]:.1f}x real time, new {new:.3f} s = '
+              f'{rtf["new"]:.1f}x real time; new is {both["speed_up"]:.2f}x faster')
     if args.rotorpy_python:
         rotorpy = rotorpy_figures(args.rotorpy_python)
         if rotorpy is not None:
