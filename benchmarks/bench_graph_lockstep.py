@@ -1,7 +1,7 @@
 """Lockstep speed of the full node graph on the paper's 50 s square (FiPD, nominal): an
 older commit's code (``--baseline``, default 3687679, run from a ``git archive`` of it)
-against this tree, alternately in one run, separate processes and (this tree)
-``--composed``; then the nodes' CPU in real time at 100 Hz, old against new.
+against this tree, alternately in one run, as separate processes (``--composed`` adds this
+tree in one process, for a tree whose ``fmfc launch`` has that option); then the nodes' CPU in real time at 100 Hz, old against new.
 
 Figures per variant (median over ``--rounds``): the command's wall time (what ``make
 run`` waits for: interpreter start-up, five node processes, the flight, the stop), the
