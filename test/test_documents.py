@@ -137,6 +137,11 @@ def test_the_ranking_the_headline_shows_is_the_codes(computed, recorded):
         now = sorted(('fipd', 'ipd', 'fuzzy_pid'),
                      key=lambda c: computed[_key(runs[(scenario, c)])]['ise'])
         assert now == printed, scenario
+        # The headline claims FiPD < iPD < Fuzzy PID in every scenario of Table 5 (the
+        # paper's ranking, reproduced here): a change that breaks it must change the claim.
+        assert now == ['fipd', 'ipd', 'fuzzy_pid'], scenario
+    assert 'FiPD < iPD < Fuzzy PID in ISE on the square (Table 5, all four scenarios): 4 of 4' \
+        in (REPO / 'README.md').read_text()
 
 
 def test_the_headline_values_are_pinned(computed, recorded):
