@@ -164,3 +164,24 @@ def test_soak_trajectory_repeats_its_square_lap_continuously():
     before, after = soak.sample(int(59.99 * ns)), soak.sample(int(60.01 * ns))
     assert max(abs(x - y) for x, y in zip(before.position_m, after.position_m)) < 1e-3
     assert max(abs(x - y) for x, y in zip(before.acceleration_m_s2, after.acceleration_m_s2)) < 0.1
+
+
+@pytest.mark.parametrize('name', ['square', 'soak'])
+def test_the_waypoint_shortcut_gives_the_full_sums_bits(name):
+    """SmoothWaypoints skips the terms of legs not started or finished (fast path); at
+    every 5 ms of the trajectory and past its end, with and without the shortcut,
+    each field is the same float, bit for bit (-0.0 included)."""
+    import dataclasses
+    trajectory = load_trajectory(name)
+    assert trajectory._legs is not None        # the shortcut is in use for this one
+    full = dataclasses.replace(trajectory)
+    object.__setattr__(full, '_legs', None)
+    fields = ('position_m', 'orientation_wxyz', 'velocity_m_s', 'angular_velocity_rad_s',
+              'acceleration_m_s2', 'angular_acceleration_rad_s2')
+    end_ns = int((trajectory.duration_s + 2.0) * 1e9)
+    for stamp_ns in range(0, end_ns, 5_000_000):
+        fast, slow = trajectory.sample(stamp_ns), full.sample(stamp_ns)
+        for field in fields:
+            a, b = getattr(fast, field), getattr(slow, field)
+            assert [x.hex() for x in map(float, a)] == [x.hex() for x in map(float, b)], \
+                (stamp_ns, field)
