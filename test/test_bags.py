@@ -226,11 +226,10 @@ def _ground_truth_stamps(bag: Path) -> list[float]:
                       for _, _, msg in reader.decoded({'/hummingbird/ground_truth/odometry'}))
 
 
-def _flushed_ground_truth_stamps(bag: Path, copy: Path, until_s: float,
-                                 timeout_s: float = 120.0) -> list[float]:
+def _flushed_ground_truth_stamps(bag: Path, copy: Path, until_s: float) -> list[float]:
     """Copy the bag being written and recover the copy until it holds ground truth up to
-    ``until_s`` of sim time; the stamps of that copy (what was on disk)."""
-    deadline = time.monotonic() + timeout_s
+    ``until_s`` of sim time; the stamps of that copy (what was on disk). A recorder that
+    never flushes ends at the test's time limit (pytest.ini)."""
     while True:
         shutil.rmtree(copy, ignore_errors=True)
         shutil.copytree(bag, copy)
@@ -238,7 +237,6 @@ def _flushed_ground_truth_stamps(bag: Path, copy: Path, until_s: float,
             stamps = _ground_truth_stamps(copy)
             if stamps and stamps[-1] >= until_s:
                 return stamps
-        assert time.monotonic() < deadline, f'nothing past {until_s} s flushed to {bag}'
         time.sleep(0.2)
 
 

@@ -115,10 +115,8 @@ def test_started_from_a_shell_a_node_stops_cleanly_once_its_code_runs(ros_domain
     sigs = signals()
     for delay in (0.0, 0.3, 1.5):
         process = fmfc('run', 'position_controller', blocked=False)
-        deadline = time.monotonic() + 120.0
-        while not catches_sigterm(process.pid):
-            assert process.poll() is None and time.monotonic() < deadline, \
-                'the node never installed its signal handlers'
+        while not catches_sigterm(process.pid):     # a hang ends at the test's time limit
+            assert process.poll() is None, 'the node exited before taking the signals over'
             time.sleep(0.01)
         out, err = stop_at(process, delay, next(sigs))
         check_clean(process, out, err, f'position_controller from a shell, {delay} s after '
