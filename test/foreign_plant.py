@@ -24,6 +24,7 @@ INERTIA = np.array([0.007, 0.007, 0.012])
 ARM_M, CF, CM = 0.17, 8.54858e-06, 0.016
 FLOOR_Z_M = 0.06                      # centre of gravity on the ground
 PERIOD_NS, SUBSTEPS = 10_000_000, 10
+RESEND_AFTER_S = 0.5                  # wall time without the step's command
 
 
 def quat_to_matrix(q):
@@ -76,6 +77,12 @@ def odometry(plant, stamp_ns, child):
     return msg
 
 
+def publish_step(plant, stamp, namespace, clock_pub, odom_pub, truth_pub):
+    clock_pub.publish(Clock(clock=odometry(plant, stamp, '').header.stamp))
+    odom_pub.publish(odometry(plant, stamp, f'{namespace.strip("/")}/odometry_sensor1'))
+    truth_pub.publish(odometry(plant, stamp, f'{namespace.strip("/")}/base_link'))
+
+
 def main():
     namespace, duration_s = sys.argv[1], float(sys.argv[2])
     rclpy.init()
@@ -98,15 +105,21 @@ def main():
         if time.monotonic() > deadline:
             raise SystemExit('the graph never matched the plant\'s topics')
         rclpy.spin_once(node, timeout_sec=0.05)
+    # The counts above cannot say which node matched (the recorder subscribes to the
+    # odometry too, a node may hold two /clock subscriptions): once, a subscriber that had
+    # not matched yet missed t = 0 and the loop never started. So, as the contract says,
+    # a step's clock, odometry and ground truth go out again until its command comes
+    # (the package's nodes ignore exact repeats).
     plant, heights, stamp, resent = Plant(), [], 0, 0
     while stamp <= int(duration_s * 1e9):
-        clock_pub.publish(Clock(clock=odometry(plant, stamp, '').header.stamp))
-        odom_pub.publish(odometry(plant, stamp, f'{namespace.strip("/")}/odometry_sensor1'))
-        truth_pub.publish(odometry(plant, stamp, f'{namespace.strip("/")}/base_link'))
-        waited = time.monotonic()
+        waited = sent = time.monotonic()
+        publish_step(plant, stamp, namespace, clock_pub, odom_pub, truth_pub)
         while stamp not in commands:
             rclpy.spin_once(node, timeout_sec=0.05)
-            if time.monotonic() - waited > 30.0:
+            if time.monotonic() - sent > RESEND_AFTER_S:
+                publish_step(plant, stamp, namespace, clock_pub, odom_pub, truth_pub)
+                sent, resent = time.monotonic(), resent + 1
+            if time.monotonic() - waited > 120.0:
                 raise SystemExit(f'no motor command for t = {stamp / 1e9:.2f} s')
         plant.omega = np.clip(np.array(commands.pop(stamp)), 0.0, 838.0)
         for _ in range(SUBSTEPS):
