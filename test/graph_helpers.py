@@ -9,6 +9,8 @@ import time
 from pathlib import Path
 
 import rclpy
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 
@@ -67,3 +69,26 @@ class Probe:
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.shutdown(context=self.context)
+
+
+def set_parameter(probe, name, value):
+    """Set one parameter of the position controller through its own service (as
+    `ros2 param set` does); the SetParameters result."""
+    client = probe.node.create_client(SetParameters, '/hummingbird/position_controller/set_parameters')
+    assert client.wait_for_service(timeout_sec=30.0)
+    if isinstance(value, float):
+        typed = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+    else:
+        typed = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
+    request = SetParameters.Request(parameters=[Parameter(name=name, value=typed)])
+    future = client.call_async(request)
+    assert probe.spin_until(future.done, 30.0)
+    return future.result().results[0]
+
+
+def get_parameters(probe, names):
+    client = probe.node.create_client(GetParameters, '/hummingbird/position_controller/get_parameters')
+    assert client.wait_for_service(timeout_sec=30.0)
+    future = client.call_async(GetParameters.Request(names=list(names)))
+    assert probe.spin_until(future.done, 30.0)
+    return future.result().values

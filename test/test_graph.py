@@ -6,14 +6,12 @@ import subprocess
 import sys
 
 import pytest
-from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-from rcl_interfaces.srv import GetParameters, SetParameters
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from fmfc_ros.bag.reader import message_class
 from fmfc_ros.engine import RunSpec, simulate
-from graph_helpers import Probe, launch_command, run_graph
+from graph_helpers import Probe, get_parameters, launch_command, run_graph, set_parameter
 
 pytestmark = pytest.mark.dds
 
@@ -65,27 +63,6 @@ def test_two_lockstep_runs_give_identical_numbers(ros_domain, tmp_path):
         assert a[key] == b[key], key
 
 
-def _set_parameter(probe, name, value):
-    client = probe.node.create_client(SetParameters, '/hummingbird/position_controller/set_parameters')
-    assert client.wait_for_service(timeout_sec=30.0)
-    if isinstance(value, float):
-        typed = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
-    else:
-        typed = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
-    request = SetParameters.Request(parameters=[Parameter(name=name, value=typed)])
-    future = client.call_async(request)
-    assert probe.spin_until(future.done, 30.0)
-    return future.result().results[0]
-
-
-def _get_parameters(probe, names):
-    client = probe.node.create_client(GetParameters, '/hummingbird/position_controller/get_parameters')
-    assert client.wait_for_service(timeout_sec=30.0)
-    future = client.call_async(GetParameters.Request(names=list(names)))
-    assert probe.spin_until(future.done, 30.0)
-    return future.result().values
-
-
 def test_runtime_swap_fipd_to_ipd_is_bumpless_and_invalid_types_are_refused(ros_domain, tmp_path):
     probe = Probe()
     try:
@@ -100,12 +77,12 @@ def test_runtime_swap_fipd_to_ipd_is_bumpless_and_invalid_types_are_refused(ros_
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         try:
             assert probe.spin_until(lambda: clock and clock[-1].clock.sec >= 18, 120.0)
-            refused = _set_parameter(probe, 'controller_type', 'lqr')
-            out_of_range = _set_parameter(probe, 'limits.max_tilt_rad', 5.0)
-            wrong_type = _set_parameter(probe, 'limits.max_tilt_rad', 'steep')
-            bad_failsafe = _set_parameter(probe, 'failsafe.descent_rate_m_s', -1.0)
-            kept = _get_parameters(probe, ['limits.max_tilt_rad', 'failsafe.descent_rate_m_s'])
-            accepted = _set_parameter(probe, 'controller_type', 'ipd')
+            refused = set_parameter(probe, 'controller_type', 'lqr')
+            out_of_range = set_parameter(probe, 'limits.max_tilt_rad', 5.0)
+            wrong_type = set_parameter(probe, 'limits.max_tilt_rad', 'steep')
+            bad_failsafe = set_parameter(probe, 'failsafe.descent_rate_m_s', -1.0)
+            kept = get_parameters(probe, ['limits.max_tilt_rad', 'failsafe.descent_rate_m_s'])
+            accepted = set_parameter(probe, 'controller_type', 'ipd')
             # Keep reading while the run goes on: a reader that stops taking samples makes
             # the writers' keep-last histories drop them.
             assert probe.spin_until(lambda: launch.poll() is not None, 300.0)

@@ -16,7 +16,7 @@ from sensor_msgs.msg import JointState
 from fmfc_ros.control import registry
 from fmfc_ros.engine import RunSpec, simulate
 from fmfc_ros import node_types
-from graph_helpers import Probe, launch_command
+from graph_helpers import Probe, launch_command, set_parameter
 
 REPO = Path(__file__).resolve().parent.parent
 PD_NAMES = ('a_x', 'a_y', 'a_z', 'u_x', 'u_y', 'u1', 'u_x_applied', 'u_y_applied', 'u1_applied',
@@ -93,7 +93,6 @@ def test_a_plugin_controller_flies_the_graph_as_in_the_engine(with_plugin, ros_d
 
 @pytest.mark.dds
 def test_a_running_controller_swaps_to_a_plugin(with_plugin, ros_domain, tmp_path):
-    from test_graph import _set_parameter
     probe = Probe()
     try:
         clock = probe.subscribe(Clock, '/clock')
@@ -103,7 +102,7 @@ def test_a_running_controller_swaps_to_a_plugin(with_plugin, ros_domain, tmp_pat
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         try:
             assert probe.spin_until(lambda: clock and clock[-1].clock.sec >= 8, 120.0)
-            accepted = _set_parameter(probe, 'controller_type', 'pd')
+            accepted = set_parameter(probe, 'controller_type', 'pd')
             assert probe.spin_until(lambda: launch.poll() is not None, 300.0)
             out, err = launch.communicate(timeout=30)
         finally:
