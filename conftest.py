@@ -22,7 +22,11 @@ def ros_domain(monkeypatch) -> int:
     """A ROS_DOMAIN_ID reserved for this test (and the processes it starts) on this
     machine (fmfc_ros.domains: a lock file, so concurrent sessions never share one),
     localhost only."""
+    from fmfc_ros import shm_ports
     from fmfc_ros.domains import reserve_domain
+    # The peers a test starts (foreign nodes, as a user's) do not clean up after a killed
+    # process; the test does it for them (fmfc_ros/shm_ports.py).
+    shm_ports.heal('test')
     reservation = reserve_domain()
     monkeypatch.setenv('ROS_DOMAIN_ID', str(reservation.domain_id))
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')

@@ -9,6 +9,7 @@ traceback, at any moment of its life (starting, waiting for peers, flying, writi
 - While ``raising()`` is active (start-up: imports, parameter checks, kernel
   compilation) a signal raises ``StopRequested`` at once instead, so a long start-up does
   not delay the stop; the entry point turns it into exit code 0.
+- ``deferred()`` suspends that within ``raising()`` while a file is written whole.
 - ``fmfc launch`` starts its children with both signals blocked (a blocked signal stays
   pending across ``exec``); ``install()`` unblocks them once the handler is in place, so
   even a signal sent while the interpreter was still starting is delivered to it.
@@ -64,6 +65,21 @@ def request() -> None:
 def signal_name() -> str | None:
     sig = _state['signal']
     return signal.Signals(sig).name if sig is not None else None
+
+
+@contextlib.contextmanager
+def deferred() -> Iterator[None]:
+    """Within this block a stop signal only sets the flag, even inside ``raising()``, so
+    what the block writes is written whole (a bag's header and metadata); leaving it, a stop
+    that came meanwhile raises ``StopRequested`` if ``raising()`` is active around it."""
+    outer = _state['raising']
+    _state['raising'] = 0
+    try:
+        yield
+    finally:
+        _state['raising'] = outer
+    if outer and _state['requested']:
+        raise StopRequested(signal_name() or 'stop')
 
 
 @contextlib.contextmanager

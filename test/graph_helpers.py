@@ -13,6 +13,8 @@ from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from fmfc_ros import shm_ports
+
 
 def launch_command(out: Path, *args: str) -> list[str]:
     return [sys.executable, '-m', 'fmfc_ros.cli', 'launch', '--out', str(out), '--json',
@@ -32,6 +34,7 @@ class Probe:
     """An rclpy node inside the test process, on the test's ROS_DOMAIN_ID."""
 
     def __init__(self, name: str = 'test_probe') -> None:
+        shm_ports.heal(name)
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=int(os.environ['ROS_DOMAIN_ID']))
         self.node = rclpy.create_node(name, context=self.context)

@@ -13,7 +13,7 @@ LAYERS = [
     ('facts', ['fmfc_ros', 'fmfc_ros.samples', 'fmfc_ros.spec', 'fmfc_ros.paramfile', 'fmfc_ros.vehicle',
                'fmfc_ros.rotation', 'fmfc_ros.reference_queue', 'fmfc_ros.trajectories',
                'fmfc_ros.metrics', 'fmfc_ros.loop', 'fmfc_ros.summary', 'fmfc_ros.stop',
-               'fmfc_ros.domains', 'fmfc_ros.handshake', 'fmfc_ros.executables', 'fmfc_ros.paper',
+               'fmfc_ros.domains', 'fmfc_ros.shm_ports', 'fmfc_ros.handshake', 'fmfc_ros.executables', 'fmfc_ros.paper',
                'fmfc_ros.progress', 'fmfc_ros.provenance', 'fmfc_ros.scene', 'fmfc_ros.bridge_core']),
     ('storage', ['fmfc_ros.bag.writer', 'fmfc_ros.bag.msgdefs', 'fmfc_ros.bag.reader',
                  'fmfc_ros.bag.recover', 'fmfc_ros.bag']),

@@ -121,3 +121,43 @@ def test_started_from_a_shell_a_node_stops_cleanly_once_its_code_runs(ros_domain
         out, err = stop_at(process, delay, next(sigs))
         check_clean(process, out, err, f'position_controller from a shell, {delay} s after '
                                        'its handlers were installed')
+
+
+STOPPED_RECORDER = '''
+import os, signal, sys
+from fmfc_ros import stop
+stop.install()
+from fmfc_ros.bag.writer import BagWriter
+from fmfc_ros.nodes import metrics_recorder
+
+where, bag = sys.argv[1], sys.argv[2]
+def stop_now():
+    os.kill(os.getpid(), signal.SIGTERM)
+if where == 'writing the bag header':
+    add_metadata = BagWriter.add_metadata
+    def stopped_add_metadata(self, *args, **kwargs):
+        stop_now()
+        return add_metadata(self, *args, **kwargs)
+    BagWriter.add_metadata = stopped_add_metadata
+else:
+    set_up = metrics_recorder.MetricsRecorderNode._set_up
+    def stopped_set_up(self, params):
+        stop_now()
+        return set_up(self, params)
+    metrics_recorder.MetricsRecorderNode._set_up = stopped_set_up
+sys.exit(metrics_recorder.main(['metrics_recorder', '--ros-args', '-p', 'bag_path:=' + bag]))
+'''
+
+
+@pytest.mark.parametrize('where', ['writing the bag header', 'subscribing, after the bag is open'])
+def test_a_recorder_stopped_while_it_starts_leaves_a_readable_bag(ros_domain, tmp_path, where):
+    """The stop lands at the worst moments of the recorder's start-up, deterministically (a
+    fresh-clone run once caught one by chance: an unreadable MCAP). The bag is begun whole
+    and finished, empty but readable, and the recorder exits 0."""
+    bag = tmp_path / 'bag'
+    proc = subprocess.run([sys.executable, '-c', STOPPED_RECORDER, where, str(bag)],
+                          capture_output=True, text=True, timeout=120)
+    check_clean(proc, proc.stdout, proc.stderr, where)
+    with BagReader(bag) as reader:
+        assert reader.message_count == 0
+        assert any(name.startswith('fmfc_ros/parameters') for name in reader.metadata())

@@ -107,3 +107,86 @@ def test_a_reserved_domain_is_never_handed_out_twice_while_held(tmp_path, monkey
     held[0].release()
     again = domains.reserve_domain()
     assert again.domain_id not in ids[1:] + [first]
+
+
+def test_only_zero_length_port_files_old_enough_to_have_no_creator_are_stale(tmp_path):
+    import time
+
+    from fmfc_ros import shm_ports
+    now = time.time()
+
+    def make(name: str, size: int, age_s: float) -> None:
+        (tmp_path / name).write_bytes(b'\0' * size)
+        os.utime(tmp_path / name, (now - age_s, now - age_s))
+    make('fastrtps_port7003', 0, 60.0)          # a killed creator's: stale
+    make('fastrtps_port41411', 0, 5.0)          # exactly the age limit: stale
+    make('fastrtps_port7004', 0, 1.0)           # may be being sized right now
+    make('fastrtps_port7005', 52400, 600.0)     # a sized port (its owner may be gone:
+    make('fastrtps_port7003_el', 0, 60.0)       # Fast DDS handles those itself)
+    make('sem.fastrtps_port7003_mutex', 0, 60.0)
+    make('fastrtps_0123456789abcdef', 0, 60.0)  # a participant's segment, not a port
+    assert shm_ports.stale_port_files(tmp_path, now_s=now) == [
+        tmp_path / 'fastrtps_port41411', tmp_path / 'fastrtps_port7003']
+    assert shm_ports.remove_stale_port_files(tmp_path) == [
+        tmp_path / 'fastrtps_port41411', tmp_path / 'fastrtps_port7003']
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        'fastrtps_0123456789abcdef', 'fastrtps_port7003_el', 'fastrtps_port7004',
+        'fastrtps_port7005', 'sem.fastrtps_port7003_mutex']
+    assert shm_ports.stale_port_files(tmp_path / 'missing') == []
+
+
+@pytest.mark.dds
+def test_a_node_starts_beside_a_port_left_zero_length_by_a_killed_process(ros_domain):
+    """The CI-run hang, reproduced on this test's own domain: a zero-length shared-memory
+    port file where the domain's first participant puts its user-data port (7400 + 250 *
+    domain + 11, RTPS's port formula) makes rclpy.create_node wait for ever; a node of the
+    package removes it (an old, empty port file has no creator left) and comes up."""
+    import time
+
+    from fmfc_ros.shm_ports import SHM_DIR
+    port_file = SHM_DIR / f'fastrtps_port{7400 + 250 * ros_domain + 11}'
+    if port_file.exists():
+        pytest.fail(f'{port_file} exists before the test: another participant on domain '
+                    f'{ros_domain}?')
+    port_file.write_bytes(b'')
+    old = time.time() - 60.0
+    os.utime(port_file, (old, old))
+    node = subprocess.Popen([sys.executable, '-m', 'fmfc_ros.cli', 'run', 'attitude_controller'],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        # The node removes the file before it creates its participant (which then makes
+        # that port again, sized); only then may the watcher create its own (a peer of the
+        # user's, which would hang on the empty file too).
+        def empty() -> bool:
+            try:
+                return port_file.stat().st_size == 0 and port_file.stat().st_mtime <= old + 1.0
+            except FileNotFoundError:
+                return False
+        deadline = time.monotonic() + 60.0
+        while empty() and time.monotonic() < deadline and node.poll() is None:
+            time.sleep(0.05)
+        assert not empty(), 'the node left the zero-length port file in place'
+        # Up means its participant exists: a watcher on the domain discovers the node.
+        heard = subprocess.run([sys.executable, '-c', NODE_WATCHER, 'attitude_controller', '60'],
+                               capture_output=True, text=True, timeout=120)
+    finally:
+        node.terminate()
+        out, err = node.communicate(timeout=60)
+        port_file.unlink(missing_ok=True)   # never leave the trap behind, whatever happened
+    assert heard.stdout.strip() == 'found', (heard.stdout, heard.stderr, err[-2000:])
+    assert f'removed {port_file}' in err
+    assert node.returncode == 0, err[-2000:]
+
+
+NODE_WATCHER = textwrap.dedent('''
+    import sys, time
+    import rclpy
+    rclpy.init()
+    node = rclpy.create_node('watcher')
+    deadline = time.monotonic() + float(sys.argv[2])
+    found = False
+    while time.monotonic() < deadline and not found:
+        rclpy.spin_once(node, timeout_sec=0.1)
+        found = sys.argv[1] in node.get_node_names()
+    print('found' if found else 'not found')
+''')

@@ -162,6 +162,9 @@ def _cmd_play(args: argparse.Namespace) -> int:
                                   wait_for_subscribers_s=args.wait_for_subscribers,
                                   wait_for_nodes=tuple(args.wait_for or ()))
             from rclpy.impl.implementation_singleton import rclpy_implementation
+
+            from fmfc_ros import shm_ports
+            shm_ports.heal('fmfc bag play')
             try:
                 rclpy.init(args=['fmfc', '--ros-args', *(args.ros_args or [])],
                            signal_handler_options=SignalHandlerOptions.NO)

@@ -40,7 +40,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
-from fmfc_ros import stop
+from fmfc_ros import shm_ports, stop
 from fmfc_ros.handshake import Report, output_report
 from fmfc_ros.loops.events import LoopEvent
 from fmfc_ros.node_types import NodeType, inferred_spec, node_type
@@ -383,6 +383,7 @@ def run_node(factory: Callable[[], FmfcNode], args: list[str] | None = None,
     try:
         with stop.raising():
             check_params_files(sys.argv if args is None else args)
+            shm_ports.heal(name)
             rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
             node = factory()
         (spin or spin_until_stopped)(node)

@@ -71,7 +71,21 @@ class MetricsRecorderNode(FmfcNode):
         self.refused = {'trajectory': 0, 'attitude_thrust': 0}
         self._include = [self._regex(p, 'record_include') for p in params['record_include']]
         self._exclude = [self._regex(p, 'record_exclude') for p in params['record_exclude']]
-        self.bag = self._open_bag(params) if params['bag_path'] else None
+        self.bag = None
+        try:
+            if params['bag_path']:
+                with stop.deferred():   # a bag is begun whole (header, metadata) or not at all
+                    self.bag = self._open_bag(params)
+            self._set_up(params)
+        except BaseException:
+            # Interrupted (a stop during start-up, a bad parameter): the bag is finished,
+            # empty but readable, never left without its summary section.
+            with stop.deferred():
+                self._close_bag()
+            raise
+
+    def _set_up(self, params) -> None:
+        """Subscriptions, timers and the start handshake, once the bag is open."""
         self._channels: dict[str, int] = {}
         self._subscribed: set[str] = set()
         self._message_types: dict[str, type] = {}
@@ -122,21 +136,22 @@ class MetricsRecorderNode(FmfcNode):
         return key if key.startswith('/') else self.topic(key)
 
     def _open_bag(self, params) -> BagWriter:
+        config = {}
+        config_path = params['run_config_path']
+        if config_path:   # read first: a bad file refuses the start before a bag exists
+            try:
+                config = json.loads(Path(config_path).read_text())
+            except (OSError, ValueError) as exc:
+                raise ParameterError(f'parameter \'run_config_path\': cannot read {config_path}: '
+                                     f'{exc}') from exc
         try:
             bag = BagWriter(params['bag_path'], overwrite=params['bag_overwrite'],
                             chunk_size_bytes=params['bag_chunk_size_bytes'],
                             compression=params['bag_compression'])
         except BagError as exc:
             raise ParameterError(str(exc)) from exc
-        config_path = params['run_config_path']
-        if config_path:
-            try:
-                config = json.loads(Path(config_path).read_text())
-            except (OSError, ValueError) as exc:
-                raise ParameterError(f'parameter \'run_config_path\': cannot read {config_path}: '
-                                     f'{exc}') from exc
-            for name, values in config.items():
-                bag.add_metadata(f'fmfc_ros/{name}', values)
+        for name, values in config.items():
+            bag.add_metadata(f'fmfc_ros/{name}', values)
         bag.add_metadata(f'fmfc_ros/parameters{self.get_fully_qualified_name()}',
                          self.parameter_values())
         self.get_logger().info(f'recording to {bag.path}')
