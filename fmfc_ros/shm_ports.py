@@ -63,10 +63,16 @@ def remove_stale_port_files(shm_dir: Path = SHM_DIR, min_age_s: float = MIN_AGE_
     return removed
 
 
-def heal(who: str) -> list[Path]:
-    """Remove stale port files before ``who`` creates a participant, saying so on stderr."""
+def heal(who: str, shm_dir: Path = SHM_DIR, min_age_s: float = MIN_AGE_S) -> list[Path]:
+    """Remove stale port files before ``who`` creates a participant, saying so on stderr.
+    A zero-length port file too young to judge is waited for (at most ``min_age_s``) until
+    it is sized, gone or old enough to be stale."""
     import sys
-    removed = remove_stale_port_files()
+    deadline = time.monotonic() + min_age_s
+    while stale_port_files(shm_dir, 0.0) != stale_port_files(shm_dir, min_age_s) \
+            and time.monotonic() < deadline:
+        time.sleep(0.1)
+    removed = remove_stale_port_files(shm_dir, min_age_s)
     for path in removed:
         print(f'[{who}] removed {path}: a zero-length Fast DDS shared-memory port left by a '
               'killed process, on which every new participant would hang (fmfc_ros/shm_ports.py)',

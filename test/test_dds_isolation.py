@@ -190,3 +190,16 @@ NODE_WATCHER = textwrap.dedent('''
         found = sys.argv[1] in node.get_node_names()
     print('found' if found else 'not found')
 ''')
+
+
+def test_a_young_empty_port_file_is_waited_for_then_removed_if_still_empty(tmp_path, capsys):
+    from fmfc_ros import shm_ports
+    young = tmp_path / 'fastrtps_port7003'
+    young.write_bytes(b'')
+    # Too young to judge when heal() starts: removed only because heal() waited for it.
+    assert shm_ports.heal('test', tmp_path, min_age_s=0.5) == [young]
+    assert not young.exists()
+    assert f'[test] removed {young}' in capsys.readouterr().err
+    sized = tmp_path / 'fastrtps_port7004'
+    sized.write_bytes(b'\0' * 16)
+    assert shm_ports.heal('test', tmp_path, min_age_s=0.5) == [] and sized.exists()
