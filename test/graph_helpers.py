@@ -12,6 +12,7 @@ import rclpy
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
 
 from fmfc_ros import shm_ports
 
@@ -59,13 +60,26 @@ class Probe:
             if now != sizes:
                 sizes, since = now, time.monotonic()
 
-    def subscribe(self, msg_type, topic: str, depth: int = 100_000, latched: bool = False):
-        """Record every message; ``latched`` also takes what was sent before matching."""
+    def subscribe(self, msg_type, topic: str, depth: int = 100_000, latched: bool = False,
+                  repeats: bool = False):
+        """Record every message; ``latched`` also takes what was sent before matching.
+        Exact repeats of a message already received are dropped, as the package's own
+        readers drop them (its latched publishers send their last sample again whenever a
+        subscriber matches, docs/graph.md "QoS"), unless ``repeats``."""
         received = []
+        seen: set[bytes] = set()
+
+        def take(msg) -> None:
+            if not repeats:
+                key = serialize_message(msg)
+                if key in seen:
+                    return
+                seen.add(key)
+            received.append(msg)
         qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
                          else DurabilityPolicy.VOLATILE)
-        self.node.create_subscription(msg_type, topic, received.append, qos)
+        self.node.create_subscription(msg_type, topic, take, qos)
         return received
 
     def close(self) -> None:
