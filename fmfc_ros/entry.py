@@ -16,7 +16,11 @@ def run(executable: str, argv: list[str] | None = None) -> int:
     stop.install()
     try:
         with stop.raising():
-            module = importlib.import_module(EXECUTABLES[executable])
+            # Imported whole, the stop deferred to the end of the import: raised inside it
+            # (numpy loading its C extensions), it came out as an ImportError with a
+            # traceback and exit code 1 (a fresh-clone run, 0.6 s after the start).
+            with stop.deferred():
+                module = importlib.import_module(EXECUTABLES[executable])
         return int(module.main(argv) or 0)
     except stop.StopRequested:
         return 0

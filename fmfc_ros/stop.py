@@ -6,10 +6,13 @@ traceback, at any moment of its life (starting, waiting for peers, flying, writi
   loops poll (``requested()``), so each loop ends where it stands and the node shuts down
   in order (a recorder finishes its bag). rclpy's own handlers are not installed
   (``SignalHandlerOptions.NO``): they would shut the context down under the node's feet.
-- While ``raising()`` is active (start-up: imports, parameter checks, kernel
-  compilation) a signal raises ``StopRequested`` at once instead, so a long start-up does
-  not delay the stop; the entry point turns it into exit code 0.
-- ``deferred()`` suspends that within ``raising()`` while a file is written whole.
+- While ``raising()`` is active (start-up: parameter checks, kernel compilation) a
+  signal raises ``StopRequested`` at once instead, so a long start-up does not delay the
+  stop; the entry point turns it into exit code 0.
+- ``deferred()`` suspends that within ``raising()`` for what must not be cut in the
+  middle: a module's import (an exception raised inside numpy's C-extension import becomes
+  an ImportError), a node's construction (a recorder's bag begun but never finished); the
+  stop raises right after.
 - ``fmfc launch`` starts its children with both signals blocked (a blocked signal stays
   pending across ``exec``); ``install()`` unblocks them once the handler is in place, so
   even a signal sent while the interpreter was still starting is delivered to it.

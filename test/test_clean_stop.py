@@ -161,3 +161,34 @@ def test_a_recorder_stopped_while_it_starts_leaves_a_readable_bag(ros_domain, tm
     with BagReader(bag) as reader:
         assert reader.message_count == 0
         assert any(name.startswith('fmfc_ros/parameters') for name in reader.metadata())
+
+
+STOPPED_IMPORT = '''
+import os, signal, sys
+sys.path.insert(0, sys.argv[1])
+from fmfc_ros import entry
+entry.EXECUTABLES['stopped_while_importing'] = 'stopped_module'
+sys.exit(entry.run('stopped_while_importing', []))
+'''
+
+STOPPED_MODULE = '''
+import os, signal
+os.kill(os.getpid(), signal.SIGTERM)   # the stop lands in the middle of this import
+import json, decimal                   # more imports, as numpy's C extensions load
+print('imported whole', flush=True)
+
+def main(argv):
+    print('main ran', flush=True)
+    return 0
+'''
+
+
+def test_a_stop_during_an_import_lets_the_import_finish_then_exits_0(tmp_path):
+    """A stop that lands inside an import is deferred to its end (raised inside it, numpy's
+    C-extension import turned it into an ImportError and exit 1 in a fresh-clone run); the
+    executable then exits 0 without running its main."""
+    (tmp_path / 'stopped_module.py').write_text(STOPPED_MODULE)
+    proc = subprocess.run([sys.executable, '-c', STOPPED_IMPORT, str(tmp_path)],
+                          capture_output=True, text=True, timeout=60)
+    check_clean(proc, proc.stdout, proc.stderr, 'a stop during an import')
+    assert proc.stdout.splitlines() == ['imported whole']

@@ -154,23 +154,25 @@ def _cmd_play(args: argparse.Namespace) -> int:
             for text in selection.unused_excludes:
                 print(f'fmfc bag play: note: --exclude {text} matches no topic of the bag',
                       file=sys.stderr, flush=True)
-            import rclpy
-            from rclpy.signals import SignalHandlerOptions
+            with stop.deferred():   # imports are never cut in the middle (fmfc_ros.stop)
+                import rclpy
+                from rclpy.signals import SignalHandlerOptions
 
-            from fmfc_ros.nodes.bag_player import BagPlayer, PlayOptions
+                from rclpy.impl.implementation_singleton import rclpy_implementation
+
+                from fmfc_ros import shm_ports
+                from fmfc_ros.nodes.bag_player import BagPlayer, PlayOptions
             options = PlayOptions(rate=rate, clock=args.clock, loop=args.loop,
                                   wait_for_subscribers_s=args.wait_for_subscribers,
                                   wait_for_nodes=tuple(args.wait_for or ()))
-            from rclpy.impl.implementation_singleton import rclpy_implementation
-
-            from fmfc_ros import shm_ports
             shm_ports.heal('fmfc bag play')
             try:
                 rclpy.init(args=['fmfc', '--ros-args', *(args.ros_args or [])],
                            signal_handler_options=SignalHandlerOptions.NO)
             except rclpy_implementation.RCLError as exc:
                 raise BagError(f'--ros-args {" ".join(args.ros_args or [])}: {exc}') from exc
-            player = BagPlayer(reader, selection.topics, options)
+            with stop.deferred():   # built whole, so that it is destroyed in order
+                player = BagPlayer(reader, selection.topics, options)
         finished = player.play()
         what = f'{sum(player.published.values())} messages on {len(player.published)} topics'
         if args.clock:

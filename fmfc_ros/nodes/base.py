@@ -385,7 +385,11 @@ def run_node(factory: Callable[[], FmfcNode], args: list[str] | None = None,
             check_params_files(sys.argv if args is None else args)
             shm_ports.heal(name)
             rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-            node = factory()
+            # Built whole, stops deferred: a stop that lands between the end of the
+            # constructor and this assignment would leave a node (and the bag a recorder
+            # has begun) that nothing shuts down. The stop raises right after.
+            with stop.deferred():
+                node = factory()
         (spin or spin_until_stopped)(node)
     except (ParameterError, _rclpy.RCLError) as exc:
         print(f'[{name}] error: {exc}', file=sys.stderr, flush=True)
