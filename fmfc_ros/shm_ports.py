@@ -11,12 +11,13 @@ such file ended a CI run: every graph test after it hung until its time-out.
 
 A port file is sized microseconds after it is created, so a zero-length one older than a
 few seconds has no creator left: removing it is what Fast DDS would need and cannot do.
-Nodes call :func:`remove_stale_port_files` before they create their participant.
+The package calls :func:`heal` before each participant it creates (nodes, bag play, tests).
 """
 from __future__ import annotations
 
 import os
 import re
+import sys
 import time
 from pathlib import Path
 
@@ -67,7 +68,6 @@ def heal(who: str, shm_dir: Path = SHM_DIR, min_age_s: float = MIN_AGE_S) -> lis
     """Remove stale port files before ``who`` creates a participant, saying so on stderr.
     A zero-length port file too young to judge is waited for (at most ``min_age_s``) until
     it is sized, gone or old enough to be stale."""
-    import sys
     deadline = time.monotonic() + min_age_s
     while stale_port_files(shm_dir, 0.0) != stale_port_files(shm_dir, min_age_s) \
             and time.monotonic() < deadline:
