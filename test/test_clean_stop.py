@@ -85,7 +85,11 @@ def test_a_launch_stops_cleanly_starting_flying_and_writing(ros_domain, tmp_path
     sigs = signals()
     for k, delay in enumerate((*moments('launch'), 7.0, 12.0)):
         out_dir = tmp_path / f'run{k}'
-        process = fmfc('launch', '--out', str(out_dir), '--duration', '40', '--quiet', '--json')
+        # Laps of the soak square for 600 s of sim time: lockstep cannot finish it before
+        # the last moment (12 s of wall time would need 50x real time), so the late moments
+        # always stop a flight (a 40 s square once ended by itself before 12 s here).
+        process = fmfc('launch', '--out', str(out_dir), '--trajectory', 'soak', '--duration',
+                       '600', '--quiet', '--json')
         out, err = stop_at(process, delay, next(sigs))
         check_clean(process, out, err, f'fmfc launch stopped after {delay} s')
         if (out_dir / 'bag').exists():
