@@ -319,11 +319,13 @@ def test_a_node_to_wait_for_is_found_by_its_full_or_relative_name():
 
 @pytest.mark.dds
 def test_play_refuses_to_start_without_a_node_it_was_told_to_wait_for(small_bag, ros_domain):
+    # 20 s: long enough that the player has surely discovered the test's own reader, which
+    # the refusal names (within 3 s it once had not, on a loaded machine: "readers: none").
     code, out, err, received = _play_and_listen(
         small_bag, ['--wait-for', '/hummingbird/position_controller', '--wait-for-subscribers',
-                    '3', '--topics', 'odometry_sensor1/odometry'])
+                    '20', '--topics', 'odometry_sensor1/odometry'])
     assert code == 2 and 'Traceback' not in err and received == []
-    assert 'waited 3 s for /hummingbird/position_controller to read the played topics' in err
+    assert 'waited 20 s for /hummingbird/position_controller to read the played topics' in err
     assert '/play_probe' in err
 
 
