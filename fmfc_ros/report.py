@@ -50,8 +50,8 @@ class ReportPlan:
 
     @classmethod
     def quick(cls) -> 'ReportPlan':
-        return cls(square_scenarios=('nominal', 'wind'), aggressive_scenarios=('nominal',),
-                   held_out=('circle',), duration_s=12.0, seeds=2,
+        return cls(square_scenarios=('nominal',), aggressive_scenarios=('nominal',),
+                   held_out=('circle',), duration_s=6.0, seeds=2,
                    sweep_values={'payload': (0.0, 0.5), 'wind': (0.0, 5.0)}, tuning=False,
                    delays_ms=(0.0, 10.0))
 

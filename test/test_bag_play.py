@@ -304,8 +304,10 @@ def test_loop_plays_the_bag_again_until_sigint_which_ends_it_with_exit_0(small_b
     passes = int(out.rsplit('(', 1)[1].split()[0])
     one_pass = expected_order(small_bag, {ODOMETRY}, clock=True)
     assert passes >= 2 and received[:2 * len(one_pass)] == one_pass * 2
-    # The third pass starts again from the bag's beginning, clock included.
-    assert received[2 * len(one_pass):] == one_pass[:len(received) - 2 * len(one_pass)]
+    # Every later pass starts again from the bag's beginning, clock included, until the
+    # stop (how many passes begin before the SIGINT lands depends on the machine's load).
+    repeated = one_pass * (len(received) // len(one_pass) + 1)
+    assert received == repeated[:len(received)]
 
 
 def test_a_node_to_wait_for_is_found_by_its_full_or_relative_name():

@@ -15,7 +15,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 
 from fmfc_ros.cli import build_parser, prepare_graph_run, prepare_run_directory
-from fmfc_ros.engine import RunSpec, simulate
+from fmfc_ros.engine import RunSpec, node_parameters, simulate
 from fmfc_ros.graph_run import scheduling_prefixes
 from fmfc_ros.wire import from_time
 from graph_helpers import Probe, launch_command
@@ -166,10 +166,8 @@ def test_killed_position_controller_the_vehicle_lands_and_a_restart_resumes(ros_
         assert wait_for_clock(probe, clock, 9.0, 120.0), processes.lines[-20:]
         victim = processes.nodes['position_controller']
         os.killpg(victim.process.pid, signal.SIGKILL)
-        t_kill = now_s()
-        assert wait_for_clock(probe, clock, t_kill + 4.0, 30.0)
+        assert wait_for_clock(probe, clock, now_s() + 4.0, 30.0)
         processes.start_node(victim.launch)
-        t_restart = now_s()
     finally:
         probe.close()
     result = processes.wait(timeout_s=120.0)
@@ -181,26 +179,38 @@ def test_killed_position_controller_the_vehicle_lands_and_a_restart_resumes(ros_
     states = topics[f'{NS}/attitude_controller/state']
     truth = topics[f'{NS}/ground_truth/odometry']
     flags = [(rb_stamp_s(s), rb_named(s, 'failsafe')) for s in states]
-    assert all(v == 0.0 for t, v in flags if t < t_kill)
-    assert all(v == 1.0 for t, v in flags if t_kill + 0.6 <= t <= t_restart)
+    # The instants that count are the recorded ones, not the probe's view of the clock
+    # (which lags the simulator's by what the load makes it): the victim's last state and
+    # the restarted controller's first bound the gap in the controller's stamps.
+    controller_stamps = sorted(rb_stamp_s(m) for m in topics[f'{NS}/position_controller/state'])
+    gaps = [(b - a, a, b) for a, b in zip(controller_stamps, controller_stamps[1:])]
+    gap_s, t_last, t_back = max(gaps)
+    assert gap_s > 3.0 and t_last > 8.5, (gap_s, t_last, t_back)
+    attitude = node_parameters(RunSpec())['attitude_controller']
+    stale_after_s = attitude['failsafe.stale_after_s']
+    # Two control periods either side: the victim's last command may be one step before
+    # or after its last state (killed between the two publications).
+    margin_s = 2.0 / attitude['loop.control_rate_hz']
+    assert all(v == 0.0 for t, v in flags if t <= t_last + stale_after_s - margin_s)
+    assert all(v == 1.0 for t, v in flags
+               if t_last + stale_after_s + margin_s <= t < t_back - margin_s)
     assert flags[-1][1] == 0.0
     # The controlled descent: level, at the failsafe's rate, then the rotors stop on the ground.
-    window = [m for m in truth if t_kill + 1.3 <= rb_stamp_s(m) <= t_kill + 1.8]
+    window = [m for m in truth if t_last + 1.3 <= rb_stamp_s(m) <= t_last + 1.8]
     vz = sorted(m.twist.twist.linear.z for m in window)
     assert vz[len(vz) // 2] == pytest.approx(-DESCENT_RATE_M_S, abs=0.15)
     for m in window:
         q = m.pose.pose.orientation
         assert 1.0 - 2.0 * (q.x * q.x + q.y * q.y) > math.cos(0.1)   # within 0.1 rad of level
     stopped = [m for m in topics[f'{NS}/command/motor_speed']
-               if t_kill < rb_stamp_s(m) < t_restart and not any(m.velocity)]
+               if t_last < rb_stamp_s(m) < t_back and not any(m.velocity)]
     assert stopped, 'the rotors never stopped after the descent'
-    on_ground = [m.pose.pose.position.z for m in truth if abs(rb_stamp_s(m) - t_restart) < 0.006]
+    on_ground = [m.pose.pose.position.z for m in truth if abs(rb_stamp_s(m) - t_back) < 0.006]
     assert on_ground and on_ground[0] < 0.1
     # The restarted controller re-joined and flew back to the hover; the bag has it all.
     assert abs(truth[-1].pose.pose.position.z - HOVER_HEIGHT_M) < 0.1
     assert len(lines_of(processes, 'attitude_controller', 'command stale')) == 1
-    controller_stamps = [rb_stamp_s(m) for m in topics[f'{NS}/position_controller/state']]
-    assert min(controller_stamps) < t_kill and max(controller_stamps) > t_restart + 4.0
+    assert controller_stamps[-1] > t_back + 4.0
 
 
 def test_leaving_the_geofence_ends_the_run_with_the_reason(ros_domain, tmp_path):

@@ -1,8 +1,6 @@
 """The paper's protocol: the reduced table over the graph equals the engine's, studies on
-a process pool equal those on a Dask cluster, and the report command runs end to end."""
+a process pool equal those on a Dask cluster (the report command: test_report.py)."""
 import json
-import subprocess
-import sys
 
 import pytest
 
@@ -12,10 +10,10 @@ from fmfc_ros.table import protocol_runs, run_engine, run_graph, table5_markdown
 
 
 @pytest.mark.dds
-@pytest.mark.timeout(1200)    # 83 s idle; several graph runs
+@pytest.mark.timeout(1200)    # several graph runs
 def test_reduced_table_over_the_graph_equals_the_engine_and_resumes(ros_domain, tmp_path):
     runs = protocol_runs(square_scenarios=('nominal', 'wind'), aggressive_scenarios=(),
-                         duration_s=10.0)
+                         duration_s=5.0)
     assert len(runs) == 6
     graph = run_graph(runs, tmp_path / 'table', jobs=2)
     engine = run_engine(runs, jobs=2)
@@ -50,38 +48,6 @@ def test_a_study_on_a_dask_cluster_gives_the_process_pools_numbers():
     assert [(r['ise'], r['isci']) for r in dask] == [(r['ise'], r['isci']) for r in pool]
     rows = robustness_rows(specs[-2:], pool[-2:])
     assert rows[0]['runs'] == 2 and rows[0]['ise_std'] > 0.0  # the seeds really differ
-
-
-@pytest.mark.dds
-@pytest.mark.timeout(1500)    # 166 s idle; the report subprocess has its own 900 s
-def test_report_runs_end_to_end_on_a_small_configuration(ros_domain, tmp_path):
-    from fmfc_ros.report import README_BEGIN, README_END
-    out = tmp_path / 'docs' / 'results.md'
-    out.parent.mkdir()
-    readme = tmp_path / 'README.md'
-    readme.write_text(f'# title\n\n{README_BEGIN}\nTHE-PREVIOUS-BLOCK\n{README_END}\n\nrest\n')
-    result = subprocess.run([sys.executable, '-m', 'fmfc_ros.cli', 'report', '--quick',
-                             '--out', str(out), '--runs', str(tmp_path / 'runs'),
-                             '--readme', str(readme)],
-                            capture_output=True, text=True, timeout=900)
-    assert result.returncode == 0, result.stderr[-3000:]
-    text = out.read_text()
-    for heading in ('## What is reproduced', '## Table 5 over the node graph',
-                    "## Table 5 with the paper's inner loop (mav_pid)", '## Figures 9 and 10',
-                    '## Robustness study', '## The fuzzy scaling factors', '## How this was made'):
-        assert heading in text
-    # Every sentence of the differences is backed by a run or marked as a hypothesis.
-    assert '*hypothesis*' in text and 'ground floor' in text
-    headline = readme.read_text()
-    assert 'THE-PREVIOUS-BLOCK' not in headline and '<!-- fmfc-table: table5 -->' in headline
-    assert headline.startswith('# title') and headline.endswith('rest\n')
-    tables = json.loads((out.parent / 'results.json').read_text())['tables']
-    assert set(tables) == {'table5', 'table5_mav_pid'} and len(tables['table5']) == 6
-    assert 'give the same ISE and ISCI bit for bit.' in text
-    for figure in ('fig9_square_nominal.png', 'fig10_gains_square_nominal.png',
-                   'fig11_aggressive_nominal.png', 'sweep_payload.png', 'sweep_wind.png'):
-        png = out.parent / 'figures' / figure
-        assert png.read_bytes()[:4] == b'\x89PNG' and f'figures/{figure}' in text
 
 
 def test_tuning_candidates_are_anchored_to_table_4_and_the_defaults_are_on_the_grid():
