@@ -21,13 +21,13 @@ Wire format (OMG CDR as written by ROS 2 Jazzy's rmw_fastrtps, "XCDR1" plain CDR
 Units are the samples' (``fmfc_ros.samples``): stamps in integer nanoseconds
 (``sec * 1e9 + nanosec``), lengths m, angles rad, velocities m/s and rad/s, thrust N.
 
-What "byte for byte" means here. rclpy's ``serialize_message`` leaves alignment padding
-uninitialised (it holds whatever the buffer held before) and sizes its output by
-rmw_fastrtps' size *estimate*, which counts 8-byte alignment before every float64
-sequence even when the sequence is empty, so a JointState comes out 4 or 8 bytes longer
-than its content, those bytes uninitialised too. The encoders here give the same length
-and the same value bytes, with zeros in every padding byte and in that tail: identical
-to ``serialize_message(wire.<x>_message(...))`` everywhere rclpy writes a value.
+What "byte for byte" means here. The encoders give the bytes ``publish(msg)`` puts on
+the wire, with zeros in every padding byte (rclpy leaves padding uninitialised: it holds
+whatever the buffer held before). ``serialize_message`` agrees with them at every byte
+that carries a value, but sizes its buffer by rmw_fastrtps' size *estimate*, which
+counts 8-byte alignment before every float64 sequence even when the sequence is empty:
+a JointState comes out of it 4 or 8 bytes longer than on the wire. The wire's length is
+the one that counts: a reader that checks it (rosbags) refuses the longer one.
 
 Like rclpy, a string is cut at its first NUL (rclpy hands C a NUL-terminated copy),
 and decoded strings (only JointState names are decoded, for their check) become text as
@@ -96,8 +96,7 @@ class _Layout:
     (encapsulation, strings, sequence counts) become ``s`` fields packed from
     precomputed blobs, and whose per-message values are plain struct fields.
 
-    ``pos`` is the payload offset (the alignment origin); ``est`` follows rmw_fastrtps'
-    size estimate, which aligns before empty float64 sequences too (see module doc).
+    ``pos`` is the payload offset (the alignment origin).
     """
 
     def __init__(self, endian: str = '<'):
@@ -106,7 +105,6 @@ class _Layout:
         self._blob = bytearray(ENCAPSULATION[endian])
         self._consts: list[bytes] = []
         self.pos = 0
-        self.est = 0
 
     def _zeros(self, count: int) -> None:
         if not count:
@@ -119,7 +117,6 @@ class _Layout:
     def _align(self, size: int) -> None:
         pad = -self.pos % size
         self.pos += pad
-        self.est += -self.est % size
         self._zeros(pad)
 
     def _flush(self) -> None:
@@ -132,7 +129,6 @@ class _Layout:
         self._align(align)
         self._blob += data
         self.pos += len(data)
-        self.est += len(data)
 
     def uint32_const(self, value: int) -> None:
         self.const(struct.pack(self.endian + 'I', value), 4)
@@ -149,14 +145,12 @@ class _Layout:
             self._flush()
             self._fmt.append(f'{count}{code}')
             self.pos += size * count
-            self.est += size * count
 
     def zeros(self, size: int, count: int) -> None:
         """``count`` primitives of ``size`` bytes that are always zero (e.g. covariances)."""
         self._align(size)
         self._zeros(size * count)
         self.pos += size * count
-        self.est += size * count
 
     def time(self) -> None:
         self.values('i', 4)
@@ -166,12 +160,9 @@ class _Layout:
         self.uint32_const(count)
         if count:
             self.values('d', 8, count)
-        else:
-            self.est += -self.est % 8
 
     def build(self) -> tuple[struct.Struct, tuple[bytes, ...]]:
         """The struct and its constant blobs, in the order of their ``s`` fields."""
-        self._zeros(max(0, self.est - self.pos))
         self._flush()
         return struct.Struct(self.endian + ''.join(self._fmt)), tuple(self._consts)
 

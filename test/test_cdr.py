@@ -1,11 +1,13 @@
 """fmfc_ros.cdr against the path it replaces: wire.py messages through rclpy.serialization.
 
-Encoders: the bytes must be those of ``serialize_message(wire.<x>_message(...))``. rclpy
-leaves alignment padding (and the tail its size estimate adds to a JointState)
-uninitialised, so the comparison goes through an independent reference writer here,
-which walks any message by its rosidl introspection: its bytes must equal rclpy's at
-every byte rclpy writes a value to, have rclpy's length, and equal the encoder's
-exactly (zero padding).
+Encoders: the bytes must be those ``publish(wire.<x>_message(...))`` sends. rclpy
+leaves alignment padding uninitialised, and ``serialize_message`` sizes its buffer by
+rmw_fastrtps' estimate (a JointState comes out 4-8 bytes longer than on the wire), so
+the comparison goes through an independent reference writer here, which walks any
+message by its rosidl introspection: its bytes must equal serialize_message's at every
+byte rclpy writes a value to, its estimate must be serialize_message's length, and its
+bytes (zero padding, the wire's length) must equal the encoder's exactly. The wire's
+length itself is checked over DDS (``test_encoders_give_the_length_publish_sends``).
 
 Decoders: on any bytes, the outcome (value, compared by float bits; or the
 MessageError's text) must be that of ``wire.<x>(deserialize_message(data, T))``; bytes
@@ -17,7 +19,10 @@ Hypothesis runs derandomised, so CI sees the same examples every time.
 from __future__ import annotations
 
 import math
+import os
 import struct
+import sys
+import tempfile
 from dataclasses import fields, is_dataclass
 
 import numpy as np
@@ -55,8 +60,9 @@ class ReferenceWriter:
     """Plain CDR of any message, written from the spec (test oracle, kept simple).
 
     ``mask`` marks the bytes that carry a value (1) against padding (0). ``estimate``
-    follows rmw_fastrtps' size estimate, which serialize_message uses as the length: it
-    aligns before a sequence of primitives even when the sequence is empty.
+    follows rmw_fastrtps' size estimate, which serialize_message uses as its length (it
+    aligns before a sequence of primitives even when the sequence is empty); the wire
+    carries ``offset`` bytes of payload.
     """
 
     def __init__(self, endian: str = '<', pad: int = 0):
@@ -117,8 +123,12 @@ class ReferenceWriter:
         return self
 
     def bytes(self) -> tuple[bytes, bytes]:
-        tail = max(0, self.estimate - self.offset)
-        return (bytes(self.buf) + bytes([self.pad]) * tail, bytes(self.mask) + bytes(tail))
+        """The message as it goes on the wire, and its value mask."""
+        return bytes(self.buf), bytes(self.mask)
+
+    def estimated_length(self) -> int:
+        """The length serialize_message gives (encapsulation + estimate)."""
+        return 4 + max(self.estimate, self.offset)
 
 
 def reference(msg, endian: str = '<', pad: int = 0) -> bytes:
@@ -127,8 +137,10 @@ def reference(msg, endian: str = '<', pad: int = 0) -> bytes:
 
 def assert_encodes_like_rclpy(encoded: bytes, msg) -> None:
     ser = serialize_message(msg)
-    ref, mask = ReferenceWriter().message(msg).bytes()
-    assert len(ser) == len(ref), 'the reference writer has not got rclpy\'s length'
+    writer = ReferenceWriter().message(msg)
+    ref, mask = writer.bytes()
+    assert len(ser) == writer.estimated_length(), \
+        'the reference writer has not got serialize_message\'s length'
     differ = [i for i, (a, b, m) in enumerate(zip(ser, ref, mask)) if m and a != b]
     assert not differ, f'the reference writer differs from rclpy at bytes {differ[:8]}'
     assert isinstance(encoded, bytes)
@@ -158,10 +170,44 @@ def bits(value):
 MALFORMED = ('malformed',)
 
 
+class _StderrTap:
+    """What C code writes to fd 2 during a call (rclpy's typesupport reports some faults
+    there only)."""
+
+    def __init__(self):
+        self._file = tempfile.TemporaryFile()
+
+    def call(self, fn, *args):
+        sys.stderr.flush()
+        self._file.seek(0)
+        self._file.truncate()
+        saved = os.dup(2)
+        os.dup2(self._file.fileno(), 2)
+        try:
+            return fn(*args)
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+
+    def text(self) -> bytes:
+        self._file.seek(0)
+        return self._file.read()
+
+
+_TAP = _StderrTap()
+# A sequence count beyond the end of the bytes inside a nested message (a trajectory
+# point's transforms): rclpy's typesupport prints this, leaves the sequence empty and
+# returns the message as if it were whole (measured with Jazzy's wheels). Those bytes
+# are truncated; the decoders refuse them as rclpy meant to.
+_RCLPY_TRUNCATION = b'sequence size exceeds remaining buffer'
+
+
 def rclpy_outcome(convert, msg_type, data: bytes):
     try:
-        msg = deserialize_message(data, msg_type)
+        msg = _TAP.call(deserialize_message, data, msg_type)
     except Exception:       # noqa: BLE001 - rclpy's RMWError and friends
+        return MALFORMED
+    if _RCLPY_TRUNCATION in _TAP.text():
         return MALFORMED
     try:
         return ('ok', bits(convert(msg)))
@@ -581,3 +627,55 @@ def test_the_trajectory_header_and_points_as_wire_sends_them():
     assert [p.time_from_start.nanosec for p in msg.points] == [0, 10**8, 2 * 10**8]
     assert [p.transforms[0].translation.x for p in msg.points] == [0.0, 1.0, 2.0]
     assert wire.reference_samples(msg, 0) == samples
+
+
+# -- the wire's length -------------------------------------------------------------------
+@pytest.mark.dds
+def test_encoders_give_the_length_publish_sends(ros_domain):
+    """What ``publish(msg)`` puts on the wire (taken by a raw subscription) has the
+    encoder's length and its bytes at every byte that carries a value: the encoders'
+    output is what any ROS 2 reader (a bag, rosbags' length check) expects."""
+    from graph_helpers import Probe
+    zero = (0.0, 0.0, 0.0)
+    ref = ReferenceSample(1_500_000_000, (1.0, 2.0, 3.0), (1.0, 0.0, 0.0, 0.0), zero,
+                          zero, zero, zero)
+    cases = {
+        'odometry': (Odometry, wire.odometry_message(
+            OdometrySample(7, (1.0, 2.0, 3.0), (1.0, 0.0, 0.0, 0.0), zero, zero), 'base'),
+            cdr.encode_odometry(OdometrySample(7, (1.0, 2.0, 3.0), (1.0, 0.0, 0.0, 0.0),
+                                               zero, zero), 'base')),
+        'clock': (Clock, wire.clock_message(12), cdr.encode_clock(12)),
+        'motor_speed': (JointState, wire.motor_speed_message(MotorSpeedCommand(
+            5, (1.0, 2.0, 3.0, 4.0))), cdr.encode_motor_speed(MotorSpeedCommand(
+                5, (1.0, 2.0, 3.0, 4.0)))),
+        'attitude_thrust': (JointState, wire.attitude_thrust_message(
+            AttitudeThrustCommand(5, 0.1, 0.2, 0.3, 9.0)),
+            cdr.encode_attitude_thrust(AttitudeThrustCommand(5, 0.1, 0.2, 0.3, 9.0))),
+        'state': (JointState, wire.state_message(5, ['kp', 'e_z', 'x'], {'kp': 1.0}),
+                  cdr.encode_state(5, ['kp', 'e_z', 'x'], {'kp': 1.0})),
+        'trajectory': (MultiDOFJointTrajectory, wire.trajectory_message([ref]),
+                       cdr.encode_trajectory([ref])),
+        'wind': (Vector3Stamped, wire.wind_message(5, zero), cdr.encode_wind(5, zero)),
+    }
+    probe = Probe('cdr_wire_length')
+    try:
+        received = {name: [] for name in cases}
+        publishers = {}
+        for name, (msg_type, _msg, _encoded) in cases.items():
+            probe.node.create_subscription(msg_type, f'wire/{name}', received[name].append,
+                                           10, raw=True)
+            publishers[name] = probe.node.create_publisher(msg_type, f'wire/{name}', 10)
+        assert probe.spin_until(lambda: all(p.get_subscription_count() for p in
+                                            publishers.values()), 20.0)
+        for name, (_type, msg, _encoded) in cases.items():
+            publishers[name].publish(msg)
+        assert probe.spin_until(lambda: all(received.values()), 20.0), \
+            f'nothing received on {[n for n, r in received.items() if not r]}'
+        for name, (_type, msg, encoded) in cases.items():
+            on_wire = bytes(received[name][0])
+            _ref, mask = ReferenceWriter().message(msg).bytes()
+            assert len(on_wire) == len(encoded), \
+                f'{name}: the wire has {len(on_wire)} bytes, the encoder {len(encoded)}'
+            assert all(a == b for a, b, m in zip(on_wire, encoded, mask) if m), name
+    finally:
+        probe.close()
