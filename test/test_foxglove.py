@@ -69,7 +69,9 @@ def header_stamp_ns(msg) -> int:
 
 def test_lockstep_flight_is_served_in_native_ros2_form_and_keeps_the_engines_numbers(
         ros_domain, tmp_path):
-    launch = Launch(tmp_path / 'run')
+    # 20 s: 2000 odometry samples, of which the client must be served 300 however late it
+    # subscribes on a loaded machine.
+    launch = Launch(tmp_path / 'run', '--duration', '20')
     client = launch.client()
     try:
         info = client.server_info
@@ -114,7 +116,7 @@ def test_lockstep_flight_is_served_in_native_ros2_form_and_keeps_the_engines_num
     ahead = entities['path_ahead']['lines'][0]['points']
     assert len(ahead) == node_type('foxglove_bridge').defaults()['scene.path_ahead_points']
 
-    engine = simulate(RunSpec()).summary().as_dict()
+    engine = simulate(RunSpec(duration_s=20.0)).summary().as_dict()
     assert (report['ise'], report['isci']) == (engine['ise'], engine['isci'])
     assert report['samples'] == engine['samples']
 

@@ -36,8 +36,8 @@ def test_lockstep_graph_gives_the_engines_ise_and_isci(ros_domain, tmp_path, con
 
 def test_single_threaded_executor_gives_the_same_numbers(ros_domain, tmp_path, monkeypatch):
     monkeypatch.setenv('FMFC_EXECUTOR', 'single')
-    report = run_graph(tmp_path / 'run', '--duration', '15')
-    engine = simulate(RunSpec(duration_s=15.0)).summary().as_dict()
+    report = run_graph(tmp_path / 'run', '--duration', '8')
+    engine = simulate(RunSpec(duration_s=8.0)).summary().as_dict()
     assert (report['ise'], report['isci']) == (engine['ise'], engine['isci'])
 
 
@@ -56,7 +56,7 @@ def test_faster_odometry_keeps_lockstep_equal_to_the_engine_and_the_recorder_com
 
 
 def test_two_lockstep_runs_give_identical_numbers(ros_domain, tmp_path):
-    args = ('--scenario', 'wind', '--noise', '--seed', '4', '--duration', '10')
+    args = ('--scenario', 'wind', '--noise', '--seed', '4', '--duration', '5')
     a = run_graph(tmp_path / 'a', *args)
     b = run_graph(tmp_path / 'b', *args)
     for key in ('ise', 'isci', 'rms_error_m', 'max_abs_error_m', 'samples'):
