@@ -8,7 +8,11 @@ Checks, each reported and turned into the exit code (0 = all hold):
 - the bag is valid: an independent reader (rosbags) deserialises every message, and its
   counts equal the recorder's;
 - no node's resident memory grows by more than ``--memory-bound-mb`` from the end of the
-  warm-up (``--warm-up-s``, when the caches are full) to the end of the run.
+  warm-up (``--warm-up-s`` of wall time after the flight began, i.e. after the simulator
+  logged "participants ready": the caches are full by then) to the end of the run. Counted
+  from the flight, not from the launch: on a loaded machine the nodes' start-up alone can
+  outlast a fixed delay (a CI run sampled the simulator at 1.7 MB, still starting, 12 s
+  after the launch).
 
     python benchmarks/soak.py                 # 600 s, writes runs/soak/soak.json
     python benchmarks/soak.py --duration 45 --warm-up-s 12   # the short variant CI runs
@@ -20,6 +24,7 @@ import json
 import os
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Sequence
@@ -83,7 +88,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--out', default='runs/soak', help='output directory (replaced)')
     parser.add_argument('--sample-s', type=float, default=5.0, help='wall seconds between samples')
     parser.add_argument('--warm-up-s', type=float, default=None,
-                        help='memory baseline time (default: 20 %% of the duration)')
+                        help='memory baseline, wall seconds after the flight began '
+                             '(default: 20 %% of the duration)')
     parser.add_argument('--scenario', default='wind', help='scenario (default wind)')
     parser.add_argument('--no-noise', action='store_true', help='odometry noise off')
     parser.add_argument('--memory-bound-mb', type=float, default=25.0,
@@ -97,11 +103,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     env.setdefault('ROS_DOMAIN_ID', str(process_domain_id()))
     cmd = [sys.executable, '-m', 'fmfc_ros.cli', 'launch', '--mode', 'realtime', '--trajectory',
            'soak', '--scenario', args.scenario, *([] if args.no_noise else ['--noise']),
-           '--duration', repr(args.duration), '--out', str(out), '--json', '--quiet']
+           '--duration', repr(args.duration), '--out', str(out), '--json']
     warm_up_s = args.warm_up_s if args.warm_up_s is not None else 0.2 * args.duration
     started = time.monotonic()
     launch = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                               env=env)
+    # The nodes' logs (stdout, with the report as its last line), read as they come: the
+    # simulator's "participants ready" is when the flight begins.
+    lines: list[str] = []
+    flight_began: list[float] = []
+
+    def read_stdout() -> None:
+        for line in launch.stdout:
+            if not flight_began and '[sim_node]' in line and 'participants ready' in line:
+                flight_began.append(time.monotonic() - started)
+            lines.append(line)
+    reader = threading.Thread(target=read_stdout, daemon=True)
+    reader.start()
     timeline: list[dict] = []
     processes: dict = {}   # node name -> psutil.Process
     while launch.poll() is None:
@@ -112,9 +130,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         now = sample(processes)
         if now:
             timeline.append({'wall_s': time.monotonic() - started, 'nodes': now})
-    stdout, stderr = launch.communicate()
+    stderr = launch.stderr.read()
+    launch.wait()
+    reader.join()
+    stdout = ''.join(lines)
     checks: dict[str, bool] = {}
     result: dict = {'command': cmd, 'duration_s': args.duration, 'exit_code': launch.returncode,
+                    'flight_began_wall_s': flight_began[0] if flight_began else None,
                     'timeline': timeline}
     if launch.returncode != 0:
         print(stderr[-3000:], file=sys.stderr)
@@ -134,7 +156,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     growth, first, last = {}, {}, {}
     for name in NODES:
         mine = [s for s in timeline if name in s['nodes']]
-        after = [s for s in mine if s['wall_s'] >= warm_up_s]
+        after = [s for s in mine if flight_began and s['wall_s'] >= flight_began[0] + warm_up_s]
         if after:
             first[name], last[name] = after[0]['nodes'][name], mine[-1]['nodes'][name]
             growth[name] = last[name]['rss_mb'] - first[name]['rss_mb']
