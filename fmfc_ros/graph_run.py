@@ -98,6 +98,7 @@ class GraphRun:
         self.out = Path(out)
         self.summary_path = self.out / 'summary.json'
         self.stats_path = self.out / 'sim_stats.json'
+        self.log_path = self.out / 'launch.log'   # every node's output (launcher.py)
         self.config_path = self.out / 'run_config.json'
         self.bag_path = (None if not options.record else
                          Path(options.bag_path) if options.bag_path else self.out / 'bag')
@@ -113,7 +114,8 @@ class GraphRun:
         self._write_run_config(graph_args)
         self.processes = GraphProcesses(self.graph, self.out / 'params', self.extra,
                                         domain_id=options.domain_id, output=options.output,
-                                        keep_lines=options.keep_lines)
+                                        keep_lines=options.keep_lines,
+                                        log_path=self.log_path)
 
     def _sim(self):
         return self.graph.node_by_executable('sim_node')
@@ -187,6 +189,17 @@ class GraphRun:
     def wait(self, timeout_s: float | None = None) -> LaunchResult:
         return self.processes.wait(timeout_s)
 
+    def _last_lines(self, failed: Mapping[str, int], count: int = 5) -> str:
+        """The last lines each failed node logged (from launch.log), to quote in the error."""
+        if not failed or not self.log_path.is_file():
+            return ''
+        lines = self.log_path.read_text(errors='replace').splitlines()
+        quoted = []
+        for name in failed:
+            mine = [line for line in lines if line.startswith(f'[{name}] ')]
+            quoted += mine[-count:]
+        return ''.join(f'\n  {line}' for line in quoted) + f'\n(all nodes\' logs: {self.log_path})'
+
     def summary(self, result: LaunchResult) -> RunSummary:
         """The run's summary from the recorder's and the simulator's files; raises
         GraphRunError if the run failed or wrote none."""
@@ -194,7 +207,8 @@ class GraphRun:
             failed = ', '.join(f'{name} ({describe_exit(code)})'
                                for name, code in result.failed.items())
             raise GraphRunError(f'the run failed: {failed or "no summary was written"}; '
-                                f'outputs in {self.out}', result)
+                                f'outputs in {self.out}{self._last_lines(result.failed)}',
+                                result)
         recorded = json.loads(self.summary_path.read_text())
         stats = json.loads(self.stats_path.read_text()) if self.stats_path.is_file() else {}
         return RunSummary(

@@ -109,7 +109,7 @@ class GraphProcesses:
     def __init__(self, graph: Graph, params_dir: Path,
                  extra_params: Mapping[str, Mapping[str, Any]] | None = None,
                  domain_id: int | None = None, output: TextIO | None = sys.stdout,
-                 keep_lines: bool = False) -> None:
+                 keep_lines: bool = False, log_path: Path | None = None) -> None:
         self.graph = graph
         self.params_dir = Path(params_dir)
         self.extra = extra_params or {}
@@ -117,6 +117,9 @@ class GraphProcesses:
         self.output = output
         self.keep_lines = keep_lines
         self.lines: list[str] = []
+        # Every node's output, whatever ``output`` is (as ROS 2 keeps launch.log): a run
+        # that failed quietly can still be read afterwards.
+        self.log = open(log_path, 'a', buffering=1) if log_path is not None else None
         self._lock = threading.Lock()
         self.nodes: dict[str, RunningNode] = {}
         self._interrupted = False
@@ -130,6 +133,8 @@ class GraphProcesses:
         with self._lock:
             if self.keep_lines:
                 self.lines.append(line)
+            if self.log is not None:
+                self.log.write(line + '\n')
             if self.output is not None:
                 self.output.write(line + '\n')
                 self.output.flush()
@@ -226,6 +231,10 @@ class GraphProcesses:
                     _signal_group(n.process, sig)
         for n in self.nodes.values():
             n.pump.join(timeout=5.0)
+        with self._lock:
+            if self.log is not None:
+                self.log.close()
+                self.log = None
 
 
 def _signal_group(process: subprocess.Popen, sig: int) -> None:

@@ -16,7 +16,7 @@ from sensor_msgs.msg import JointState
 
 from fmfc_ros.cli import build_parser, prepare_graph_run, prepare_run_directory
 from fmfc_ros.engine import RunSpec, node_parameters, simulate
-from fmfc_ros.graph_run import scheduling_prefixes
+from fmfc_ros.graph_run import GraphRunError, scheduling_prefixes
 from fmfc_ros.wire import from_time
 from graph_helpers import Probe, launch_command
 
@@ -33,11 +33,17 @@ HOVER_ONLY = tuple(arg for name, value in HOVER_ONLY_OVERRIDES.items()
                    for arg in ('--set', f'trajectory_generator.{name}={value}'))
 
 
-def start_graph(out, *argv):
+def graph_run(out, *argv):
+    """`fmfc launch --quiet ARGV` started in this process (its GraphRun)."""
     args = build_parser().parse_args(['launch', '--out', str(out), '--quiet', *argv])
     prepare_run_directory(out, False)
     run = prepare_graph_run(args, out, quiet=True, keep_lines=True)
     run.start()
+    return run
+
+
+def start_graph(out, *argv):
+    run = graph_run(out, *argv)
     return run.processes, run.summary_path
 
 
@@ -240,7 +246,8 @@ def test_killed_controller_in_lockstep_stops_the_run_naming_it_and_the_bag_is_in
     from pathlib import Path
 
     from rosbags.highlevel import AnyReader
-    processes, summary_path = start_graph(tmp_path / 'run', '--trajectory', 'square')
+    run = graph_run(tmp_path / 'run', '--trajectory', 'square')
+    processes, summary_path = run.processes, run.summary_path
     probe = Probe()
     try:
         truth = probe.subscribe(Odometry, f'{NS}/ground_truth/odometry')
@@ -256,6 +263,12 @@ def test_killed_controller_in_lockstep_stops_the_run_naming_it_and_the_bag_is_in
     errors = lines_of(processes, 'sim_node', 'gone from the graph')
     assert errors and errors[-1].endswith('position_controller'), processes.lines[-10:]
     assert not [line for line in processes.lines if 'Traceback' in line]
+    # Quiet as it was, the run kept every node's log, and its error quotes the failed
+    # node's last lines.
+    assert errors[-1] in (tmp_path / 'run' / 'launch.log').read_text().splitlines()
+    with pytest.raises(GraphRunError) as failure:
+        run.summary(result)
+    assert errors[-1] in str(failure.value) and 'launch.log' in str(failure.value)
     summary = json.loads(summary_path.read_text())
     # Lockstep time cannot pass the step whose command never came: the run covers the
     # flight up to the kill (t_kill is the probe's last sight, so at or before it).
