@@ -176,10 +176,9 @@ def test_a_node_starts_beside_a_port_left_zero_length_by_a_killed_process(ros_do
         port_file.unlink(missing_ok=True)   # never leave the trap behind, whatever happened
     assert heard.stdout.strip() == 'found', (heard.stdout, heard.stderr, err[-2000:])
     assert node.returncode == 0, err[-2000:]
-    # Who removed it: the node, unless a process of a test running beside this one healed
-    # the machine first (heal() is machine-wide). That the node heals before it creates
-    # its participant is checked in process below, where nothing else can interfere.
-    assert f'removed {port_file}' in err or not port_file.exists()
+    # Who removed the trap is not asserted here: a process of a test running beside this
+    # one may heal the machine first (heal() is machine-wide). That the node heals before
+    # it creates its participant is checked in process below, where nothing interferes.
 
 
 def test_a_node_heals_stale_ports_before_it_creates_its_participant(monkeypatch):
