@@ -4,9 +4,11 @@ It uses no code of this package and ROS's default QoS everywhere: its own rigid-
 model (explicit Euler at 1 kHz, rotors without lag, a flat floor), the AscTec
 Hummingbird's published constants, and the contract's topics. In lockstep it publishes
 /clock and odometry for t_k, waits for the command/motor_speed stamped t_k, applies it
-for one 10 ms period, and repeats; at the end it prints one JSON line with what it flew.
+for one 10 ms period, and repeats; at the end it prints one JSON line with what it flew. With LOSE_AT_S it drops the first
+motor command stamped LOSE_AT_S as if the network had lost it, so that the command must
+come again after the contract's resend.
 
-    python test/foreign_plant.py NAMESPACE DURATION_S
+    python test/foreign_plant.py NAMESPACE DURATION_S [LOSE_AT_S]
 """
 import json
 import math
@@ -85,6 +87,8 @@ def publish_step(plant, stamp, namespace, clock_pub, odom_pub, truth_pub):
 
 def main():
     namespace, duration_s = sys.argv[1], float(sys.argv[2])
+    lose_ns = round(float(sys.argv[3]) * 1e9) if len(sys.argv) > 3 else None
+    lost = []
     rclpy.init()
     node = rclpy.create_node('my_plant', namespace=namespace)
     clock_pub = node.create_publisher(Clock, '/clock', 10)
@@ -94,7 +98,11 @@ def main():
 
     def on_command(msg):
         if list(msg.name) == ['rotor_0', 'rotor_1', 'rotor_2', 'rotor_3']:
-            commands[msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec] = list(msg.velocity)
+            stamp_ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+            if stamp_ns == lose_ns and not lost:
+                lost.append(stamp_ns)
+                return
+            commands[stamp_ns] = list(msg.velocity)
     node.create_subscription(JointState, 'command/motor_speed', on_command, 10)
     # Start order (the contract): t = 0 only once both controllers, the trajectory
     # generator and the recorder can hear us, and the attitude controller can be heard.
@@ -126,7 +134,8 @@ def main():
             plant.step(PERIOD_NS / SUBSTEPS / 1e9)
         heights.append((stamp / 1e9, float(plant.p[2]), float(math.hypot(plant.p[0], plant.p[1]))))
         stamp += PERIOD_NS
-    print(json.dumps({'samples': len(heights), 'heights': heights[::10], 'resent': resent}), flush=True)
+    print(json.dumps({'samples': len(heights), 'heights': heights[::10], 'resent': resent,
+                      'lost': lost}), flush=True)
     node.destroy_node()
     rclpy.shutdown()
 

@@ -21,7 +21,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectory
 
 from conftest import next_domain_id
 from fmfc_ros.vehicle import VehicleParams
-from fmfc_ros.wire import ATTITUDE_THRUST_NAMES, ROTOR_NAMES, to_time
+from fmfc_ros.wire import ATTITUDE_THRUST_NAMES, ROTOR_NAMES, from_time, to_time
 
 PERIOD_NS = 10_000_000
 SETTINGS = settings(max_examples=150, deadline=None,
@@ -331,3 +331,37 @@ def test_controllers_deserialise_only_the_odometry_of_control_instants(nodes):
             node.pairing.offer = offer
         assert seen == [1_000_000_000, 1_010_000_000, 1_020_000_000]
         assert node.rejections.counts.get('odometry-shape', 0) == before + 2
+
+
+@pytest.mark.parametrize('key', ['position', 'attitude'])
+def test_an_odometry_answered_already_is_answered_again_with_the_same_command(nodes, key):
+    """Lockstep's resend heals a lost command: the simulator sends an instant's odometry
+    again while its motor command is late, and a controller that already answered it sends
+    that command again (the same message), since the one lost may be its own."""
+    from fmfc_ros.nodes.attitude_controller import AttitudeControllerNode
+    from fmfc_ros.nodes.position_controller import PositionControllerNode
+    from fmfc_ros.samples import AttitudeThrustCommand
+    from fmfc_ros.wire import attitude_thrust_message
+    node = (PositionControllerNode if key == 'position' else AttitudeControllerNode)()
+    try:
+        sent = []
+        node.command_publisher.publish = sent.append
+        stamp_ns = 2 * 10**9
+        if key == 'attitude':
+            node._on_command(attitude_thrust_message(
+                AttitudeThrustCommand(stamp_ns, 0.0, 0.0, 0.0, 7.0)))
+        msg = Odometry()
+        set_time(msg.header, stamp_ns)
+        msg.pose.pose.position.z = 1.0
+        msg.pose.pose.orientation.w = 1.0
+        node._on_odometry_cdr(serialize_message(msg))
+        assert len(sent) == 1 and from_time(sent[0].header.stamp) == stamp_ns
+        node._on_odometry_cdr(serialize_message(msg))
+        assert sent[1:] == [sent[0]]
+        other = Odometry()
+        other.header.stamp, other.pose.pose.orientation.w = msg.header.stamp, 1.0
+        other.pose.pose.position.z = 1.5              # same stamp, another sample: refused
+        node._on_odometry_cdr(serialize_message(other))
+        assert len(sent) == 2
+    finally:
+        node.destroy_node()

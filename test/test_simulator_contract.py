@@ -1,7 +1,9 @@
 """Bring your own simulator (docs/simulator_contract.md): a plant written without this
 package (test/foreign_plant.py: its own dynamics, ROS's default QoS) flies the package's
 trajectory generator, controllers and recorder, each started alone with `fmfc run` and its
-default parameters, with no project handshake on the plant's side."""
+default parameters, with no project handshake on the plant's side. The plant drops one
+motor command as if lost: the attitude controller must send it again when the plant
+resends that instant's odometry, or the loop would wait for ever."""
 from __future__ import annotations
 
 import json
@@ -16,6 +18,7 @@ pytestmark = pytest.mark.dds
 HERE = Path(__file__).resolve().parent
 NS = '/hummingbird'
 HOVER_HEIGHT_M = 1.0   # the hover trajectory of config/trajectories.yaml
+LOSE_AT_S = 5.0        # the plant drops the first motor command of this instant
 
 
 def fmfc_run(name: str, *ros_args: str) -> subprocess.Popen:
@@ -31,7 +34,8 @@ def test_an_independent_plant_flies_the_nodes_with_their_defaults(ros_domain, tm
              'attitude_controller': fmfc_run('attitude_controller'),
              'metrics_recorder': fmfc_run('metrics_recorder', '-p', f'summary_path:={summary}')}
     try:
-        plant = subprocess.run([sys.executable, str(HERE / 'foreign_plant.py'), NS, '12'],
+        plant = subprocess.run([sys.executable, str(HERE / 'foreign_plant.py'), NS, '12',
+                                str(LOSE_AT_S)],
                                capture_output=True, text=True, timeout=300)
         assert plant.returncode == 0, plant.stderr[-3000:]
         flown = json.loads(plant.stdout.strip().splitlines()[-1])
@@ -45,6 +49,7 @@ def test_an_independent_plant_flies_the_nodes_with_their_defaults(ros_domain, tm
         assert 'Traceback' not in outputs[name][1], (name, outputs[name][1][-2000:])
     heights = flown['heights']            # (t_s, z_m, horizontal distance m), every 0.1 s
     assert flown['samples'] == 1201
+    assert flown['lost'] == [round(LOSE_AT_S * 1e9)] and flown['resent'] >= 1
     assert heights[0][1] == pytest.approx(0.06)                      # resting on the floor
     assert max(z for _, z, _ in heights) > 0.5 * HOVER_HEIGHT_M       # it took off
     last_second = [(z, r) for t, z, r in heights if t >= 11.0]

@@ -44,6 +44,11 @@ class StampedPairing(Generic[T]):
         self.pending = odom
         return None
 
+    def answered(self, odom: OdometrySample) -> bool:
+        """``odom`` is the sample last processed, arriving again: in lockstep the simulator
+        sends an instant's odometry again while that instant's motor command is late."""
+        return self._last is not None and odom == self._last
+
     def take(self) -> tuple[OdometrySample | None, bool]:
         """(odometry to process now, whether its partner was overdue), or (None, False)."""
         odom = self.pending

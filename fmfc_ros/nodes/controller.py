@@ -3,6 +3,11 @@
 /clock for stale odometry, a command and a state output, and run-time parameters that
 reconfigure the loop (refused with the loop's reason).
 
+Lockstep heals a lost message by resending: the simulator sends an instant's odometry
+again while that instant's motor command is late. A controller that already answered that
+odometry sends its command for it again, since what was lost may be its command (or the
+wake-up for it) further down the loop; every reader ignores an exact repeat.
+
 The odometry subscription is raw: only samples of control instants (stamp a multiple of
 the control period) are deserialised, since a faster sensor (``odometry_rate_multiplier``)
 would otherwise cost a full deserialisation per sample that is then dropped.
@@ -39,6 +44,7 @@ class ControllerNode(FmfcNode):
         self.warm_up(params)
         self.loop = self.make_loop(params)
         self.pairing = StampedPairing(self.partner_ready, params['input_timeout_s'])
+        self._last_command_message = None   # (stamp_ns, message) of the last command sent
         self.command_publisher = self.latched_publisher(self.command_type, self.command_key)
         self.state_publisher = self.latched_publisher(JointState, self.state_key)
         self.create_subscription(Odometry, self.topic('odometry'), self._on_odometry_cdr,
@@ -78,6 +84,9 @@ class ControllerNode(FmfcNode):
                             f'nav_msgs/Odometry ({exc})')
             return
         odom = odometry_sample(msg)
+        if self.pairing.answered(odom):
+            self._answer_again(odom.stamp_ns)
+            return
         reason = self.stamp_too_far_ahead(odom.stamp_ns) or self.pairing.offer(odom)
         if reason:
             self.rejections('odometry-stamp', f'odometry refused: {reason}')
@@ -100,8 +109,18 @@ class ControllerNode(FmfcNode):
         if command is not None:
             self._publish(command)
 
+    def _answer_again(self, stamp_ns: int) -> None:
+        """The odometry of ``stamp_ns`` came again: send its command again, if it was sent."""
+        if self._last_command_message is None or self._last_command_message[0] != stamp_ns:
+            return
+        self.command_publisher.publish(self._last_command_message[1])
+        self.rejections('resend', f'odometry for t = {stamp_ns / 1e9:.3f} s again (its command '
+                        f'is late downstream): sending the command again', level='info')
+
     def _publish(self, command) -> None:
-        self.command_publisher.publish(self.command_message(command))
+        message = self.command_message(command)
+        self._last_command_message = (command.stamp_ns, message)
+        self.command_publisher.publish(message)
         self.state_publisher.publish(state_message(command.stamp_ns, self.loop.state_names,
                                                    self.loop.state_values()))
 

@@ -14,7 +14,8 @@ Modes (``mode``):
   state at t_k and advances only when the motor command stamped t_k has arrived, so a run
   is deterministic and as fast as DDS allows. While that command is late it sends the
   instant's odometry again every ``lockstep.resend_after_s`` (a best-effort odometry link
-  may have lost it; the controllers ignore a repeat they already have). A command missing
+  may have lost it; a controller that answered it already sends its command again, as
+  that may be what was lost). A command missing
   for ``lockstep.command_timeout_s`` of wall time stops the run with an error naming the
   nodes that have left the graph (or, with ``lockstep.on_timeout: hold``, keeps the last
   command and warns). It also keeps the recorder within ``lockstep.recorder_window_s``.
