@@ -263,12 +263,51 @@ def test_play_publishes_the_selected_messages_and_clock_in_bag_order_for_every_c
     expected_topics = selected - excluded - ({CLOCK} if clock else set())
     args = [*topic_args, *exclude_args, '--rate', rate] + (['--clock'] if clock else [])
     code, out, err, received = _play_and_listen(small_bag, args)
-    assert code == 0 and 'Traceback' not in err, err
+    assert code == 0 and 'Traceback' not in err and 'acknowledged' not in err, err
     # Exactly the selected topics' recorded bytes (so their counts and stamps) and, with
     # --clock, the player's own ticks from the bag's time, in the order the bag says.
     assert same_messages(received, expected_order(small_bag, expected_topics, clock))
     assert out.startswith(f'played {len(received) - (STEPS if clock else 0)} messages on '
                           f'{len(expected_topics)} topics')
+
+
+#: A reader in a process of its own, default QoS: it says when its first message came.
+FROZEN_READER = f"""
+import rclpy
+from nav_msgs.msg import Odometry
+rclpy.init()
+node = rclpy.create_node('frozen_reader')
+def first(msg):
+    print('got', flush=True)
+node.create_subscription(Odometry, '{ODOMETRY}', first, 10)
+rclpy.spin(node)
+"""
+
+
+@pytest.mark.dds
+def test_a_reader_that_never_acknowledges_is_named_when_the_player_gives_up_on_it(
+        small_bag, ros_domain):
+    """The player waits (ACK_TIMEOUT_S) for its readers to acknowledge what it sent, and if
+    one never does (here: a reader process frozen mid-play) it says so, naming the topic,
+    instead of exiting as if all had been delivered."""
+    reader = subprocess.Popen([sys.executable, '-c', FROZEN_READER], stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True)
+    player = None
+    try:
+        player = subprocess.Popen(fmfc_play(small_bag, '--topics', 'odometry_sensor1',
+                                            '--rate', '0.1', '--wait-for-subscribers', '30'),
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        assert reader.stdout.readline().strip() == 'got'
+        reader.send_signal(signal.SIGSTOP)       # from here it acknowledges nothing
+        out, err = player.communicate(timeout=120)
+    finally:
+        reader.send_signal(signal.SIGCONT)
+        reader.kill()
+        reader.communicate()
+        if player is not None and player.poll() is None:
+            player.kill()
+    assert player.returncode == 0, err
+    assert f'not every reader had acknowledged every message of {ODOMETRY}' in err, err
 
 
 @pytest.mark.dds

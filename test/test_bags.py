@@ -145,7 +145,13 @@ def test_replaying_a_bag_into_a_fresh_recorder_gives_the_same_messages(recorded_
         play = fmfc('bag', 'play', str(out / 'bag'), '--rate', '4', '--wait-for-subscribers', '30',
                     '--exclude', '/hummingbird/metrics', '.*/lockstep/ready', timeout=300)
         assert play.returncode == 0, play.stderr
-        time.sleep(1.0)
+        assert 'acknowledged' not in play.stderr, play.stderr
+        # Stop the recorder once it has taken the run's last metrics instant (not after a
+        # fixed time: on a loaded machine it lags the player).
+        with BagReader(out / 'bag') as reader:
+            last_metrics_s = max(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9 for _, _, msg
+                                 in reader.decoded({'/hummingbird/metrics'}))
+        _wait_for_metrics(last_metrics_s)
         recorder.send_signal(signal.SIGINT)
         recorder.communicate(timeout=60)
     finally:
@@ -212,8 +218,10 @@ def _wait_for_metrics(seconds: float, timeout: float = 120.0) -> float:
     probe = Probe('metrics_probe')
     try:
         metrics = probe.subscribe(DiagnosticArray, '/hummingbird/metrics', latched=True)
-        assert probe.spin_until(lambda: metrics and metrics[-1].header.stamp.sec >= seconds,
-                                timeout)
+
+        def stamp_s(msg) -> float:
+            return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        assert probe.spin_until(lambda: metrics and stamp_s(metrics[-1]) >= seconds, timeout)
         last = metrics[-1].header.stamp
         return last.sec + last.nanosec * 1e-9
     finally:
@@ -352,3 +360,44 @@ def test_a_failing_write_says_so_and_keeps_what_was_flushed(tmp_path, monkeypatc
     assert result.returncode == 0, result.stderr
     with BagReader(tmp_path / 'copy') as reader:
         assert 0 < reader.message_count <= written
+
+
+def test_the_recorder_drains_what_is_queued_even_when_descheduled_longer_than_its_quiet_time(
+        monkeypatch):
+    """At a stop the recorder spins until its executor has found nothing for quiet_s. Here
+    a timer runs first and the process is descheduled 0.4 s during it (a loaded machine),
+    with messages still queued behind: a rule on the wall time since the last message
+    would stop there and lose them; the recorder takes every one."""
+    from fmfc_ros.nodes import metrics_recorder
+
+    class Node:
+        received = 0
+
+        def activity(self):
+            return self.received
+
+    node = Node()
+
+    class Executor:
+        queue = ['timer'] + ['message'] * 20
+
+        def add_node(self, _):
+            pass
+
+        def remove_node(self, _):
+            pass
+
+        def spin_once(self, timeout_sec):
+            if not self.queue:
+                time.sleep(timeout_sec)
+                return
+            event = self.queue.pop(0)
+            if event == 'timer':
+                time.sleep(0.4)
+            else:
+                node.received += 1
+
+    monkeypatch.setattr(metrics_recorder, 'make_executor', Executor)
+    monkeypatch.setattr(metrics_recorder.stop, 'requested', lambda: True)
+    metrics_recorder.spin_and_drain(node, quiet_s=0.3)
+    assert node.received == 20

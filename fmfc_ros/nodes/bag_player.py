@@ -103,6 +103,7 @@ class BagPlayer(Node):
         self.published = {topic: 0 for topic in self.publishers_by_topic}
         self.clock_ticks = 0
         self.passes = 0
+        self.unacknowledged: list[str] = []   # topics whose readers had not acknowledged all
 
     def _all_publishers(self):
         extra = [self.clock_publisher] if self.clock_publisher is not None else []
@@ -166,7 +167,8 @@ class BagPlayer(Node):
     def wait_for_acknowledgements(self) -> bool:
         """Wait up to ``ACK_TIMEOUT_S`` until every reader has acknowledged every message
         (a reader that never does, e.g. one that went away, does not hold the player
-        longer); False if a stop came first."""
+        longer; the topics still waiting are named on stderr, since what a reader has not
+        acknowledged by then may be lost with this process); False if a stop came first."""
         deadline = time.monotonic() + ACK_TIMEOUT_S
         pending = self._all_publishers()
         while pending and time.monotonic() < deadline:
@@ -174,6 +176,11 @@ class BagPlayer(Node):
                 return False
             pending = [p for p in pending
                        if not p.wait_for_all_acked(Duration(nanoseconds=int(POLL_S * 1e9)))]
+        if pending:
+            self.unacknowledged = sorted(p.topic_name for p in pending)
+            self.get_logger().warning(
+                f'after {ACK_TIMEOUT_S:g} s not every reader had acknowledged every message '
+                f'of {", ".join(self.unacknowledged)}: what they have not received is lost')
         return not stop.requested()
 
     def _play_once(self) -> bool:

@@ -21,6 +21,7 @@ stops the node with an error that says so, keeping what was already written.
 from __future__ import annotations
 
 import json
+import math
 import re
 import time
 from pathlib import Path
@@ -307,18 +308,29 @@ class MetricsRecorderNode(FmfcNode):
 
 
 def spin_and_drain(node: MetricsRecorderNode, quiet_s: float = 0.3, limit_s: float = 10.0) -> None:
-    """Spin until SIGINT/SIGTERM, then until no message has arrived for ``quiet_s``, so
-    the bag holds everything that was sent before the stop."""
+    """Spin until SIGINT/SIGTERM, then until the executor has found nothing to take for
+    ``quiet_s`` (``limit_s`` at most), so the bag holds everything that was sent before
+    the stop.
+
+    Quiet is counted in empty waits of the executor, not in wall time since the last
+    message: on a loaded machine this process can be descheduled for longer than
+    ``quiet_s`` with messages still queued, and a wall-clock rule would then stop
+    before taking them. A wait cut short by a timer counts neither way."""
     executor = make_executor()
     executor.add_node(node)
     while not stop.requested():
         executor.spin_once(timeout_sec=0.1)
     deadline = time.monotonic() + limit_s
-    last, quiet_since = node.activity(), time.monotonic()
-    while time.monotonic() - quiet_since < quiet_s and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.05)
-        if node.activity() != last:
-            last, quiet_since = node.activity(), time.monotonic()
+    wait_s = 0.05
+    empty_waits_needed = max(1, math.ceil(quiet_s / wait_s))
+    empty_waits = 0
+    while empty_waits < empty_waits_needed and time.monotonic() < deadline:
+        before, started = node.activity(), time.monotonic()
+        executor.spin_once(timeout_sec=wait_s)
+        if node.activity() != before:
+            empty_waits = 0
+        elif time.monotonic() - started >= wait_s:
+            empty_waits += 1     # waited the whole time and nothing came (a timer ran: no count)
     executor.remove_node(node)
 
 
