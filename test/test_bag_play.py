@@ -408,15 +408,13 @@ def test_a_stop_signal_while_starting_ends_play_with_exit_0_and_no_traceback(
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
 def test_a_stop_signal_while_waiting_for_subscribers_ends_play_with_exit_0(
         small_bag, ros_domain, sig):
-    probe = Probe('waiting_probe')
-    try:
-        def waiting(_):
-            probe.executor.spin_once(timeout_sec=0.02)
-            return probe.node.count_publishers(ODOMETRY) > 0   # the player is up, no reader
-        code, out, err = _signal_when(small_bag, sig, waiting,
-                                      ('--topics', 'odometry', '--wait-for-subscribers', '60'))
-    finally:
-        probe.close()
+    def waiting(proc):
+        # Its publishers are visible before the player is built whole (a signal then is
+        # one "before playing"): wait for the line that says it is waiting.
+        line = proc.stderr.readline()
+        return not line or 'waiting up to 60 s for readers' in line
+    code, out, err = _signal_when(small_bag, sig, waiting,
+                                  ('--topics', 'odometry', '--wait-for-subscribers', '60'))
     assert code == 0 and 'Traceback' not in err, err
     assert out.startswith(f'stopped by {sig.name} after 0 messages')
 

@@ -120,6 +120,8 @@ class BagPlayer(Node):
         says nothing about the others, and a node discovered late (a busy machine: over a
         second here) is not waited for unless it is named in ``wait_for_nodes``."""
         deadline = time.monotonic() + self.options.wait_for_subscribers_s
+        self.get_logger().info(f'waiting up to {self.options.wait_for_subscribers_s:g} s for '
+                               f'readers of {len(self._all_publishers())} topics')
         state, since = None, time.monotonic()
         while not stop.requested():
             now = time.monotonic()
