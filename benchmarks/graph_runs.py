@@ -66,7 +66,8 @@ def _cpu_s(pid: int) -> tuple[str, float] | None:
         with open(f'/proc/{pid}/stat') as f:
             fields = f.read().rsplit(')', 1)[1].split()
         with open(f'/proc/{pid}/cmdline', 'rb') as f:
-            argv = f.read().split(b'\0')
+            # NUL-separated, or one string with spaces (a forked node's title, zygote.py)
+            argv = f.read().replace(b'\0', b' ').split()
     except OSError:
         return None
     names = [Path(a.decode(errors='replace')).name for a in argv[:3]]

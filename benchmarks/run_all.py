@@ -12,7 +12,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 BENCHMARKS = ('bench_fuzzy', 'bench_control_step', 'bench_cdr', 'bench_engine',
-              'bench_graph_lockstep', 'bench_realtime_jitter', 'bench_recorder', 'bench_foxglove',
+              'bench_graph_lockstep', 'bench_startup', 'bench_realtime_jitter', 'bench_recorder', 'bench_foxglove',
               'delay_margin')
 
 

@@ -47,6 +47,10 @@ class GraphOptions:
     #: Serve the flight to Foxglove: ``(host, port)`` of the bridge's WebSocket server
     #: (None: no bridge).
     foxglove: tuple[str, int] | None = None
+    #: How node processes start (fmfc_ros.launcher): ``exec`` each console script, or
+    #: ``fork`` them from this process (``fmfc launch``; only where this process never
+    #: initialises rclpy itself).
+    spawn: str = 'exec'
     output: TextIO | None = None          # where the nodes' logs go (None: nowhere)
     keep_lines: bool = False              # keep the logs in LaunchResult.lines
 
@@ -115,7 +119,7 @@ class GraphRun:
         self.processes = GraphProcesses(self.graph, self.out / 'params', self.extra,
                                         domain_id=options.domain_id, output=options.output,
                                         keep_lines=options.keep_lines,
-                                        log_path=self.log_path)
+                                        log_path=self.log_path, spawn=options.spawn)
 
     def _sim(self):
         return self.graph.node_by_executable('sim_node')

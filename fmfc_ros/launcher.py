@@ -9,6 +9,13 @@ run goes on (a lockstep simulator then stops with an error naming it; in real ti
 graph keeps flying and a restarted node re-joins). Ctrl-C or SIGTERM stops everything in
 the same order. Children run in their own process group, so the terminal's Ctrl-C
 reaches only the launcher, which orchestrates the shutdown.
+
+Spawning (``spawn``): ``exec`` (the library's default) starts each node's console script;
+``fork`` (``fmfc launch``'s default) forks the package's nodes from this process once it
+has imported what they run (``fmfc_ros.zygote``: the same entry points, each node still a
+process of its own, at a fraction of the start-up CPU). Even then a node with a launch
+prefix (``chrt``), another package's executable, a restart, or a launcher that already
+runs threads of its own (``fmfc table``'s parallel runs) is exec'd.
 """
 from __future__ import annotations
 
@@ -23,11 +30,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, TextIO
 
-from fmfc_ros import stop
+from fmfc_ros import stop, zygote
+from fmfc_ros.executables import EXECUTABLES
 from fmfc_ros.graph import Graph, NodeLaunch
 
 REQUIRED_EXECUTABLE = 'sim_node'
 FIRST_TO_STOP = ('metrics_recorder',)
+SPAWN_MODES = ('fork', 'exec')
 
 
 def resolve_executable(name: str) -> str:
@@ -77,7 +86,7 @@ def launch_environment(domain_id: int | None = None) -> dict[str, str]:
 @dataclass
 class RunningNode:
     launch: NodeLaunch
-    process: subprocess.Popen
+    process: subprocess.Popen | zygote.ForkedProcess
     pump: threading.Thread
 
     @property
@@ -109,8 +118,12 @@ class GraphProcesses:
     def __init__(self, graph: Graph, params_dir: Path,
                  extra_params: Mapping[str, Mapping[str, Any]] | None = None,
                  domain_id: int | None = None, output: TextIO | None = sys.stdout,
-                 keep_lines: bool = False, log_path: Path | None = None) -> None:
+                 keep_lines: bool = False, log_path: Path | None = None,
+                 spawn: str = 'exec') -> None:
+        if spawn not in SPAWN_MODES:
+            raise ValueError(f'spawn {spawn!r}; accepted: {", ".join(SPAWN_MODES)}')
         self.graph = graph
+        self.spawn = spawn
         self.params_dir = Path(params_dir)
         self.extra = extra_params or {}
         self.env = launch_environment(domain_id)
@@ -145,23 +158,51 @@ class GraphProcesses:
         stream.close()
 
     def start_node(self, node: NodeLaunch) -> RunningNode:
+        """Start one node as its own executable (a restart mid-run, or ``exec``)."""
+        return self._watch(node, self._exec(node))
+
+    def _exec(self, node: NodeLaunch) -> subprocess.Popen:
         # Started with SIGINT and SIGTERM blocked: a stop sent while its interpreter is still
         # starting stays pending until its entry point takes the signals over
         # (fmfc_ros.stop), so it too ends the node cleanly.
         with stop.blocked_in_children():
-            process = subprocess.Popen(self.command(node), env=self.env, stdout=subprocess.PIPE,
-                                       stderr=subprocess.STDOUT, text=True, bufsize=1,
-                                       start_new_session=True)
+            return subprocess.Popen(self.command(node), env=self.env, stdout=subprocess.PIPE,
+                                    stderr=subprocess.STDOUT, text=True, bufsize=1,
+                                    start_new_session=True)
+
+    def _fork(self, node: NodeLaunch, others: list[int]) -> zygote.ForkedProcess:
+        command = self.command(node)
+        with stop.blocked_in_children():
+            return zygote.fork_node(node.executable, command, self.env, others)
+
+    def _watch(self, node: NodeLaunch, process) -> RunningNode:
         pump = threading.Thread(target=self._pump, args=(node.name, process.stdout), daemon=True)
         pump.start()
         running = RunningNode(node, process, pump)
         self.nodes[node.name] = running
         return running
 
+    def forkable(self, node: NodeLaunch) -> bool:
+        return self.spawn == 'fork' and not node.launch_prefix and node.executable in EXECUTABLES
+
     def start(self) -> None:
+        """Start every node: the forkable ones forked (while this process has no thread
+        but its own), then the pumps that stream their output."""
         ordered = sorted(self.graph.nodes, key=lambda n: n.executable == REQUIRED_EXECUTABLE)
+        forked = [n for n in ordered if self.forkable(n)]
+        if forked and zygote.fork_safe():
+            zygote.warm([n.executable for n in forked])
+        fork = bool(forked) and zygote.fork_safe()   # the warm-up started no thread either
+        started = []
         for node in ordered:
-            self.start_node(node)
+            others = [process.stdout.fileno() for _, process in started]
+            process = (self._fork(node, others) if fork and self.forkable(node)
+                       else self._exec(node))
+            started.append((node, process))
+        for node, process in started:
+            self._watch(node, process)
+            how = 'forked' if isinstance(process, zygote.ForkedProcess) else 'exec'
+            self._emit(f'[launch] started {node.name} (pid {process.pid}, {how})')
 
     def required(self) -> RunningNode | None:
         return next((n for n in self.nodes.values()

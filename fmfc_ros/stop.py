@@ -55,6 +55,12 @@ def install() -> None:
     signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
 
 
+def reset() -> None:
+    """Forget any stop and ``raising()`` state (a process forked from another,
+    ``fmfc_ros.zygote``, starts afresh)."""
+    _state.update(requested=False, raising=0, signal=None)
+
+
 def requested() -> bool:
     """A stop signal has arrived."""
     return _state['requested']

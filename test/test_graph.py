@@ -55,12 +55,18 @@ def test_faster_odometry_keeps_lockstep_equal_to_the_engine_and_the_recorder_com
     assert report['dropped'] == {}
 
 
-def test_two_lockstep_runs_give_identical_numbers(ros_domain, tmp_path):
+def test_two_lockstep_runs_give_identical_numbers_forked_or_exec(ros_domain, tmp_path):
+    """Lockstep is deterministic, and the nodes forked from the launcher (fmfc launch's
+    default, fmfc_ros.zygote) fly as the console scripts do."""
     args = ('--scenario', 'wind', '--noise', '--seed', '4', '--duration', '5')
-    a = run_graph(tmp_path / 'a', *args)
+    a = run_graph(tmp_path / 'a', *args, '--spawn', 'exec')
     b = run_graph(tmp_path / 'b', *args)
     for key in ('ise', 'isci', 'rms_error_m', 'max_abs_error_m', 'samples'):
         assert a[key] == b[key], key
+    for run, how in (('a', 'exec'), ('b', 'forked')):
+        started = [line for line in (tmp_path / run / 'launch.log').read_text().splitlines()
+                   if line.startswith('[launch] started ')]
+        assert len(started) == 5 and all(line.endswith(f', {how})') for line in started), started
 
 
 def test_runtime_swap_fipd_to_ipd_is_bumpless_and_invalid_types_are_refused(ros_domain, tmp_path):

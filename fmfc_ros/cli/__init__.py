@@ -327,6 +327,7 @@ def graph_options(args: argparse.Namespace, quiet: bool, keep_lines: bool = Fals
                         namespace=args.namespace, domain_id=args.domain_id,
                         record=not args.no_bag, bag_path=Path(args.bag) if args.bag else None,
                         force=args.force, rt_priority=args.rt_priority,
+                        spawn=getattr(args, 'spawn', 'fork'),
                         output=None if quiet else sys.stdout, keep_lines=keep_lines)
 
 
@@ -476,6 +477,11 @@ def build_parser() -> argparse.ArgumentParser:
                              '127.0.0.1:8765, config/foxglove.yaml; docs/foxglove.md)')
     launch.add_argument('--json', action='store_true', help='print one JSON object')
     launch.add_argument('--quiet', action='store_true', help='do not stream the nodes\' logs')
+    launch.add_argument('--spawn', default='fork', choices=('fork', 'exec'),
+                        help='fork: each node a process forked from the launcher once it has '
+                             'imported rclpy and numba (the default: start-up costs a '
+                             'fraction of the CPU); exec: each node started as its own '
+                             'executable')
     launch.set_defaults(func=_cmd_launch)
 
     run = sub.add_parser('run', help='run one node: fmfc run NAME [--ros-args ...]')
