@@ -13,7 +13,11 @@ Forking copies only the calling thread, so it is safe only from a process that h
 other thread that could hold a lock the child needs: ``fmfc launch`` forks its initial
 nodes before it starts any thread of its own, and never initialises rclpy itself (the
 only native threads then are numpy's BLAS pool, which OpenBLAS shuts down around a fork,
-and LTTng-UST's listeners waiting for a tracing daemon, which the child does without).
+and LTTng-UST's listeners waiting for a tracing daemon). OpenBLAS shuts its pool down
+around a fork by itself; LTTng-UST (rcl's tracing, loaded with rclpy) must be told, as
+its ``liblttng-ust-fork`` wrapper would: a child forked while a listener held the
+library's lock hung in ``rclpy.init`` (once in a parallel test run here), so every fork
+goes through ``ust_before_fork`` and ``ust_after_fork_parent/child`` (``fork``).
 ``fork_safe`` checks that no other Python thread runs and that this process has no DDS
 threads; a node started later (a restart) is exec'd.
 """
@@ -61,6 +65,46 @@ def warm(executables: list[str]) -> None:
     rotation.yaw_quaternion(0.0)   # a cached kernel: the target's one-off set-up
 
 
+class _UstForkHooks:
+    """LTTng-UST's fork hooks (``ust_before_fork`` ...) of every copy loaded here (the
+    rcl and rmw wheels each bundle one)."""
+
+    def __init__(self) -> None:
+        self.libs = []
+        try:
+            maps = Path('/proc/self/maps').read_text().splitlines()
+        except OSError:
+            return
+        paths = {line.split()[-1] for line in maps if '/liblttng-ust-' in line
+                 and 'tracepoint' not in line.rsplit('/', 1)[-1]}
+        for path in sorted(paths):
+            lib = ctypes.CDLL(path)
+            if all(hasattr(lib, f) for f in ('ust_before_fork', 'ust_after_fork_parent',
+                                             'ust_after_fork_child')):
+                self.libs.append(lib)
+
+    def fork(self) -> int:
+        # One saved signal mask per copy (a sigset_t is 128 bytes on glibc; room to spare).
+        saved = [ctypes.create_string_buffer(1024) for _ in self.libs]
+        for lib, mask in zip(self.libs, saved):
+            lib.ust_before_fork(mask)
+        pid = os.fork()
+        for lib, mask in reversed(list(zip(self.libs, saved))):
+            (lib.ust_after_fork_child if pid == 0 else lib.ust_after_fork_parent)(mask)
+        return pid
+
+
+_hooks: _UstForkHooks | None = None
+
+
+def fork() -> int:
+    """``os.fork()`` with LTTng-UST's hooks around it (see the module docstring)."""
+    global _hooks
+    if _hooks is None:
+        _hooks = _UstForkHooks()
+    return _hooks.fork()
+
+
 class ForkedProcess:
     """The parts of ``subprocess.Popen`` the launcher uses, for a forked child."""
 
@@ -103,7 +147,7 @@ def fork_node(executable: str, argv: list[str], env: Mapping[str, str],
     read_fd, write_fd = os.pipe()
     sys.stdout.flush()
     sys.stderr.flush()
-    pid = os.fork()
+    pid = fork()
     if pid == 0:   # the child: never returns
         code = 1
         try:

@@ -191,6 +191,28 @@ def test_each_node_runs_alone_shows_its_topics_and_stops_on_sigint(ros_domain, n
     assert 'Traceback' not in err
 
 
+def test_a_lockstep_start_that_times_out_says_which_participants_are_not_in_the_graph(
+        ros_domain):
+    """A node that never came up (stuck starting, crashed) is told from one whose start
+    handshake did not complete: here a participant that does not exist and a probe node
+    of that name that never announces itself."""
+    probe = Probe('silent')
+    try:
+        sim = subprocess.Popen([sys.executable, '-m', 'fmfc_ros.cli', 'run', 'sim_node',
+                                '--ros-args', '-r', '__ns:=/hummingbird', '-p',
+                                'lockstep.participants:=[ghost, silent]', '-p',
+                                'lockstep.start_timeout_s:=3.0'],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        while sim.poll() is None:
+            probe.executor.spin_once(timeout_sec=0.1)
+        _, err = sim.communicate(timeout=30)
+    finally:
+        probe.close()
+    assert sim.returncode == 1, err
+    assert ('no ready announcement from ghost (not in the graph), silent (in the graph) '
+            'within 3 s') in err, err
+
+
 def test_messages_the_recorder_did_not_receive_are_reported_as_dropped():
     """The run's `dropped` is published (sim_stats) minus received (recorder) per topic
     (how fast a machine must be to drop none is benchmarks/bench_recorder.py's part 4)."""

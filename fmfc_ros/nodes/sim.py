@@ -244,8 +244,13 @@ class SimNode(FmfcNode):
         if not ok:
             missing = self._missing(participants)
             if missing:
+                # Whether each is in the graph at all tells a node that never came up
+                # (stuck starting, crashed) from one whose handshake did not complete.
+                absent = set(self._absent_nodes())
+                named = [f'{n} ({"not in the graph" if n in absent else "in the graph"})'
+                         for n in missing]
                 raise NodeFailure(f'lockstep start: no ready announcement from '
-                                  f'{", ".join(missing)} within {timeout:g} s')
+                                  f'{", ".join(named)} within {timeout:g} s')
             raise NodeFailure(f'lockstep start: within {timeout:g} s these publishers did not '
                               f'match their subscribers: {"; ".join(self._blocked(participants))}')
         self.get_logger().info(f'participants ready: {", ".join(participants) or "(none)"}')
