@@ -3,7 +3,10 @@
      FASTRTPS_DEFAULT_PROFILES_FILE, unless the user set a profile file): a participant
      that dies without saying goodbye (SIGKILL) leaves the graph after 2 s instead of
      Fast DDS's default 20 s, so the simulator can name a missing node quickly.
-     Discovery range and transports stay as ROS_AUTOMATIC_DISCOVERY_RANGE sets them. -->
+     Discovery range and transports stay as ROS_AUTOMATIC_DISCOVERY_RANGE sets them.
+     A reliable writer heartbeats every 0.1 s instead of Fast DDS's default 3 s: readers
+     acknowledge on a heartbeat, so a node that waits at its end until every reader has
+     acknowledged what it sent (the simulator, the bag player) waited up to 3 s. -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <participant profile_name="fmfc_participant" is_default_profile="true">
     <rtps>
@@ -15,4 +18,9 @@
       </builtin>
     </rtps>
   </participant>
+  <data_writer profile_name="fmfc_writer" is_default_profile="true">
+    <times>
+      <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+    </times>
+  </data_writer>
 </profiles>
