@@ -345,7 +345,7 @@ def test_an_odometry_answered_already_is_answered_again_with_the_same_command(no
     node = (PositionControllerNode if key == 'position' else AttitudeControllerNode)()
     try:
         sent = []
-        node.command_publisher.publish = sent.append
+        node.command_publisher.publisher.publish = sent.append   # what goes on the wire
         stamp_ns = 2 * 10**9
         if key == 'attitude':
             node._on_command(attitude_thrust_message(

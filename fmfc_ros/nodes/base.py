@@ -127,6 +127,11 @@ class LatchedPublisher:
     def topic_name(self) -> str:
         return self.publisher.topic_name
 
+    @property
+    def last(self) -> Any:
+        """The last sample published (None before the first)."""
+        return self._last
+
     def publish(self, msg) -> None:
         self.publisher.publish(msg)
         self._last = msg

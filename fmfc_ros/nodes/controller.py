@@ -44,7 +44,6 @@ class ControllerNode(FmfcNode):
         self.warm_up(params)
         self.loop = self.make_loop(params)
         self.pairing = StampedPairing(self.partner_ready, params['input_timeout_s'])
-        self._last_command_message = None   # (stamp_ns, message) of the last command sent
         self.command_publisher = self.latched_publisher(self.command_type, self.command_key)
         self.state_publisher = self.latched_publisher(JointState, self.state_key)
         self.create_subscription(Odometry, self.topic('odometry'), self._on_odometry_cdr,
@@ -111,16 +110,15 @@ class ControllerNode(FmfcNode):
 
     def _answer_again(self, stamp_ns: int) -> None:
         """The odometry of ``stamp_ns`` came again: send its command again, if it was sent."""
-        if self._last_command_message is None or self._last_command_message[0] != stamp_ns:
+        last = self.command_publisher.last
+        if last is None or from_time(last.header.stamp) != stamp_ns:
             return
-        self.command_publisher.publish(self._last_command_message[1])
+        self.command_publisher.publish(last)
         self.rejections('resend', f'odometry for t = {stamp_ns / 1e9:.3f} s again (its command '
                         f'is late downstream): sending the command again', level='info')
 
     def _publish(self, command) -> None:
-        message = self.command_message(command)
-        self._last_command_message = (command.stamp_ns, message)
-        self.command_publisher.publish(message)
+        self.command_publisher.publish(self.command_message(command))
         self.state_publisher.publish(state_message(command.stamp_ns, self.loop.state_names,
                                                    self.loop.state_values()))
 
