@@ -3,21 +3,20 @@
 A node started as its own executable spends up to 4.5 CPU-s before its first step here
 (docs/graph.md; benchmarks/bench_startup.py measures a launch both ways): importing rclpy,
 numpy and numba, and numba setting its compilation target up the first time a cached
-kernel is loaded. ``fmfc launch`` does that
-once, in its own process, and forks each node from it: every node is still a process of
-its own, with its own DDS participant (rclpy is initialised only in the child), its own
-process group, environment and arguments, running the same entry point as the console
-script. Only the start-up work is shared.
+kernel is loaded. ``fmfc launch`` does that once, in its own process, and forks each node
+from it: every node is still a process of its own, with its own DDS participant (rclpy is
+initialised only in the child), its own process group, environment and arguments, running
+the same entry point as the console script. Only the start-up work is shared.
 
 Forking copies only the calling thread, so it is safe only from a process that has no
 other thread that could hold a lock the child needs: ``fmfc launch`` forks its initial
-nodes before it starts any thread of its own, and never initialises rclpy itself (the
-only native threads then are numpy's BLAS pool, which OpenBLAS shuts down around a fork,
-and LTTng-UST's listeners waiting for a tracing daemon). OpenBLAS shuts its pool down
-around a fork by itself; LTTng-UST (rcl's tracing, loaded with rclpy) must be told, as
-its ``liblttng-ust-fork`` wrapper would: a child forked while a listener held the
-library's lock hung in ``rclpy.init`` (once in a parallel test run here), so every fork
-goes through ``ust_before_fork`` and ``ust_after_fork_parent/child`` (``fork``).
+nodes before it starts any thread of its own, and never initialises rclpy itself. The
+only native threads then are numpy's BLAS pool, which OpenBLAS shuts down around a fork
+by itself, and LTTng-UST's listeners (rcl's tracing, loaded with rclpy), which must be
+told, as its ``liblttng-ust-fork`` wrapper would: every fork goes through
+``ust_before_fork`` and ``ust_after_fork_parent/child`` (``fork``). (Once in a parallel
+test run a forked node never came up; a listener holding the library's lock at the fork
+is a candidate cause, not shown.)
 ``fork_safe`` checks that no other Python thread runs and that this process has no DDS
 threads; a node started later (a restart) is exec'd.
 """
@@ -27,8 +26,10 @@ import ctypes
 import importlib
 import os
 import signal
+import subprocess
 import sys
 import threading
+import time
 import traceback
 from pathlib import Path
 from typing import Mapping
@@ -121,11 +122,9 @@ class ForkedProcess:
         return self.returncode
 
     def wait(self, timeout: float | None = None) -> int:
-        import time
         deadline = None if timeout is None else time.monotonic() + timeout
         while self.poll() is None:
             if deadline is not None and time.monotonic() >= deadline:
-                import subprocess
                 raise subprocess.TimeoutExpired(f'pid {self.pid}', timeout)
             time.sleep(0.01)
         return self.returncode

@@ -103,7 +103,6 @@ class BagPlayer(Node):
         self.published = {topic: 0 for topic in self.publishers_by_topic}
         self.clock_ticks = 0
         self.passes = 0
-        self.unacknowledged: list[str] = []   # topics whose readers had not acknowledged all
 
     def _all_publishers(self):
         extra = [self.clock_publisher] if self.clock_publisher is not None else []
@@ -179,10 +178,10 @@ class BagPlayer(Node):
             pending = [p for p in pending
                        if not p.wait_for_all_acked(Duration(nanoseconds=int(POLL_S * 1e9)))]
         if pending:
-            self.unacknowledged = sorted(p.topic_name for p in pending)
+            topics = ', '.join(sorted(p.topic_name for p in pending))
             self.get_logger().warning(
                 f'after {ACK_TIMEOUT_S:g} s not every reader had acknowledged every message '
-                f'of {", ".join(self.unacknowledged)}: what they have not received is lost')
+                f'of {topics}: what they have not received is lost')
         return not stop.requested()
 
     def _play_once(self) -> bool:
