@@ -14,6 +14,10 @@
       command_timeout_s: 10.0      # wall time to wait for the motor command of a step
       resend_after_s: 0.5          # meanwhile, send the step's odometry again this often
       liveness_check_s: 0.5        # while it is late, check the participants are alive
+      # ... and stop naming one missing from every check for this long: a live node
+      # starved past its DDS lease (2 s, config/fastdds.xml) is back within an
+      # announcement (0.5 s); a killed one stays away.
+      absent_for_s: 3.0
       on_timeout: error            # error: stop the run; hold: keep the last command, warn
       # The recorder's metrics must not fall further behind than this (sim time), so that
       # no queue overflows; '' disables the check.

@@ -207,6 +207,10 @@ SIM_NODE_SPECS = (
          low=0.0, low_open=True, high=3600.0),
     Spec('lockstep.liveness_check_s', 'float', 'while a command is late, how often to check '
          'that the participants are still in the graph', 's', low=0.0, low_open=True, high=3600.0),
+    Spec('lockstep.absent_for_s', 'float', 'a participant missing from every liveness check '
+         'for this long is gone and the run stops (a live one that missed its DDS lease on a '
+         'loaded machine is back at its next announcement)', 's', low=0.0, low_open=True,
+         high=3600.0),
     Spec('lockstep.on_timeout', 'str', 'what a missing motor command does',
          choices=('error', 'hold')),
     Spec('lockstep.recorder', 'str', 'recorder node to keep within the window (\'\' for none)'),

@@ -47,6 +47,7 @@ from std_msgs.msg import String
 
 from fmfc_ros import stop
 from fmfc_ros.handshake import Report, unmatched_edges
+from fmfc_ros.liveness import AbsenceWatch
 from fmfc_ros.loops.plant import PlantLoop
 from fmfc_ros.nodes.base import FmfcNode, NodeFailure, make_executor, run_node
 from fmfc_ros.samples import NS_PER_S, MotorSpeedCommand, seconds
@@ -315,10 +316,13 @@ class SimNode(FmfcNode):
     def _wait_for_command(self, stamp: int, timeout: float) -> bool:
         """Wait for the motor command of ``stamp``; send the odometry again every
         ``lockstep.resend_after_s``, and check every ``lockstep.liveness_check_s`` that
-        every participant is still in the graph."""
+        every participant is still in the graph: one missing from every check for
+        ``lockstep.absent_for_s`` is gone (fmfc_ros/liveness.py: a live node starved past
+        its DDS lease is missing for a moment, then back)."""
         def arrived() -> bool:
             return self.command is not None and self.command.stamp_ns == stamp
         check = min(self.params['lockstep.liveness_check_s'], self.params['lockstep.resend_after_s'])
+        absence = AbsenceWatch(self.params['lockstep.absent_for_s'])
         resend_ns = int(self.params['lockstep.resend_after_s'] * NS_PER_S)
         start = time.monotonic_ns()
         last_sent = start
@@ -326,11 +330,12 @@ class SimNode(FmfcNode):
         while not self._spin_until(arrived, min(check, max(0.0, deadline - time.monotonic()))):
             if not self.running() or time.monotonic() >= deadline:
                 return arrived()
-            absent = self._absent_nodes()
-            if absent:
+            gone = absence.gone(self._absent_nodes(), time.monotonic())
+            if gone:
                 self.stats['command_timeouts'] += 1
                 raise NodeFailure(f'no motor command for t = {seconds(stamp):.3f} s: node(s) gone '
-                                  f'from the graph: {", ".join(absent)}')
+                                  f'from the graph for {absence.absent_for_s:g} s: '
+                                  f'{", ".join(gone)}')
             if time.monotonic_ns() - last_sent >= resend_ns:
                 self.odometry_publisher.publish(self._odometry)
                 self.stats['odometry_resent'] += 1

@@ -1,0 +1,113 @@
+"""The lockstep simulator's liveness rule: a participant is gone only when every check of
+``lockstep.absent_for_s`` missed it (fmfc_ros/liveness.py), so a live node that a loaded
+machine starved past its DDS lease for a moment does not stop the run, and a dead one
+still does.
+
+The watch on its own, then the simulator node built in this process (it never spins:
+its executor wait and its graph query are replaced, so the test decides what each check
+sees). The killed-controller graph tests (test_failsafe_graph) cover the real lease.
+"""
+from __future__ import annotations
+
+import time
+
+import pytest
+import rclpy
+
+from fmfc_ros.liveness import AbsenceWatch
+
+PARTICIPANTS = ['trajectory_generator', 'position_controller', 'attitude_controller',
+                'metrics_recorder']
+
+
+def test_a_name_is_gone_only_after_every_check_of_the_span_missed_it():
+    watch = AbsenceWatch(3.0)
+    assert watch.gone(['b'], 10.0) == []
+    assert watch.gone(['a', 'b'], 11.0) == []
+    assert watch.gone(['a', 'b'], 12.99) == []
+    assert watch.gone(['a', 'b'], 13.0) == ['b']        # missing since 10.0
+    assert watch.gone(['a'], 14.0) == ['a']             # since 11.0; b was seen again
+    assert watch.gone(['a', 'b'], 16.5) == ['a']        # b's count started anew at 16.5
+    assert watch.gone(['b', 'a'], 19.5) == ['b', 'a']   # in the order given
+    assert watch.gone([], 20.0) == []
+
+
+def test_a_name_seen_once_in_between_starts_its_count_again():
+    watch = AbsenceWatch(1.0)
+    for now in (0.0, 0.5, 0.9):
+        assert watch.gone(['x'], now) == []
+    assert watch.gone([], 0.95) == []
+    assert watch.gone(['x'], 1.5) == []
+    assert watch.gone(['x'], 2.49) == []
+    assert watch.gone(['x'], 2.5) == ['x']
+
+
+@pytest.mark.parametrize('span', [0.0, -1.0, float('nan')])
+def test_a_span_that_is_not_positive_is_refused(span):
+    with pytest.raises(ValueError, match='absent_for_s must be > 0 s'):
+        AbsenceWatch(span)
+
+
+@pytest.fixture
+def sim(ros_domain, monkeypatch):
+    """A simulator node whose graph query shows what ``shown`` holds, call by call."""
+    from fmfc_ros.nodes.sim import SimNode
+    rclpy.init(args=['--ros-args', '-p',
+                     f'lockstep.participants:=[{",".join(PARTICIPANTS)}]'],
+               domain_id=ros_domain)
+    node = SimNode()
+    node.shown = []         # one list of node names per graph query; the last one repeats
+    node.queries = 0
+
+    def names_and_namespaces():
+        seen = node.shown[min(node.queries, len(node.shown) - 1)]
+        node.queries += 1
+        return [(name, '/') for name in seen]
+    monkeypatch.setattr(node, 'get_node_names_and_namespaces', names_and_namespaces)
+    node.resent = []
+    monkeypatch.setattr(node.odometry_publisher, 'publish', node.resent.append)
+    try:
+        yield node
+    finally:
+        node.destroy_node()
+        rclpy.shutdown()
+
+
+def test_a_live_node_missing_from_one_check_does_not_stop_the_run(sim, monkeypatch):
+    """One query misses position_controller (its lease ran out under load, it is back at
+    its next announcement); the command then comes: the wait succeeds."""
+    from fmfc_ros.nodes.sim import SimNode
+    sim.shown = [[n for n in PARTICIPANTS if n != 'position_controller'], PARTICIPANTS]
+    waits = []
+
+    def executor_wait(self, done, timeout_s):
+        waits.append(timeout_s)
+        return len(waits) > 3        # the command arrives at the fourth wait
+    monkeypatch.setattr(SimNode, '_spin_until', executor_wait)
+    assert sim._wait_for_command(stamp=0, timeout=10.0)
+    assert sim.queries == 3          # a check after each empty wait
+    assert sim.stats['command_timeouts'] == 0
+
+
+def test_a_node_missing_from_every_check_for_the_span_stops_the_run_naming_it(sim, monkeypatch):
+    from fmfc_ros.nodes.base import NodeFailure
+    from fmfc_ros.nodes.sim import SimNode
+    sim.shown = [[n for n in PARTICIPANTS if n != 'position_controller']]
+    span_s = sim.params['lockstep.absent_for_s']
+    assert 0.0 < span_s < sim.params['lockstep.command_timeout_s']
+
+    def executor_wait(self, done, timeout_s):
+        time.sleep(timeout_s)
+        return False                 # the command never comes
+    monkeypatch.setattr(SimNode, '_spin_until', executor_wait)
+    sim._publish_odometry()          # t = 0's, as the loop sends it before the wait
+    started = time.monotonic()
+    with pytest.raises(NodeFailure) as failure:
+        sim._wait_for_command(stamp=1_250_000_000, timeout=sim.params['lockstep.command_timeout_s'])
+    assert str(failure.value) == (f'no motor command for t = 1.250 s: node(s) gone from the '
+                                  f'graph for {span_s:g} s: position_controller')
+    # Not before the span (its first check started the count), and the odometry went
+    # out again meanwhile (every lockstep.resend_after_s).
+    assert time.monotonic() - started >= span_s
+    assert sim.queries >= 2 and len(sim.resent) >= 2
+    assert sim.stats['command_timeouts'] == 1
