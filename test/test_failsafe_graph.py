@@ -211,8 +211,14 @@ def test_killed_position_controller_the_vehicle_lands_and_a_restart_resumes(ros_
     stopped = [m for m in topics[f'{NS}/command/motor_speed']
                if t_last < rb_stamp_s(m) < t_back and not any(m.velocity)]
     assert stopped, 'the rotors never stopped after the descent'
-    on_ground = [m.pose.pose.position.z for m in truth if abs(rb_stamp_s(m) - t_back) < 0.006]
-    assert on_ground and on_ground[0] < 0.1
+    # On the ground when the controller came back: the last ground truth recorded before
+    # it, after the descent's time. Not the sample at t_back itself: in real time a
+    # recorder starved past the writers' history (qos.depth, 1 s here) loses samples,
+    # and a restart's start-up load is when that happens (a CI run lost 12.64-16.91 s).
+    landed_after_s = t_last + stale_after_s + HOVER_HEIGHT_M / DESCENT_RATE_M_S + 0.2
+    assert t_back > landed_after_s, (t_last, t_back)
+    landed = [m for m in truth if landed_after_s <= rb_stamp_s(m) <= t_back]
+    assert landed and landed[-1].pose.pose.position.z < 0.1, (len(landed), t_back)
     # The restarted controller re-joined and flew back to the hover; the bag has it all.
     assert abs(truth[-1].pose.pose.position.z - HOVER_HEIGHT_M) < 0.1
     assert len(lines_of(processes, 'attitude_controller', 'command stale')) == 1
