@@ -2,7 +2,10 @@
 
 Four scenarios x three controllers on the square, and the aggressive trajectory in the
 nominal and wind scenarios. Over the graph each run is a lockstep ``GraphRun`` with its
-own output directory and bag, on its own reserved DDS domain id, several at a time; a run
+own output directory and bag, on its own reserved DDS domain id, several at a time, each
+in a fresh worker process (so that its launcher has no other thread and forks the nodes
+from its warmed interpreter, fmfc_ros/zygote.py; from a pool thread they would be exec'd,
+each paying its imports and numba set-up again); a run
 whose bag and report are already there is read back instead of flown again (resume).
 ``--engine`` flies them in-process on a process pool; both give the same numbers.
 """
@@ -11,11 +14,13 @@ from __future__ import annotations
 import csv
 import json
 import os
-from concurrent.futures import ThreadPoolExecutor
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
+from fmfc_ros import stop
 from fmfc_ros.engine import RunSpec
 from fmfc_ros.paper import CONTROLLER_TITLES, CONTROLLERS, SCENARIO_TITLES, SCENARIOS, TABLE_5
 from fmfc_ros.progress import Progress
@@ -86,15 +91,32 @@ def _completed(run_dir: Path) -> dict[str, Any] | None:
     return report
 
 
+def _fly(spec: RunSpec, run_dir: Path) -> dict[str, Any]:
+    """One graph run, in a pool worker: its report (also written to report.json)."""
+    from fmfc_ros.domains import reserve_domain
+    from fmfc_ros.graph_run import GraphOptions, GraphRun
+    with reserve_domain() as domain:
+        summary = GraphRun(spec, run_dir, GraphOptions(
+            domain_id=domain.domain_id, force=True, spawn='fork')).fly(timeout_s=3600.0)
+    report = summary.as_dict()
+    (run_dir / 'report.json').write_text(json.dumps(report, indent=2) + '\n')
+    return report
+
+
 def run_graph(runs: Iterable[TableRun], out: Path, jobs: int | None = None,
               progress: Progress | None = None) -> list[dict]:
     """Fly each run over the graph (lockstep), each on its own reserved domain id; reuse
     runs already complete in ``out``."""
-    from fmfc_ros.domains import reserve_domain
-    from fmfc_ros.graph_run import GraphOptions, GraphRun
     runs = list(runs)
     out.mkdir(parents=True, exist_ok=True)
     results: list[dict | None] = [None] * len(runs)
+    jobs = jobs or os.cpu_count() or 1
+    # A fresh interpreter per run (spawn: nothing of this process's threads or DDS state).
+    # Each worker takes SIGINT/SIGTERM as the flag its launcher polls (fmfc_ros.stop), so
+    # Ctrl-C stops the graphs in flight cleanly, as in `fmfc launch`.
+    workers = ProcessPoolExecutor(max_workers=jobs, max_tasks_per_child=1,
+                                  mp_context=multiprocessing.get_context('spawn'),
+                                  initializer=stop.install)
 
     def one(i: int) -> None:
         run = runs[i]
@@ -105,18 +127,17 @@ def run_graph(runs: Iterable[TableRun], out: Path, jobs: int | None = None,
             if progress:
                 progress.finished(run.key, '(already done)')
             return
+        if stop.requested():                  # Ctrl-C: no new run starts
+            raise stop.StopRequested(stop.signal_name() or 'stop')
         if progress:
             progress.started(run.key)
-        with reserve_domain() as domain:
-            summary = GraphRun(run.spec(), run_dir, GraphOptions(
-                domain_id=domain.domain_id, force=True)).fly(timeout_s=3600.0)
-        report = summary.as_dict()
-        (run_dir / 'report.json').write_text(json.dumps(report, indent=2) + '\n')
+        report = workers.submit(_fly, run.spec(), run_dir).result()
         results[i] = report
         if progress:
             progress.finished(run.key, f'ISE {report["ise"]:.4f}')
 
-    with ThreadPoolExecutor(max_workers=jobs or os.cpu_count() or 1) as pool:
+    # The threads keep the progress lines; the processes fly.
+    with workers, ThreadPoolExecutor(max_workers=jobs) as pool:
         for future in [pool.submit(one, i) for i in range(len(runs))]:
             future.result()
     return results  # type: ignore[return-value]

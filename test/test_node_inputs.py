@@ -15,13 +15,13 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from conftest import next_domain_id
 from fmfc_ros.vehicle import VehicleParams
-from fmfc_ros.wire import ATTITUDE_THRUST_NAMES, ROTOR_NAMES, from_time, to_time
+from fmfc_ros.wire import ATTITUDE_THRUST_NAMES, ROTOR_NAMES, to_time
 
 PERIOD_NS = 10_000_000
 SETTINGS = settings(max_examples=150, deadline=None,
@@ -127,7 +127,9 @@ def nodes():
             publisher = getattr(node, attr, None)
             if publisher is not None:
                 sent[(key, attr)] = []
-                publisher.publish = sent[(key, attr)].append
+                # Commands and states go out as CDR bytes: read back as the messages.
+                publisher.publish = lambda data, into=sent[(key, attr)]: into.append(
+                    deserialize_message(data, JointState) if isinstance(data, bytes) else data)
     yield built, sent
     for node in built.values():
         node.destroy_node()
@@ -163,7 +165,7 @@ def test_position_controller_handlers(nodes, events):
     node = built['position']
     for event in events:
         if event == 'watchdog':
-            node._on_clock(clock_at(node))
+            node._on_clock_cdr(serialize_message(clock_at(node)))
         elif isinstance(event, Odometry):
             node._on_odometry_cdr(serialize_message(event))
         elif isinstance(event, PoseStamped):
@@ -185,11 +187,11 @@ def test_attitude_controller_handlers(nodes, events):
     limit = VehicleParams.from_params(node.parameter_values(), 'test').max_rotor_speed_rad_s
     for event in events:
         if event == 'watchdog':
-            node._on_clock(clock_at(node))
+            node._on_clock_cdr(serialize_message(clock_at(node)))
         elif isinstance(event, Odometry):
             node._on_odometry_cdr(serialize_message(event))
         else:
-            node._on_command(event)
+            node._on_command_cdr(serialize_message(event))
     for m in sent[('attitude', 'command_publisher')]:
         assert list(m.name) == list(ROTOR_NAMES)
         assert len(m.velocity) == 4
@@ -206,7 +208,7 @@ def test_simulator_accepts_only_motor_commands_of_the_documented_shape_and_range
     node = built['sim']
     for msg in commands:
         before = node.stats['commands_refused']
-        node._on_motor_speed(msg)
+        node._on_motor_speed_cdr(serialize_message(msg))
         accepted = node.command is not None and node.stats['commands_refused'] == before
         if accepted:
             assert list(msg.name) == list(ROTOR_NAMES) and len(msg.velocity) == 4
@@ -253,7 +255,7 @@ def test_each_kind_of_bad_message_is_refused_counted_and_the_last_safe_output_ke
 
     def count(node, key):
         return node.rejections.counts.get(key, 0)
-    att._on_command(command(now))
+    att._on_command_cdr(serialize_message(command(now)))
     good = att.loop.command
     cases = [
         (command(now + PERIOD_NS, names=('roll', 'pitch', 'yaw')), 'command-shape'),        # names
@@ -264,12 +266,12 @@ def test_each_kind_of_bad_message_is_refused_counted_and_the_last_safe_output_ke
     ]
     for msg, key in cases:
         before = count(att, key)
-        att._on_command(msg)
+        att._on_command_cdr(serialize_message(msg))
         assert count(att, key) == before + 1, key
         assert att.loop.command is good     # the last valid command is kept
     # An exact repeat (a latched publisher sending it again to a new subscriber): ignored.
     before = sum(att.rejections.counts.values())
-    att._on_command(command(now))
+    att._on_command_cdr(serialize_message(command(now)))
     assert sum(att.rejections.counts.values()) == before and att.loop.command is good
     # Odometry: zero quaternion, non-unit quaternion, NaN: refused, last rotor speeds held.
     sent[('attitude', 'command_publisher')].clear()
@@ -278,7 +280,7 @@ def test_each_kind_of_bad_message_is_refused_counted_and_the_last_safe_output_ke
         now += PERIOD_NS
         set_time(msg.header, now)
         msg.pose.pose.orientation.w, msg.pose.pose.orientation.x = q[0], q[1]
-        att._on_command(command(now))       # the command for this instant is in
+        att._on_command_cdr(serialize_message(command(now)))   # the command for this instant is in
         before = count(att, 'input')
         att._on_odometry_cdr(serialize_message(msg))
         assert count(att, 'input') == before + 1
@@ -341,21 +343,22 @@ def test_an_odometry_answered_already_is_answered_again_with_the_same_command(no
     from fmfc_ros.nodes.attitude_controller import AttitudeControllerNode
     from fmfc_ros.nodes.position_controller import PositionControllerNode
     from fmfc_ros.samples import AttitudeThrustCommand
-    from fmfc_ros.wire import attitude_thrust_message
+    from fmfc_ros.cdr import encode_attitude_thrust
+    from fmfc_ros.wire import cdr_header_stamp_ns
     node = (PositionControllerNode if key == 'position' else AttitudeControllerNode)()
     try:
         sent = []
         node.command_publisher.publisher.publish = sent.append   # what goes on the wire
         stamp_ns = 2 * 10**9
         if key == 'attitude':
-            node._on_command(attitude_thrust_message(
+            node._on_command_cdr(encode_attitude_thrust(
                 AttitudeThrustCommand(stamp_ns, 0.0, 0.0, 0.0, 7.0)))
         msg = Odometry()
         set_time(msg.header, stamp_ns)
         msg.pose.pose.position.z = 1.0
         msg.pose.pose.orientation.w = 1.0
         node._on_odometry_cdr(serialize_message(msg))
-        assert len(sent) == 1 and from_time(sent[0].header.stamp) == stamp_ns
+        assert len(sent) == 1 and cdr_header_stamp_ns(sent[0]) == stamp_ns
         node._on_odometry_cdr(serialize_message(msg))
         assert sent[1:] == [sent[0]]
         other = Odometry()

@@ -15,7 +15,8 @@ from fmfc_ros.control.factory import warm_up_attitude_controllers
 from fmfc_ros.loops.attitude import AttitudeLoop
 from fmfc_ros.nodes.base import run_node
 from fmfc_ros.nodes.controller import ControllerNode
-from fmfc_ros.wire import MessageError, attitude_thrust_command, motor_speed_message
+from fmfc_ros import cdr
+from fmfc_ros.wire import MessageError
 
 
 class AttitudeControllerNode(ControllerNode):
@@ -25,8 +26,9 @@ class AttitudeControllerNode(ControllerNode):
 
     def __init__(self) -> None:
         super().__init__()
-        self.create_subscription(JointState, self.topic('attitude_thrust'), self._on_command,
-                                 self.input_qos())
+        # Raw: decoded straight from CDR (fmfc_ros.cdr, the outcome of the message path).
+        self.create_subscription(JointState, self.topic('attitude_thrust'), self._on_command_cdr,
+                                 self.input_qos(), raw=True)
         self.start_handshake([self.topic('odometry'), self.topic('attitude_thrust')])
 
     def warm_up(self, params) -> None:
@@ -38,12 +40,12 @@ class AttitudeControllerNode(ControllerNode):
     def partner_ready(self, stamp_ns: int) -> bool:
         return self.loop.command_ready(stamp_ns)
 
-    def command_message(self, command):
-        return motor_speed_message(command)
+    def encode_command(self, command) -> bytes:
+        return cdr.encode_motor_speed(command)
 
-    def _on_command(self, msg: JointState) -> None:
+    def _on_command_cdr(self, data: bytes) -> None:
         try:
-            command = attitude_thrust_command(msg)
+            command = cdr.decode_attitude_thrust(data)
         except MessageError as exc:
             self.rejections('command-shape', f'attitude/thrust command refused: {exc}')
             return

@@ -9,8 +9,11 @@ odometry sends its command for it again, since what was lost may be its command 
 wake-up for it) further down the loop; every reader ignores an exact repeat.
 
 The odometry subscription is raw: only samples of control instants (stamp a multiple of
-the control period) are deserialised, since a faster sensor (``odometry_rate_multiplier``)
-would otherwise cost a full deserialisation per sample that is then dropped.
+the control period) are decoded (fmfc_ros.cdr, the fields the loop uses), since a faster
+sensor (``odometry_rate_multiplier``) would otherwise cost a full deserialisation per
+sample that is then dropped. Commands and states go out as CDR bytes from fmfc_ros.cdr's
+encoders (the bytes ``publish(msg)`` sends, tested byte for byte in test_cdr): building
+the Python message was about a fifth of a publishing node's CPU.
 """
 from __future__ import annotations
 
@@ -18,16 +21,15 @@ from typing import Any
 
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
-from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock as ClockMessage
 from sensor_msgs.msg import JointState
 
+from fmfc_ros import cdr
 from fmfc_ros.loop import control_period_ns
 from fmfc_ros.nodes.base import FmfcNode
 from fmfc_ros.loops.pairing import StampedPairing
 from fmfc_ros.paramfile import ParameterError
-from fmfc_ros.wire import (MessageError, cdr_header_stamp_ns, from_time, odometry_sample,
-                           state_message)
+from fmfc_ros.wire import MessageError, cdr_header_stamp_ns
 
 
 class ControllerNode(FmfcNode):
@@ -50,7 +52,8 @@ class ControllerNode(FmfcNode):
                                  self.odometry_qos(), raw=True)
         self.create_timer(0.05, self._step, clock=Clock(clock_type=ClockType.STEADY_TIME))
         # Staleness is judged in sim time, at every tick of /clock.
-        self.create_subscription(ClockMessage, '/clock', self._on_clock, self.clock_qos())
+        self.create_subscription(ClockMessage, '/clock', self._on_clock_cdr, self.clock_qos(),
+                                 raw=True)
 
     # -- what a controller node provides ---------------------------------------------------
     command_type: type = JointState
@@ -64,7 +67,8 @@ class ControllerNode(FmfcNode):
     def partner_ready(self, stamp_ns: int) -> bool:
         raise NotImplementedError
 
-    def command_message(self, command):
+    def encode_command(self, command) -> bytes:
+        """The command's CDR bytes (fmfc_ros.cdr)."""
         raise NotImplementedError
 
     # -- inputs --------------------------------------------------------------------------
@@ -77,12 +81,10 @@ class ControllerNode(FmfcNode):
         if stamp_ns % self.period_ns:
             return  # odometry between control instants (a faster sensor): not for control
         try:
-            msg = deserialize_message(data, Odometry)
-        except Exception as exc:   # rclpy raises its own RCLError/RuntimeError types
-            self.rejections('odometry-shape', f'odometry refused: not a valid '
-                            f'nav_msgs/Odometry ({exc})')
+            odom = cdr.decode_odometry(data)
+        except MessageError as exc:
+            self.rejections('odometry-shape', f'odometry refused: {exc}')
             return
-        odom = odometry_sample(msg)
         if self.pairing.answered(odom):
             self._answer_again(odom.stamp_ns)
             return
@@ -92,8 +94,13 @@ class ControllerNode(FmfcNode):
             return
         self._step()
 
-    def _on_clock(self, tick: ClockMessage) -> None:
-        command = self.loop.tick(from_time(tick.clock))
+    def _on_clock_cdr(self, data: bytes) -> None:
+        try:
+            now_ns = cdr.decode_clock(data)
+        except MessageError as exc:
+            self.rejections('clock-shape', f'/clock tick refused: {exc}')
+            return
+        command = self.loop.tick(now_ns)
         self.log_events(self.loop.events.drain())
         if command is not None:
             self._publish(command)
@@ -111,16 +118,16 @@ class ControllerNode(FmfcNode):
     def _answer_again(self, stamp_ns: int) -> None:
         """The odometry of ``stamp_ns`` came again: send its command again, if it was sent."""
         last = self.command_publisher.last
-        if last is None or from_time(last.header.stamp) != stamp_ns:
+        if last is None or cdr_header_stamp_ns(last) != stamp_ns:
             return
         self.command_publisher.publish(last)
         self.rejections('resend', f'odometry for t = {stamp_ns / 1e9:.3f} s again (its command '
                         f'is late downstream): sending the command again', level='info')
 
     def _publish(self, command) -> None:
-        self.command_publisher.publish(self.command_message(command))
-        self.state_publisher.publish(state_message(command.stamp_ns, self.loop.state_names,
-                                                   self.loop.state_values()))
+        self.command_publisher.publish(self.encode_command(command))
+        self.state_publisher.publish(cdr.encode_state(command.stamp_ns, self.loop.state_names,
+                                                      self.loop.state_values()))
 
     # -- run-time parameters -----------------------------------------------------------------
     def validate_changes(self, changes: dict[str, Any]) -> str | None:

@@ -35,7 +35,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from fmfc_ros import stop
+from fmfc_ros import cdr, stop
 from fmfc_ros.bag.reader import message_class
 from fmfc_ros.bag.writer import BagError, BagWriter, TopicInfo, qos_dict
 from fmfc_ros.loop import control_period_ns
@@ -43,8 +43,7 @@ from fmfc_ros.metrics import StampedMetrics
 from fmfc_ros.nodes.base import FmfcNode, NodeFailure, make_executor, run_node
 from fmfc_ros.paramfile import ParameterError
 from fmfc_ros.samples import NS_PER_S, seconds
-from fmfc_ros.wire import (MessageError, attitude_thrust_command, from_time, metrics_message,
-                           pose_reference, reference_samples)
+from fmfc_ros.wire import (MessageError, metrics_message, pose_reference, reference_samples)
 
 def offered_qos(info) -> dict:
     """A publisher's QoS (rclpy TopicEndpointInfo) in rosbag2's form."""
@@ -90,11 +89,13 @@ class MetricsRecorderNode(FmfcNode):
         self._channels: dict[str, int] = {}
         self._subscribed: set[str] = set()
         self._message_types: dict[str, type] = {}
+        # Each metrics input's handler takes the raw bytes: ground truth and the command
+        # are decoded by fmfc_ros.cdr (the fields used), the references deserialised.
         self._handlers = {
-            self.resolve_topic_name(self.topic('ground_truth')): self._on_truth,
-            self.resolve_topic_name(self.topic('trajectory')): self._on_trajectory,
-            self.resolve_topic_name(self.topic('pose')): self._on_pose,
-            self.resolve_topic_name(self.topic('attitude_thrust')): self._on_command,
+            self.resolve_topic_name(self.topic('ground_truth')): self._on_truth_cdr,
+            self.resolve_topic_name(self.topic('trajectory')): self._deserialised(self._on_trajectory),
+            self.resolve_topic_name(self.topic('pose')): self._deserialised(self._on_pose),
+            self.resolve_topic_name(self.topic('attitude_thrust')): self._on_command_cdr,
         }
         self.publisher = self.latched_publisher(DiagnosticArray, 'metrics')
         # The metrics inputs are subscribed from the start, reliable and volatile, so any
@@ -226,7 +227,10 @@ class MetricsRecorderNode(FmfcNode):
             self.recorded[topic] += 1
         handler = self._handlers.get(topic)
         if handler is not None:
-            handler(deserialize_message(data, self._message_types[topic]))
+            handler(topic, data)
+
+    def _deserialised(self, handler):
+        return lambda topic, data: handler(deserialize_message(data, self._message_types[topic]))
 
     def _bag_call(self, action):
         try:
@@ -236,9 +240,10 @@ class MetricsRecorderNode(FmfcNode):
             self._close_bag()
             raise NodeFailure(str(exc)) from exc
 
-    def _on_truth(self, msg: Odometry) -> None:
-        p = msg.pose.pose.position
-        self._added(self.stamped.ground_truth(from_time(msg.header.stamp), (p.x, p.y, p.z)))
+    def _on_truth_cdr(self, topic: str, data: bytes) -> None:
+        # Bytes that rclpy would refuse raise here as deserialize_message raised.
+        odom = cdr.decode_odometry(data)
+        self._added(self.stamped.ground_truth(odom.stamp_ns, odom.position_m))
 
     def _on_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
         try:
@@ -251,9 +256,9 @@ class MetricsRecorderNode(FmfcNode):
     def _on_pose(self, msg: PoseStamped) -> None:
         self._added(self.stamped.references([pose_reference(msg, self.get_clock().now().nanoseconds)]))
 
-    def _on_command(self, msg: JointState) -> None:
+    def _on_command_cdr(self, topic: str, data: bytes) -> None:
         try:
-            command = attitude_thrust_command(msg)
+            command = cdr.decode_attitude_thrust(data)
         except MessageError:
             self.refused['attitude_thrust'] += 1
             return

@@ -18,7 +18,8 @@ from fmfc_ros.control.factory import warm_up_position_controllers
 from fmfc_ros.loops.position import PositionLoop
 from fmfc_ros.nodes.base import run_node
 from fmfc_ros.nodes.controller import ControllerNode
-from fmfc_ros.wire import MessageError, attitude_thrust_message, pose_reference, reference_samples
+from fmfc_ros import cdr
+from fmfc_ros.wire import MessageError, pose_reference, reference_samples
 
 
 class PositionControllerNode(ControllerNode):
@@ -45,8 +46,8 @@ class PositionControllerNode(ControllerNode):
     def partner_ready(self, stamp_ns: int) -> bool:
         return self.loop.reference_ready(stamp_ns)
 
-    def command_message(self, command):
-        return attitude_thrust_message(command)
+    def encode_command(self, command) -> bytes:
+        return cdr.encode_attitude_thrust(command)
 
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds

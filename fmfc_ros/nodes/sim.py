@@ -45,14 +45,13 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from fmfc_ros import stop
+from fmfc_ros import cdr, stop
 from fmfc_ros.handshake import Report, unmatched_edges
 from fmfc_ros.liveness import AbsenceWatch
 from fmfc_ros.loops.plant import PlantLoop
 from fmfc_ros.nodes.base import FmfcNode, NodeFailure, make_executor, run_node
 from fmfc_ros.samples import NS_PER_S, MotorSpeedCommand, seconds
-from fmfc_ros.wire import (MessageError, clock_message, from_time, motor_speed_command,
-                           odometry_message, wind_message)
+from fmfc_ros.wire import MessageError, from_time
 from sim_node.config import SimConfig
 from sim_node.pacing import WallClockPacer
 from sim_node.timing import PeriodJitter, StepTimes
@@ -83,11 +82,15 @@ class SimNode(FmfcNode):
         self.wind_publisher = self.latched_publisher(Vector3Stamped, 'wind_speed')
         self._outputs = (self.clock_publisher, self.odometry_publisher, self.truth_publisher,
                             self.wind_publisher)
-        self._odometry_frame = f'{self.get_namespace().strip("/") or name}/odometry_sensor1'
-        self._truth_frame = f'{self.get_namespace().strip("/") or name}/base_link'
+        # Outputs as CDR bytes (fmfc_ros.cdr: the bytes publish(msg) sends, without
+        # building the message), inputs decoded from raw bytes.
+        self._odometry_encoder = cdr.OdometryEncoder(
+            f'{self.get_namespace().strip("/") or name}/odometry_sensor1')
+        self._truth_encoder = cdr.OdometryEncoder(
+            f'{self.get_namespace().strip("/") or name}/base_link')
         self.command: MotorSpeedCommand | None = None
-        self.create_subscription(JointState, self.topic('motor_speed'), self._on_motor_speed,
-                                 self.input_qos())
+        self.create_subscription(JointState, self.topic('motor_speed'), self._on_motor_speed_cdr,
+                                 self.input_qos(), raw=True)
         self._reports: dict[str, Report] = {}
         self.create_subscription(String, self.topic('lockstep_ready'), self._on_report,
                                  self.input_qos(50))
@@ -109,9 +112,9 @@ class SimNode(FmfcNode):
         return {p.topic_name: p.count for p in self._outputs}
 
     # -- inputs --------------------------------------------------------------------------
-    def _on_motor_speed(self, msg: JointState) -> None:
+    def _on_motor_speed_cdr(self, data: bytes) -> None:
         try:
-            command = motor_speed_command(msg)
+            command = cdr.decode_motor_speed(data)
         except MessageError as exc:
             return self._refuse(f'motor command refused: {exc}')
         if command == self.command:
@@ -155,22 +158,22 @@ class SimNode(FmfcNode):
     # the controllers for the CPU (the trajectory generator publishes
     # ``lookahead_periods`` ahead).
     def _publish_clock(self, stamp_ns: int | None = None) -> None:
-        self.clock_publisher.publish(clock_message(self.loop.stamp_ns if stamp_ns is None
-                                                   else stamp_ns))
+        self.clock_publisher.publish(cdr.encode_clock(self.loop.stamp_ns if stamp_ns is None
+                                                      else stamp_ns))
 
     def _publish_odometry(self) -> None:
-        self._odometry = odometry_message(self.loop.measure(), self._odometry_frame)
+        self._odometry = self._odometry_encoder.encode(self.loop.measure())
         self.odometry_publisher.publish(self._odometry)
 
     def _publish_truth(self) -> None:
         """Ground truth of the instant of the last odometry."""
-        self.truth_publisher.publish(odometry_message(self.loop.measured_truth, self._truth_frame))
+        self.truth_publisher.publish(self._truth_encoder.encode(self.loop.measured_truth))
 
     def _publish_truth_and_wind(self) -> None:
         """Ground truth and wind of the instant of the last odometry."""
         self._publish_truth()
         stamp = self.loop.measured_truth.stamp_ns
-        self.wind_publisher.publish(wind_message(stamp, self.loop.air_velocity_m_s(stamp)))
+        self.wind_publisher.publish(cdr.encode_wind(stamp, self.loop.air_velocity_m_s(stamp)))
 
     def _at_sub_instant(self) -> None:
         """Lockstep, odometry faster than the control rate: an instant in between."""

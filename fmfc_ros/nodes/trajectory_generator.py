@@ -14,7 +14,8 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from fmfc_ros.loop import control_period_ns
 from fmfc_ros.nodes.base import FmfcNode, run_node
 from fmfc_ros.trajectories import trajectory_from_params
-from fmfc_ros.wire import from_time, trajectory_message
+from fmfc_ros import cdr
+from fmfc_ros.wire import MessageError
 
 
 class TrajectoryGeneratorNode(FmfcNode):
@@ -26,18 +27,24 @@ class TrajectoryGeneratorNode(FmfcNode):
         self.trajectory = trajectory_from_params(params['trajectory'], params, self.where)
         # Sample once now: the first sample compiles (or loads) numba kernels, which took
         # a second on a fresh cache, and would hold back the first reference.
-        trajectory_message([self.trajectory.sample(0)])
+        cdr.encode_trajectory([self.trajectory.sample(0)])
         self.period_ns = control_period_ns(params, self.where)
         self.lookahead = params['lookahead_periods']
         self._next_tick = 0          # first control instant not yet published
         self._tick = 0               # the control instant of the last clock tick
         self.publisher = self.latched_publisher(MultiDOFJointTrajectory, 'trajectory',
                                                 snapshot=self._window)
-        self.create_subscription(Clock, '/clock', self._on_clock, self.clock_qos())
+        self.create_subscription(Clock, '/clock', self._on_clock_cdr, self.clock_qos(), raw=True)
         self.start_handshake(['/clock'])
 
-    def _on_clock(self, msg: Clock) -> None:
-        now = from_time(msg.clock)
+    def _on_clock_cdr(self, data: bytes) -> None:
+        """A /clock tick (raw: decoded by fmfc_ros.cdr; the references go out as CDR
+        bytes from its encoder, the bytes publish(msg) would send)."""
+        try:
+            now = cdr.decode_clock(data)
+        except MessageError as exc:
+            self.rejections('clock-shape', f'/clock tick refused: {exc}')
+            return
         tick = now // self.period_ns
         if tick < self._next_tick - self.lookahead - 1:
             self._next_tick = tick   # time went back (a replay restarted): start over
@@ -45,14 +52,14 @@ class TrajectoryGeneratorNode(FmfcNode):
         last = tick + self.lookahead
         while self._next_tick <= last:
             stamp = self._next_tick * self.period_ns
-            self.publisher.publish(trajectory_message([self.trajectory.sample(stamp)]))
+            self.publisher.publish(cdr.encode_trajectory([self.trajectory.sample(stamp)]))
             self._next_tick += 1
 
     def _window(self):
         """The points already published that are not past: the tick's and those ahead."""
         if self._next_tick <= self._tick:
             return None
-        return trajectory_message([self.trajectory.sample(k * self.period_ns)
+        return cdr.encode_trajectory([self.trajectory.sample(k * self.period_ns)
                                    for k in range(self._tick, self._next_tick)])
 
     def validate_changes(self, changes):
