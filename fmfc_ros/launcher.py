@@ -267,6 +267,8 @@ class GraphProcesses:
                 alive = [n for n in alive if n.process.poll() is None]
                 if not alive or sig is None:
                     break
+                if sig == signal.SIGTERM:
+                    self._ask_for_stacks(alive, grace_s)
                 for n in alive:
                     self._emit(f'[launch] {n.name} did not stop, sending {sig.name}')
                     _signal_group(n.process, sig)
@@ -276,6 +278,21 @@ class GraphProcesses:
             if self.log is not None:
                 self.log.close()
                 self.log = None
+
+
+    def _ask_for_stacks(self, nodes, grace_s: float) -> None:
+        """The package's nodes that ignored SIGINT print their threads' stacks into their
+        log (stop.STACK_SIGNAL), so that launch.log says where each hung."""
+        ours = [n for n in nodes if n.launch.executable in EXECUTABLES]
+        for n in ours:
+            self._emit(f'[launch] {n.name} did not stop within {grace_s:g} s of SIGINT; '
+                       'its Python stacks follow')
+            try:
+                os.kill(n.process.pid, stop.STACK_SIGNAL)
+            except ProcessLookupError:
+                pass
+        if ours:
+            time.sleep(1.0)     # for the stacks to reach the log before the next signal
 
 
 def _signal_group(process: subprocess.Popen, sig: int) -> None:

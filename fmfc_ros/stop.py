@@ -18,17 +18,23 @@ traceback, at any moment of its life (starting, waiting for peers, flying, writi
   even a signal sent while the interpreter was still starting is delivered to it.
   (A process started some other way has the default handlers for the first tens of
   milliseconds of interpreter start-up, before any of the package's code runs.)
+- ``STACK_SIGNAL`` (SIGUSR1) makes a process that ran ``install()`` print every Python
+  thread's stack to stderr and go on (faulthandler): ``fmfc launch`` sends it to a node
+  that did not stop after SIGINT, before it escalates, so launch.log shows where it hung.
 
 No ROS here.
 """
 from __future__ import annotations
 
 import contextlib
+import faulthandler
 import signal
 import threading
 from typing import Iterator
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+#: Asks a process for its threads' stacks (on stderr); it goes on running.
+STACK_SIGNAL = signal.SIGUSR1
 
 
 class StopRequested(BaseException):
@@ -52,6 +58,7 @@ def install() -> None:
         return
     for sig in STOP_SIGNALS:
         signal.signal(sig, _handler)
+    faulthandler.register(STACK_SIGNAL, all_threads=True)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
 
 

@@ -196,3 +196,25 @@ def test_a_stop_during_an_import_lets_the_import_finish_then_exits_0(tmp_path):
                           capture_output=True, text=True, timeout=60)
     check_clean(proc, proc.stdout, proc.stderr, 'a stop during an import')
     assert proc.stdout.splitlines() == ['imported whole']
+
+
+STACKS_ASKED = '''
+import os, threading, time
+from fmfc_ros import stop
+stop.install()
+def waiting_in_a_callback():
+    time.sleep(30)
+threading.Thread(target=waiting_in_a_callback, name='worker', daemon=True).start()
+time.sleep(0.2)
+os.kill(os.getpid(), stop.STACK_SIGNAL)
+print('still running', flush=True)
+'''
+
+
+def test_a_process_asked_for_its_stacks_prints_every_thread_and_goes_on():
+    """What `fmfc launch` sends a node that ignored SIGINT before it escalates: the stacks
+    land in the node's log (launch.log) and the process is not harmed."""
+    proc = subprocess.run([sys.executable, '-c', STACKS_ASKED], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 0 and proc.stdout == 'still running\n', proc.stderr
+    assert 'waiting_in_a_callback' in proc.stderr and 'Current thread' in proc.stderr, proc.stderr
