@@ -409,9 +409,39 @@ def run_node(factory: Callable[[], FmfcNode], args: list[str] | None = None,
         # files are written in full.
         if node is not None:
             node.shutdown()
-            node.destroy_node()
-        rclpy.try_shutdown()
+        teardown = [node.destroy_node] if node is not None else []
+        finish_within(TEARDOWN_TIMEOUT_S, code, name, teardown + [rclpy.try_shutdown])
     return code
+
+
+#: Wall time the DDS teardown (destroy_node, rclpy shutdown) may take once the node's
+#: files are written. Once in ~60 short launches here a forked node hung inside
+#: rclpy's Node.destroy_node (``destroy_when_not_in_use``) past SIGINT and SIGTERM.
+TEARDOWN_TIMEOUT_S = 5.0
+
+
+def finish_within(timeout_s: float, code: int, name: str, steps: list[Callable[[], Any]]) -> None:
+    """Run ``steps`` in order; if they take longer than
+    ``timeout_s``, print where they hung (every thread's stack) and end the process with
+    ``code`` (its files are already written; peers see it leave after the DDS lease)."""
+    import faulthandler
+    import os
+    import threading
+
+    def hung() -> None:
+        print(f'[{name}] DDS teardown still running after {timeout_s:g} s; exiting with '
+              f'code {code} (where it hung follows)', file=sys.stderr, flush=True)
+        faulthandler.dump_traceback(all_threads=True)
+        sys.stderr.flush()
+        os._exit(code)
+    watchdog = threading.Timer(timeout_s, hung)
+    watchdog.daemon = True
+    watchdog.start()
+    try:
+        for step in steps:
+            step()
+    finally:
+        watchdog.cancel()
 
 
 def check_params_files(argv: Iterable[str]) -> None:
