@@ -102,8 +102,11 @@ def launch(*args: str, env: dict[str, str] | None = None, timeout: float = 900.0
     command = [sys.executable, '-m', 'fmfc_ros.cli', 'launch', '--out', str(out), '--json',
                '--quiet', *args]
     started = time.monotonic()
+    # From the tree itself: ``python -m`` puts the working directory ahead of PYTHONPATH,
+    # so run from the repository, another tree's run took the repository's package (the
+    # old-against-new rows of a `make bench` compared this tree with itself).
     proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=environment)
+                            env=environment, cwd=str(source) if source is not None else None)
     series: dict[int, list[tuple[float, float]]] = {}
     names: dict[int, str] = {}
     if cpu:
