@@ -56,7 +56,7 @@ __all__ = [
     'ATTITUDE_THRUST_ENTRIES', 'JointEntry', 'JointStateDecoder', 'JointStateEncoder',
     'NamedCommandCodec', 'OdometryEncoder', 'StateEncoder', 'TrajectoryEncoder',
     'decode_attitude_thrust', 'decode_clock', 'decode_header_stamp', 'decode_motor_speed',
-    'decode_odometry', 'encode_attitude_thrust', 'encode_clock', 'encode_motor_speed',
+    'decode_odometry', 'decode_trajectory', 'encode_attitude_thrust', 'encode_clock', 'encode_motor_speed',
     'encode_odometry', 'encode_state', 'encode_trajectory', 'encode_wind',
 ]
 
@@ -655,6 +655,34 @@ def encode_trajectory(samples: Sequence[ReferenceSample], frame_id: str = WORLD_
     if frame_id == WORLD_FRAME and joint_name == 'base_link':
         return _TRAJECTORY.encode(samples)
     return TrajectoryEncoder(frame_id, joint_name).encode(samples)
+
+
+def decode_trajectory(data, receive_ns: int) -> list[ReferenceSample]:
+    """``wire.reference_samples(deserialize_message(data, MultiDOFJointTrajectory),
+    receive_ns)``: the whole message is read first (bytes rclpy would refuse raise here
+    too), then the same rules apply (``wire.references_from_points``)."""
+    r = _Reader(data, 'MultiDOFJointTrajectory')
+    base_ns = r.stamp_ns('header.stamp')
+    r.skip_string('header.frame_id')
+    for i in range(r.uint32('joint_names (count)')):
+        r.skip_string(f'joint_names[{i}]')
+    points = []
+    for i in range(r.uint32('points (count)')):
+        where = f'points[{i}]'
+        transforms = []
+        for _ in range(r.uint32(f'{where}.transforms (count)')):
+            x, y, z, qx, qy, qz, qw = r.float64s(7, f'{where}.transforms')
+            transforms.append(((x, y, z), (qw, qx, qy, qz)))
+        twists = []
+        for key in ('velocities', 'accelerations'):
+            values = []
+            for _ in range(r.uint32(f'{where}.{key} (count)')):
+                lx, ly, lz, ax, ay, az = r.float64s(6, f'{where}.{key}')
+                values.append(((lx, ly, lz), (ax, ay, az)))
+            twists.append(values)
+        sec, nanosec = r.unpack('iI', 8, 4, f'{where}.time_from_start')
+        points.append(wire.TrajectoryPoint(sec, sec * NS_PER_S + nanosec, transforms, *twists))
+    return wire.references_from_points(base_ns, points, receive_ns)
 
 
 # -- wind --------------------------------------------------------------------------------

@@ -8,7 +8,7 @@ the core. Invalid messages raise ``MessageError`` with the field at fault.
 from __future__ import annotations
 
 import struct
-from typing import Sequence
+from typing import NamedTuple, Sequence
 
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -123,6 +123,22 @@ def _xyz(v: Vector3) -> tuple[float, float, float]:
     return (v.x, v.y, v.z)
 
 
+Vector3Tuple = tuple[float, float, float]
+
+
+class TrajectoryPoint(NamedTuple):
+    """One MultiDOFJointTrajectoryPoint as plain values (from a message or its bytes)."""
+
+    time_from_start_sec: int
+    offset_ns: int                       # time_from_start in ns
+    transforms: list                     # [(translation xyz m, rotation wxyz)]
+    velocities: list                     # [(linear xyz m/s, angular xyz rad/s)]
+    accelerations: list                  # [(linear xyz m/s^2, angular xyz rad/s^2)]
+
+
+_ZERO_TWIST = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+
+
 def reference_samples(msg: MultiDOFJointTrajectory, receive_ns: int) -> list[ReferenceSample]:
     """The points of a (RotorS-style) trajectory at absolute times, in increasing time.
 
@@ -133,34 +149,43 @@ def reference_samples(msg: MultiDOFJointTrajectory, receive_ns: int) -> list[Ref
     when the message happens to be processed (a stream's first point, for t = 0, keeps
     its time). Velocities and accelerations may be omitted (zero).
     """
-    if not msg.points:
+    def twist(t: Twist) -> tuple[Vector3Tuple, Vector3Tuple]:
+        return _xyz(t.linear), _xyz(t.angular)
+    return references_from_points(from_time(msg.header.stamp), [
+        TrajectoryPoint(p.time_from_start.sec, from_duration(p.time_from_start),
+                        [(_xyz(t.translation), (t.rotation.w, t.rotation.x, t.rotation.y,
+                                                t.rotation.z)) for t in p.transforms],
+                        [twist(v) for v in p.velocities], [twist(a) for a in p.accelerations])
+        for p in msg.points], receive_ns)
+
+
+def references_from_points(base_ns: int, points: list[TrajectoryPoint],
+                           receive_ns: int) -> list[ReferenceSample]:
+    """``reference_samples``'s rules on plain points (header stamp ``base_ns``)."""
+    if not points:
         raise MessageError('trajectory has no points')
-    base = from_time(msg.header.stamp)
-    if base == 0 and any(from_duration(p.time_from_start) != 0 for p in msg.points):
-        base = receive_ns
+    if base_ns == 0 and any(p.offset_ns != 0 for p in points):
+        base_ns = receive_ns
     out = []
     previous = None
-    for i, point in enumerate(msg.points):
-        offset = from_duration(point.time_from_start)
-        if point.time_from_start.sec < 0 or offset < 0:
+    for i, point in enumerate(points):
+        offset = point.offset_ns
+        if point.time_from_start_sec < 0 or offset < 0:
             raise MessageError(f'trajectory point {i} has a negative time_from_start')
         if len(point.transforms) < 1:
             raise MessageError(f'trajectory point {i} has no transform')
         if len(point.velocities) > 1 or len(point.accelerations) > 1 or len(point.transforms) > 1:
             raise MessageError(f'trajectory point {i} has more than one joint; only one '
                                '(the vehicle) is supported')
-        stamp = base + offset
+        stamp = base_ns + offset
         if previous is not None and stamp < previous:
             raise MessageError(f'trajectory point {i} is earlier than point {i - 1}')
         previous = stamp
-        tf = point.transforms[0]
-        r = tf.rotation
-        zero = Twist()
-        vel = point.velocities[0] if point.velocities else zero
-        acc = point.accelerations[0] if point.accelerations else zero
-        out.append(ReferenceSample(stamp, _xyz(tf.translation), (r.w, r.x, r.y, r.z),
-                                   _xyz(vel.linear), _xyz(vel.angular), _xyz(acc.linear),
-                                   _xyz(acc.angular)))
+        translation, rotation_wxyz = point.transforms[0]
+        linear_v, angular_v = point.velocities[0] if point.velocities else _ZERO_TWIST
+        linear_a, angular_a = point.accelerations[0] if point.accelerations else _ZERO_TWIST
+        out.append(ReferenceSample(stamp, translation, rotation_wxyz, linear_v, angular_v,
+                                   linear_a, angular_a))
     return out
 
 

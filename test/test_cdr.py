@@ -28,7 +28,7 @@ from dataclasses import fields, is_dataclass
 import numpy as np
 import pytest
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Vector3Stamped
+from geometry_msgs.msg import Transform, Twist, Vector3Stamped
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from nav_msgs.msg import Odometry
@@ -37,7 +37,7 @@ from rosgraph_msgs.msg import Clock
 from rosidl_parser.definition import (AbstractString, Array, BasicType, NamespacedType,
                                       UnboundedSequence)
 from sensor_msgs.msg import JointState
-from trajectory_msgs.msg import MultiDOFJointTrajectory
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from fmfc_ros import cdr, wire
 from fmfc_ros.samples import (NS_PER_S, AttitudeThrustCommand, MotorSpeedCommand,
@@ -528,12 +528,69 @@ def test_decode_joint_state_names_as_rclpy_reads_them(codec, data):
                               data.draw(raw_joint_states(names, field)))
 
 
+# -- trajectories ------------------------------------------------------------------------
+RECEIVE_NS = 7 * NS_PER_S + 123      # "now" for a zero-stamped trajectory with offsets
+
+
+def decode_trajectory(data):
+    return cdr.decode_trajectory(data, RECEIVE_NS)
+
+
+def trajectory_samples(msg):
+    return wire.reference_samples(msg, RECEIVE_NS)
+
+
+@st.composite
+def raw_trajectories(draw):
+    """Any shape the message can take: 0-3 points, each with 0-2 transforms, velocities
+    and accelerations, any time_from_start (negative seconds too), any header stamp
+    (zero included: "now"), any joint names."""
+    msg = MultiDOFJointTrajectory()
+    set_stamp(msg.header, draw(st.one_of(st.just(0), sec32)), draw(st.one_of(st.just(0), nanosec32)))
+    msg.header.frame_id = draw(texts)
+    msg.joint_names = draw(st.lists(texts, max_size=2))
+    for _ in range(draw(st.integers(0, 3))):
+        point = MultiDOFJointTrajectoryPoint()
+        for _ in range(draw(st.integers(0, 2))):
+            t = Transform()
+            t.translation.x, t.translation.y, t.translation.z = draw(vec3)
+            t.rotation.w, t.rotation.x, t.rotation.y, t.rotation.z = draw(quat)
+            point.transforms.append(t)
+        for seq in (point.velocities, point.accelerations):
+            for _ in range(draw(st.integers(0, 2))):
+                tw = Twist()
+                tw.linear.x, tw.linear.y, tw.linear.z = draw(vec3)
+                tw.angular.x, tw.angular.y, tw.angular.z = draw(vec3)
+                seq.append(tw)
+        point.time_from_start.sec = draw(st.one_of(st.integers(-2, 3), sec32))
+        point.time_from_start.nanosec = draw(st.one_of(st.sampled_from([0, 10_000_000]), nanosec32))
+        msg.points.append(point)
+    return msg
+
+
+@_settings(300)
+@given(raw_trajectories())
+def test_decode_trajectory_is_wires_samples_or_error(msg):
+    for data in decoded_variants(msg):
+        assert_decodes_like_rclpy(decode_trajectory, trajectory_samples,
+                                  MultiDOFJointTrajectory, data)
+
+
+@_settings(150)
+@given(trajectories())
+def test_decode_trajectory_reads_encode_trajectory(samples):
+    # Samples out of order come back as the same refusal as through rclpy.
+    assert_decodes_like_rclpy(decode_trajectory, trajectory_samples, MultiDOFJointTrajectory,
+                              cdr.encode_trajectory(samples))
+
+
 # -- malformed bytes ---------------------------------------------------------------------
 DECODERS = {
     'odometry': (cdr.decode_odometry, wire.odometry_sample, Odometry),
     'clock': (cdr.decode_clock, lambda m: wire.from_time(m.clock), Clock),
     'attitude_thrust': (cdr.decode_attitude_thrust, wire.attitude_thrust_command, JointState),
     'motor_speed': (cdr.decode_motor_speed, wire.motor_speed_command, JointState),
+    'trajectory': (decode_trajectory, trajectory_samples, MultiDOFJointTrajectory),
 }
 
 
@@ -547,6 +604,11 @@ def _examples():
         'attitude_thrust': wire.attitude_thrust_message(AttitudeThrustCommand(5, 0.1, 0.2,
                                                                               0.3, 9.0)),
         'motor_speed': wire.motor_speed_message(MotorSpeedCommand(5, (1.0, 2.0, 3.0, 4.0))),
+        'trajectory': wire.trajectory_message([
+            ReferenceSample(5 * NS_PER_S, (1.0, 2.0, 3.0), (1.0, 0.0, 0.0, 0.0), zero, zero,
+                            zero, zero),
+            ReferenceSample(5 * NS_PER_S + 10_000_000, (1.5, 2.0, 3.0), (1.0, 0.0, 0.0, 0.0),
+                            (0.1, 0.0, 0.0), zero, zero, zero)]),
     }
 
 

@@ -171,7 +171,7 @@ def test_position_controller_handlers(nodes, events):
         elif isinstance(event, PoseStamped):
             node._on_pose(event)
         else:
-            node._on_trajectory(event)
+            node._on_trajectory_cdr(serialize_message(event))
     check_attitude_thrust(sent[('position', 'command_publisher')], node.loop.controller.loop)
     check_finite_state(sent[('position', 'state_publisher')])
     sent[('position', 'command_publisher')].clear()
@@ -293,7 +293,7 @@ def test_each_kind_of_bad_message_is_refused_counted_and_the_last_safe_output_ke
     point.time_from_start.sec = -1
     traj.points = [point]
     before = count(pos, 'trajectory')
-    pos._on_trajectory(traj)
+    pos._on_trajectory_cdr(serialize_message(traj))
     assert count(pos, 'trajectory') == before + 1
 
 

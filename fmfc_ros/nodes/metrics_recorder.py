@@ -43,7 +43,7 @@ from fmfc_ros.metrics import StampedMetrics
 from fmfc_ros.nodes.base import FmfcNode, NodeFailure, make_executor, run_node
 from fmfc_ros.paramfile import ParameterError
 from fmfc_ros.samples import NS_PER_S, seconds
-from fmfc_ros.wire import (MessageError, metrics_message, pose_reference, reference_samples)
+from fmfc_ros.wire import MessageError, metrics_message, pose_reference
 
 def offered_qos(info) -> dict:
     """A publisher's QoS (rclpy TopicEndpointInfo) in rosbag2's form."""
@@ -89,11 +89,11 @@ class MetricsRecorderNode(FmfcNode):
         self._channels: dict[str, int] = {}
         self._subscribed: set[str] = set()
         self._message_types: dict[str, type] = {}
-        # Each metrics input's handler takes the raw bytes: ground truth and the command
-        # are decoded by fmfc_ros.cdr (the fields used), the references deserialised.
+        # Each metrics input's handler takes the raw bytes: ground truth, the command and
+        # the trajectory are decoded by fmfc_ros.cdr (the fields used), a pose deserialised.
         self._handlers = {
             self.resolve_topic_name(self.topic('ground_truth')): self._on_truth_cdr,
-            self.resolve_topic_name(self.topic('trajectory')): self._deserialised(self._on_trajectory),
+            self.resolve_topic_name(self.topic('trajectory')): self._on_trajectory_cdr,
             self.resolve_topic_name(self.topic('pose')): self._deserialised(self._on_pose),
             self.resolve_topic_name(self.topic('attitude_thrust')): self._on_command_cdr,
         }
@@ -245,9 +245,9 @@ class MetricsRecorderNode(FmfcNode):
         odom = cdr.decode_odometry(data)
         self._added(self.stamped.ground_truth(odom.stamp_ns, odom.position_m))
 
-    def _on_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
+    def _on_trajectory_cdr(self, topic: str, data: bytes) -> None:
         try:
-            samples = reference_samples(msg, self.get_clock().now().nanoseconds)
+            samples = cdr.decode_trajectory(data, self.get_clock().now().nanoseconds)
         except MessageError:
             self.refused['trajectory'] += 1
             return

@@ -19,7 +19,7 @@ from fmfc_ros.loops.position import PositionLoop
 from fmfc_ros.nodes.base import run_node
 from fmfc_ros.nodes.controller import ControllerNode
 from fmfc_ros import cdr
-from fmfc_ros.wire import MessageError, pose_reference, reference_samples
+from fmfc_ros.wire import MessageError, pose_reference
 
 
 class PositionControllerNode(ControllerNode):
@@ -30,7 +30,7 @@ class PositionControllerNode(ControllerNode):
     def __init__(self) -> None:
         super().__init__()
         self.create_subscription(MultiDOFJointTrajectory, self.topic('trajectory'),
-                                 self._on_trajectory, self.input_qos())
+                                 self._on_trajectory_cdr, self.input_qos(), raw=True)
         self.create_subscription(PoseStamped, self.topic('pose'), self._on_pose, self.input_qos())
         inputs = [self.topic('odometry')] + ([self.topic('trajectory')]
                                              if self.loop.reference_stream else [])
@@ -52,9 +52,9 @@ class PositionControllerNode(ControllerNode):
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
 
-    def _on_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
+    def _on_trajectory_cdr(self, data: bytes) -> None:
         try:
-            self.loop.references(reference_samples(msg, self._now_ns()))
+            self.loop.references(cdr.decode_trajectory(data, self._now_ns()))
         except MessageError as exc:
             self.rejections('trajectory', f'trajectory refused: {exc}')
             return
