@@ -163,10 +163,9 @@ def test_replay_refuses_a_bag_without_the_controllers_parameters(tmp_path):
 
 
 # -- the loop core (no bags, no DDS) ---------------------------------------------------------
-def _loop(lockstep=False):
+def _loop():
     return ReplayLoop(merged_parameters('position_controller', 'hummingbird'),
-                      merged_parameters('attitude_controller', 'hummingbird'), 'test',
-                      lockstep=lockstep)
+                      merged_parameters('attitude_controller', 'hummingbird'), 'test')
 
 
 def _odometry(stamp_ns, z=1.0):
@@ -212,32 +211,30 @@ def commanded(outputs):
     return [o.stamp_ns for o in outputs if o.kind == 'attitude_thrust']
 
 
-def test_lockstep_samples_that_overtook_their_references_are_each_processed_in_order():
+def test_samples_that_overtook_their_references_are_each_processed_in_order():
     """The recorder got t = 0.02 s's odometry before t = 0.01 s's reference (as in a
-    bag from a loaded machine): in a lockstep bag both instants are flown, in order; in
-    a real-time bag the newer sample replaces the waiting one, as in the node."""
-    for lockstep, expected in ((True, [10_000_000, 20_000_000]), (False, [20_000_000])):
-        loop = _loop(lockstep)
-        loop.references([_reference(0)])
-        assert loop.odometry(_odometry(10_000_000)) == []
-        assert loop.odometry(_odometry(20_000_000)) == []
-        outputs = loop.references([_reference(10_000_000)])
-        assert commanded(outputs) == ([10_000_000] if lockstep else [])
-        outputs += loop.references([_reference(20_000_000)])
-        assert commanded(outputs) == expected, lockstep
-        assert loop.refused == 0
+    bag from a loaded machine, CI): both instants are flown, in order."""
+    loop = _loop()
+    loop.references([_reference(0)])
+    assert loop.odometry(_odometry(10_000_000)) == []
+    assert loop.odometry(_odometry(20_000_000)) == []
+    outputs = loop.references([_reference(10_000_000)])
+    assert commanded(outputs) == [10_000_000]
+    outputs += loop.references([_reference(20_000_000), _reference(30_000_000)])
+    assert commanded(outputs) == [10_000_000, 20_000_000]
+    assert loop.refused == 0
 
 
-def test_lockstep_backlog_ignores_repeats_refuses_older_samples_and_is_flown_at_the_end():
-    loop = _loop(lockstep=True)
+def test_queued_samples_ignore_repeats_refuse_older_ones_and_are_flown_at_the_end():
+    loop = _loop()
     loop.references([_reference(0)])
     for stamp in (10_000_000, 20_000_000, 20_000_000, 30_000_000):   # one latched repeat
         assert loop.odometry(_odometry(stamp)) == []
-    assert loop.refused == 0 and len(loop.backlog) == 2
+    assert loop.refused == 0 and len(loop.pairing.queued) == 2
     assert loop.odometry(_odometry(20_000_000, z=2.0)) == []          # not newer
     assert loop.refused == 1
     assert commanded(loop.finish()) == [10_000_000, 20_000_000, 30_000_000]
-    assert not loop.backlog and loop.pairing.pending is None
+    assert not loop.pairing.queued and loop.pairing.pending is None
 
 
 def test_compare_matches_by_stamp_and_counts_the_stamps_of_one_side():

@@ -11,12 +11,10 @@ process them (``ReplayLoop``):
   converted as the nodes convert them, paired with the reference of their stamp by the
   nodes' own ``StampedPairing``: a sample is processed once the references received so
   far cover its stamp (``PositionLoop.reference_ready``), or at the end of the bag (the
-  node's ``input_timeout_s``, counted there in wall time, has no meaning here). In a
-  lockstep run's bag every sample waits its turn, in stamp order: the simulator sent the
-  next one only after the motor command of this one, so the node had each sample's
-  reference in time, but the recorder, another reader, can receive a reference after
-  later odometry (a repair of a lost packet reaches readers at different times). In a
-  real-time run's bag a newer sample replaces one still waiting, as in the node. Exact
+  node's ``input_timeout_s``, counted there in wall time, has no meaning here). Samples
+  that arrive while one waits queue behind it (the pairing's rule), so every sample is
+  flown in stamp order even where the recorder, another reader, received a reference
+  after later odometry (a repair of a lost packet reaches readers at different times). Exact
   repeats (latched publishers send their last sample again when a subscriber matches)
   are ignored as the pairing ignores them; a stamp more than ``loop.max_stamp_lead_s``
   ahead of the clock is refused as the node refuses it.
@@ -39,7 +37,6 @@ import json
 import math
 import shutil
 import struct
-from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Mapping
@@ -76,14 +73,11 @@ class ReplayLoop:
     """The position and attitude controller nodes' processing, without the nodes."""
 
     def __init__(self, position_params: Mapping[str, Any], attitude_params: Mapping[str, Any],
-                 where: str, lockstep: bool = False) -> None:
+                 where: str) -> None:
         self.position = PositionLoop(position_params, f'{where} (position_controller)')
         self.attitude = AttitudeLoop(attitude_params, f'{where} (attitude_controller)')
         self.period_ns = self.position.period_ns
         self.pairing = StampedPairing(self.position.reference_ready, math.inf)
-        #: lockstep: samples that arrived while an older one waited, in order
-        self.lockstep = lockstep
-        self.backlog: deque[OdometrySample] = deque()
         self.stamp_lead_ns = int(position_params.get('loop.max_stamp_lead_s', 1.0) * 1e9)
         self.now_ns = 0
         self.refused = 0
@@ -95,19 +89,7 @@ class ReplayLoop:
         if not self.at_control_instant(odom.stamp_ns):
             return []
         ahead = self.now_ns > 0 and odom.stamp_ns > self.now_ns + self.stamp_lead_ns
-        if ahead:
-            self.refused += 1
-            return []
-        if self.lockstep and self.pairing.pending is not None:
-            newest = self.backlog[-1] if self.backlog else self.pairing.pending
-            if odom == newest:
-                return []                       # a latched repeat
-            if odom.stamp_ns <= newest.stamp_ns:
-                self.refused += 1               # not newer: the pairing would refuse it
-                return []
-            self.backlog.append(odom)
-            return []
-        if self.pairing.offer(odom):
+        if ahead or self.pairing.offer(odom):
             self.refused += 1
             return []
         return self._step()
@@ -136,8 +118,7 @@ class ReplayLoop:
         return out
 
     def _step(self) -> list[Output]:
-        """Process what the references now cover: the waiting sample, then (lockstep)
-        the backlog behind it, in order."""
+        """Every sample the references now cover, oldest first (as the node's step)."""
         out = []
         while True:
             odom, overdue = self.pairing.take()
@@ -149,10 +130,6 @@ class ReplayLoop:
             motors = self.attitude.step(odom)
             if motors is not None:
                 out += self._motors(motors)
-            if not self.backlog:
-                return out
-            if self.pairing.offer(self.backlog.popleft()):   # newer by construction
-                raise AssertionError('a backlog sample was refused')
 
     def _command(self, command: AttitudeThrustCommand) -> list[Output]:
         state = (self.position.state_names, self.position.state_values())
@@ -305,7 +282,7 @@ def replay_bag(bag: str | Path, controller: str, out: str | Path | None = None,
     with BagReader(bag) as reader:
         run = recorded_run(reader)
         loop = ReplayLoop({**run.position, 'controller_type': controller}, run.attitude,
-                          f'replay of {bag}', lockstep=run.run.get('mode') == 'lockstep')
+                          f'replay of {bag}')
         present = reader.topics()
         topics = {key: run.topic(key) for key in (*COPIED_KEYS, *OUTPUT_KEYS)}
         if topics['odometry'] not in present:

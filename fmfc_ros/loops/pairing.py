@@ -4,10 +4,20 @@ A controller runs once per odometry sample, with the other input *for that stamp
 reference in force, or the command computed from it). When that input is late it waits,
 up to ``timeout_s`` of wall time, and then goes on with the latest one it has (held, as
 on a vehicle), so a dead upstream node slows the loop down but never freezes it.
+
+Newer samples that arrive while one waits within its time queue behind it and are taken
+in order: a newer sample does not cut a wait short. In the graph's lockstep that never
+happens (the simulator sends the next sample only after this one's command), but a bag
+played back can hold a sample's reference after the next sample (the recorder, another
+reader, received them so), and each instant must still be flown. Once the waiting sample
+is overdue, a newer one replaces it and everything queued (real time: the newest
+measurement wins; the wait still counts from the oldest unprocessed sample, or it would
+never end with the partner dead).
 """
 from __future__ import annotations
 
 import time
+from collections import deque
 from typing import Callable, Generic, TypeVar
 
 from fmfc_ros.samples import OdometrySample
@@ -16,32 +26,43 @@ T = TypeVar('T')
 
 
 class StampedPairing(Generic[T]):
-    """Holds the newest odometry until its partner input is ready or overdue."""
+    """Holds odometry until its partner input is ready or overdue (oldest first)."""
 
     def __init__(self, ready: Callable[[int], bool], timeout_s: float) -> None:
         self._ready = ready
         self.timeout_s = timeout_s
         self.pending: OdometrySample | None = None
         self._since = 0.0
+        #: (sample, arrival time) queued behind ``pending`` while it waits within its time
+        self.queued: deque[tuple[OdometrySample, float]] = deque()
         self.last_stamp_ns: int | None = None
         self._last: OdometrySample | None = None
 
+    def _newest(self) -> OdometrySample | None:
+        return self.queued[-1][0] if self.queued else self.pending
+
     def offer(self, odom: OdometrySample) -> str | None:
         """Queue an odometry sample; returns a reason if it is refused (not newer). A
-        repeat of the sample just processed or pending (a latched publisher sending its
-        last sample again to a new subscriber) is ignored without a reason."""
-        if odom == self.pending or (odom.stamp_ns == self.last_stamp_ns and odom == self._last):
+        repeat of the sample just processed or of the newest waiting (a latched publisher
+        sending its last sample again to a new subscriber) is ignored without a reason."""
+        if (odom == self.pending or any(odom == q for q, _ in self.queued)
+                or (odom.stamp_ns == self.last_stamp_ns and odom == self._last)):
             return None
+        newest = self._newest()
         if self.last_stamp_ns is not None and odom.stamp_ns <= self.last_stamp_ns:
             return (f'odometry stamp {odom.stamp_ns} ns is not after the last one processed '
                     f'({self.last_stamp_ns} ns)')
-        if self.pending is not None and odom.stamp_ns <= self.pending.stamp_ns:
+        if newest is not None and odom.stamp_ns <= newest.stamp_ns:
             return f'odometry stamp {odom.stamp_ns} ns is not after the pending one'
+        now = time.monotonic()
         if self.pending is None:
-            # The wait counts from the oldest unprocessed sample: a newer one replacing it
-            # (real time, partner dead) must not restart the wait, or it never ends.
-            self._since = time.monotonic()
-        self.pending = odom
+            self._since = now
+            self.pending = odom
+        elif now - self._since >= self.timeout_s:
+            self.pending = odom        # overdue: the newest wins, the wait goes on counting
+            self.queued.clear()
+        else:
+            self.queued.append((odom, now))
         return None
 
     def answered(self, odom: OdometrySample) -> bool:
@@ -50,7 +71,8 @@ class StampedPairing(Generic[T]):
         return self._last is not None and odom == self._last
 
     def take(self) -> tuple[OdometrySample | None, bool]:
-        """(odometry to process now, whether its partner was overdue), or (None, False)."""
+        """(odometry to process now, whether its partner was overdue), or (None, False).
+        Call again after processing: the next queued sample may be ready too."""
         odom = self.pending
         if odom is None:
             return None, False
@@ -61,6 +83,8 @@ class StampedPairing(Generic[T]):
         else:
             return None, False
         self.pending = None
+        if self.queued:
+            self.pending, self._since = self.queued.popleft()
         self.last_stamp_ns = odom.stamp_ns
         self._last = odom
         return odom, overdue

@@ -107,13 +107,15 @@ class ControllerNode(FmfcNode):
 
     # -- the step ----------------------------------------------------------------------
     def _step(self) -> None:
-        odom, overdue = self.pairing.take()
-        if odom is None:
-            return
-        command = self.loop.step(odom, overdue)
-        self.log_events(self.loop.events.drain())
-        if command is not None:
-            self._publish(command)
+        """Every sample the pairing has ready, oldest first."""
+        while True:
+            odom, overdue = self.pairing.take()
+            if odom is None:
+                return
+            command = self.loop.step(odom, overdue)
+            self.log_events(self.loop.events.drain())
+            if command is not None:
+                self._publish(command)
 
     def _answer_again(self, stamp_ns: int) -> None:
         """The odometry of ``stamp_ns`` came again: send its command again, if it was sent."""
