@@ -88,24 +88,33 @@ class Probe:
         rclpy.shutdown(context=self.context)
 
 
-def set_parameter(probe, name, value):
-    """Set one parameter of the position controller through its own service (as
-    `ros2 param set` does); the SetParameters result."""
-    client = probe.node.create_client(SetParameters, '/hummingbird/position_controller/set_parameters')
-    assert client.wait_for_service(timeout_sec=30.0)
-    if isinstance(value, float):
-        typed = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
-    else:
-        typed = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
-    request = SetParameters.Request(parameters=[Parameter(name=name, value=typed)])
-    future = client.call_async(request)
-    assert probe.spin_until(future.done, 30.0)
-    return future.result().results[0]
+class ParameterClient:
+    """The position controller's parameter services (as `ros2 param` uses them), found
+    once when built. Build it right after starting a lockstep graph, before the sim time
+    at which a test changes a parameter: the flight runs as fast as DDS allows, and a
+    service discovered at that moment instead (seconds on a loaded machine) let a 40 s
+    run end before the call reached the node."""
 
+    def __init__(self, probe, node: str = '/hummingbird/position_controller',
+                 timeout_s: float = 120.0) -> None:
+        self.probe = probe
+        self.setter = probe.node.create_client(SetParameters, f'{node}/set_parameters')
+        self.getter = probe.node.create_client(GetParameters, f'{node}/get_parameters')
+        assert self.setter.wait_for_service(timeout_sec=timeout_s), f'{node}/set_parameters'
+        assert self.getter.wait_for_service(timeout_sec=timeout_s), f'{node}/get_parameters'
 
-def get_parameters(probe, names):
-    client = probe.node.create_client(GetParameters, '/hummingbird/position_controller/get_parameters')
-    assert client.wait_for_service(timeout_sec=30.0)
-    future = client.call_async(GetParameters.Request(names=list(names)))
-    assert probe.spin_until(future.done, 30.0)
-    return future.result().values
+    def set(self, name, value):
+        """Set one parameter; the SetParameters result."""
+        if isinstance(value, float):
+            typed = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+        else:
+            typed = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
+        request = SetParameters.Request(parameters=[Parameter(name=name, value=typed)])
+        future = self.setter.call_async(request)
+        assert self.probe.spin_until(future.done, 30.0)
+        return future.result().results[0]
+
+    def get(self, names):
+        future = self.getter.call_async(GetParameters.Request(names=list(names)))
+        assert self.probe.spin_until(future.done, 30.0)
+        return future.result().values

@@ -88,8 +88,13 @@ def test_lockstep_flight_is_served_in_native_ros2_form_and_keeps_the_engines_num
         assert client.pump(lambda: len(client.messages[odometry]) >= 300
                            and len(client.messages[scene]) >= 10, 240.0)
         scene_schema = message_fields(client.channel(SCENE)['schema'])
-        served = client.messages[odometry]
+        served = list(client.messages[odometry])
         served_scene = client.messages[scene][-1].payload
+        # The time frames follow /clock, another topic: the one for the last odometry
+        # served may still be on its way when the client has its 300 samples.
+        last_ns = header_stamp_ns(deserialize_message(served[-1].payload, Odometry))
+        assert client.pump(lambda: client.time_ns is not None
+                           and client.time_ns >= last_ns - PERIOD_NS, 60.0), client.time_ns
         time_frames = client.time_ns
     finally:
         client.close()

@@ -11,7 +11,7 @@ from sensor_msgs.msg import JointState
 
 from fmfc_ros.bag.reader import message_class
 from fmfc_ros.engine import RunSpec, simulate
-from graph_helpers import Probe, get_parameters, launch_command, run_graph, set_parameter
+from graph_helpers import ParameterClient, Probe, launch_command, run_graph
 
 pytestmark = pytest.mark.dds
 
@@ -69,26 +69,36 @@ def test_two_lockstep_runs_give_identical_numbers_forked_or_exec(ros_domain, tmp
         assert len(started) == 5 and all(line.endswith(f', {how})') for line in started), started
 
 
+SWAP_RUN_S = 40     # the square up to its last leg (landing from 40 s on)
+
+
 def test_runtime_swap_fipd_to_ipd_is_bumpless_and_invalid_types_are_refused(ros_domain, tmp_path):
     probe = Probe()
+    commands, states = [], []
     try:
         clock = probe.subscribe(Clock, '/clock')
-        commands = probe.subscribe(JointState, '/hummingbird/command/attitude_thrust', latched=True)
-        states = probe.subscribe(JointState, '/hummingbird/position_controller/state', latched=True)
-        # The probe may match the controller after the run has started, and it reads slower
-        # than the loop runs: the controller keeps the whole run in its (transient-local)
-        # history, which the probe's latched subscriptions receive in full.
-        launch = subprocess.Popen(launch_command(tmp_path / 'run', '--duration', '40', '--set',
-                                                 'position_controller.qos.depth=5000'),
+        # The swap is asked for once the probe sees t = 18 s. The lockstep flight runs as
+        # fast as DDS allows, so the probe stays light until then (its view of /clock lagged
+        # by seconds while it also took every command and state: the swap then landed
+        # after the end), and where the swap landed is read from the data. The commands
+        # and states are subscribed afterwards: the controller keeps the whole run in its
+        # (transient-local) history, which latched subscriptions receive in full.
+        launch = subprocess.Popen(launch_command(tmp_path / 'run', '--duration', str(SWAP_RUN_S),
+                                                 '--set', 'position_controller.qos.depth=5000'),
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         try:
+            parameters = ParameterClient(probe)        # found now, not at t = 18 s
             assert probe.spin_until(lambda: clock and clock[-1].clock.sec >= 18, 120.0)
-            refused = set_parameter(probe, 'controller_type', 'lqr')
-            out_of_range = set_parameter(probe, 'limits.max_tilt_rad', 5.0)
-            wrong_type = set_parameter(probe, 'limits.max_tilt_rad', 'steep')
-            bad_failsafe = set_parameter(probe, 'failsafe.descent_rate_m_s', -1.0)
-            kept = get_parameters(probe, ['limits.max_tilt_rad', 'failsafe.descent_rate_m_s'])
-            accepted = set_parameter(probe, 'controller_type', 'ipd')
+            refused = parameters.set('controller_type', 'lqr')
+            out_of_range = parameters.set('limits.max_tilt_rad', 5.0)
+            wrong_type = parameters.set('limits.max_tilt_rad', 'steep')
+            bad_failsafe = parameters.set('failsafe.descent_rate_m_s', -1.0)
+            kept = parameters.get(['limits.max_tilt_rad', 'failsafe.descent_rate_m_s'])
+            accepted = parameters.set('controller_type', 'ipd')
+            commands = probe.subscribe(JointState, '/hummingbird/command/attitude_thrust',
+                                       latched=True)
+            states = probe.subscribe(JointState, '/hummingbird/position_controller/state',
+                                     latched=True)
             # Keep reading while the run goes on: a reader that stops taking samples makes
             # the writers' keep-last histories drop them.
             assert probe.spin_until(lambda: launch.poll() is not None, 300.0)
@@ -108,19 +118,27 @@ def test_runtime_swap_fipd_to_ipd_is_bumpless_and_invalid_types_are_refused(ros_
         assert not result.successful and fragment in result.reason, result.reason
     assert [v.double_value for v in kept] == [0.6, 0.5]   # the old values stay
     assert accepted.successful, accepted.reason
+    steps = SWAP_RUN_S * 100
     thrust = [m.position[3] for m in commands]
     stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in commands]
-    assert len(thrust) == 4000 and stamps == sorted(stamps)
-    jumps = [abs(b - a) for a, b in zip(thrust[1000:3999], thrust[1001:4000])]
+    assert len(thrust) == steps and stamps == sorted(stamps)
+    # The swap happened: iPD's fixed Table 4 gain replaces FiPD's scheduled one, from the
+    # step ``swap`` on (not before the probe saw t = 18 s; early enough for 10 s of flight
+    # after it).
+    kp_x = [dict(zip(m.name, m.position))['kp_x'] for m in states]
+    assert len(kp_x) == steps
+    swap = steps
+    while swap > 0 and kp_x[swap - 1] == 0.65:
+        swap -= 1
+    assert 1800 <= swap <= steps - 1000, swap
+    assert any(abs(k - 0.65) > 1e-3 for k in kp_x[700:swap])
+    jumps = [abs(b - a) for a, b in zip(thrust[1000:-1], thrust[1001:])]
     # docs/control.md: the swap is bumpless to within 0.05 N per step; tracking goes on.
     assert max(jumps) < 0.3  # includes the square's own legs
-    swap_window = [abs(b - a) for a, b in zip(thrust[1800:2400], thrust[1801:2401])]
-    assert max(swap_window) < 0.05
+    # From the request (t = 18 s, before the swap) to 6 s after the swap.
+    swap_window = [abs(b - a) for a, b in zip(thrust[1800:swap + 600], thrust[1801:swap + 601])]
+    assert max(swap_window) < 0.05, swap
     assert max(report['max_abs_error_m']) < 0.5
-    # The swap happened: iPD's fixed Table 4 gain replaces FiPD's scheduled one.
-    kp_x = [dict(zip(m.name, m.position))['kp_x'] for m in states]
-    assert len(kp_x) == 4000
-    assert kp_x[-1] == 0.65 and any(abs(k - 0.65) > 1e-3 for k in kp_x[700:1800])
 
 
 EXPECTED_TOPICS = {

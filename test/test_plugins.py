@@ -16,7 +16,7 @@ from sensor_msgs.msg import JointState
 from fmfc_ros.control import registry
 from fmfc_ros.engine import RunSpec, simulate
 from fmfc_ros import node_types
-from graph_helpers import Probe, launch_command, set_parameter
+from graph_helpers import ParameterClient, Probe, launch_command
 
 REPO = Path(__file__).resolve().parent.parent
 PD_NAMES = ('a_x', 'a_y', 'a_z', 'u_x', 'u_y', 'u1', 'u_x_applied', 'u_y_applied', 'u1_applied',
@@ -96,13 +96,20 @@ def test_a_running_controller_swaps_to_a_plugin(with_plugin, ros_domain, tmp_pat
     probe = Probe()
     try:
         clock = probe.subscribe(Clock, '/clock')
-        states = probe.subscribe(JointState, '/hummingbird/position_controller/state', latched=True)
-        launch = subprocess.Popen(launch_command(tmp_path / 'run', '--duration', '20', '--set',
-                                                 'position_controller.qos.depth=3000'),
+        states = []
+        # 40 s: the swap, asked for once the probe sees t = 8 s (its view lags on a loaded
+        # machine), must land in the flight, which runs as fast as DDS allows.
+        launch = subprocess.Popen(launch_command(tmp_path / 'run', '--duration', '40', '--set',
+                                                 'position_controller.qos.depth=5000'),
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         try:
+            parameters = ParameterClient(probe)        # found now, not at t = 8 s
             assert probe.spin_until(lambda: clock and clock[-1].clock.sec >= 8, 120.0)
-            accepted = set_parameter(probe, 'controller_type', 'pd')
+            accepted = parameters.set('controller_type', 'pd')
+            # Subscribed only now, so that the probe saw /clock without lag until the swap;
+            # the latched subscription receives the controller's whole history.
+            states = probe.subscribe(JointState, '/hummingbird/position_controller/state',
+                                     latched=True)
             assert probe.spin_until(lambda: launch.poll() is not None, 300.0)
             out, err = launch.communicate(timeout=30)
         finally:
