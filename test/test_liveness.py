@@ -10,6 +10,7 @@ sees). The killed-controller graph tests (test_failsafe_graph) cover the real le
 from __future__ import annotations
 
 import time
+import types
 
 import pytest
 import rclpy
@@ -90,24 +91,32 @@ def test_a_live_node_missing_from_one_check_does_not_stop_the_run(sim, monkeypat
 
 
 def test_a_node_missing_from_every_check_for_the_span_stops_the_run_naming_it(sim, monkeypatch):
+    from fmfc_ros.nodes import sim as sim_module
     from fmfc_ros.nodes.base import NodeFailure
     from fmfc_ros.nodes.sim import SimNode
     sim.shown = [[n for n in PARTICIPANTS if n != 'position_controller']]
     span_s = sim.params['lockstep.absent_for_s']
     assert 0.0 < span_s < sim.params['lockstep.command_timeout_s']
 
+    # The simulator's clock is the test's: each executor wait moves it on by its timeout.
+    clock = {'s': 1000.0}
+    fake_time = types.SimpleNamespace(
+        monotonic=lambda: clock['s'], monotonic_ns=lambda: int(clock['s'] * 1e9),
+        perf_counter_ns=time.perf_counter_ns)
+    monkeypatch.setattr(sim_module, 'time', fake_time)
+
     def executor_wait(self, done, timeout_s):
-        time.sleep(timeout_s)
+        clock['s'] += timeout_s
         return False                 # the command never comes
     monkeypatch.setattr(SimNode, '_spin_until', executor_wait)
     sim._publish_odometry()          # t = 0's, as the loop sends it before the wait
-    started = time.monotonic()
     with pytest.raises(NodeFailure) as failure:
         sim._wait_for_command(stamp=1_250_000_000, timeout=sim.params['lockstep.command_timeout_s'])
     assert str(failure.value) == (f'no motor command for t = 1.250 s: node(s) gone from the '
                                   f'graph for {span_s:g} s: position_controller')
-    # Not before the span (its first check started the count), and the odometry went
-    # out again meanwhile (every lockstep.resend_after_s).
-    assert time.monotonic() - started >= span_s
+    # Named at the first check a whole span after the first that missed it (one check
+    # interval in), and the odometry went out again meanwhile (every resend_after_s).
+    check_s = min(sim.params['lockstep.liveness_check_s'], sim.params['lockstep.resend_after_s'])
+    assert clock['s'] - 1000.0 == pytest.approx(check_s + span_s)
     assert sim.queries >= 2 and len(sim.resent) >= 2
     assert sim.stats['command_timeouts'] == 1
