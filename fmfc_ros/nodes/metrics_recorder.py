@@ -94,7 +94,7 @@ class MetricsRecorderNode(FmfcNode):
         self._handlers = {
             self.resolve_topic_name(self.topic('ground_truth')): self._on_truth_cdr,
             self.resolve_topic_name(self.topic('trajectory')): self._on_trajectory_cdr,
-            self.resolve_topic_name(self.topic('pose')): self._deserialised(self._on_pose),
+            self.resolve_topic_name(self.topic('pose')): self._on_pose_cdr,
             self.resolve_topic_name(self.topic('attitude_thrust')): self._on_command_cdr,
         }
         self.publisher = self.latched_publisher(DiagnosticArray, 'metrics')
@@ -229,9 +229,6 @@ class MetricsRecorderNode(FmfcNode):
         if handler is not None:
             handler(topic, data)
 
-    def _deserialised(self, handler):
-        return lambda topic, data: handler(deserialize_message(data, self._message_types[topic]))
-
     def _bag_call(self, action):
         try:
             return action()
@@ -253,7 +250,8 @@ class MetricsRecorderNode(FmfcNode):
             return
         self._added(self.stamped.references(samples))
 
-    def _on_pose(self, msg: PoseStamped) -> None:
+    def _on_pose_cdr(self, topic: str, data: bytes) -> None:
+        msg = deserialize_message(data, PoseStamped)
         self._added(self.stamped.references([pose_reference(msg, self.get_clock().now().nanoseconds)]))
 
     def _on_command_cdr(self, topic: str, data: bytes) -> None:
