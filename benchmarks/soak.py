@@ -3,19 +3,25 @@ lap: trajectory ``soak``), wind scenario, odometry noise on, recording a bag; me
 CPU of every node sampled over time.
 
 Checks, each reported and turned into the exit code (0 = all hold):
-- the run reaches its duration and ends for no other reason;
+- the run reaches its duration and ends for no other reason (in real time this depends
+  on the machine: the loop flips once its delay passes the margin, README
+  "Performance"; the simulator's delay figures are printed with the checks);
 - the recorder received every message the simulator published (no drops);
 - the bag is valid: an independent reader (rosbags) deserialises every message, and its
   counts equal the recorder's;
 - no node's resident memory grows by more than ``--memory-bound-mb`` from the end of the
   warm-up (``--warm-up-s`` of wall time after the flight began, i.e. after the simulator
-  logged "participants ready": the caches are full by then) to the end of the run. Counted
-  from the flight, not from the launch: on a loaded machine the nodes' start-up alone can
-  outlast a fixed delay (a CI run sampled the simulator at 1.7 MB, still starting, 12 s
-  after the launch).
+  logged "participants ready": the caches are full by then) to the end of the run, and
+  that span is at least ``--min-memory-window-s`` long. Counted from the flight, not from
+  the launch: on a loaded machine the nodes' start-up alone can outlast a fixed delay (a
+  CI run sampled the simulator at 1.7 MB, still starting, 12 s after the launch).
 
     python benchmarks/soak.py                 # 600 s, writes runs/soak/soak.json
-    python benchmarks/soak.py --duration 45 --warm-up-s 12   # the short variant CI runs
+    python benchmarks/soak.py --mode lockstep --duration 60 --warm-up-s 4   # the suite's variant
+
+``--mode lockstep`` soaks the same graph, wind and noise with the simulator waiting for
+every node: memory and recording then do not depend on the machine's speed (the suite's
+test runs it so); real time is the benchmark.
 """
 from __future__ import annotations
 
@@ -94,6 +100,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--no-noise', action='store_true', help='odometry noise off')
     parser.add_argument('--memory-bound-mb', type=float, default=25.0,
                         help='largest allowed RSS growth per node after the warm-up')
+    parser.add_argument('--min-memory-window-s', type=float, default=5.0,
+                        help='fewest wall seconds the memory growth must be measured over')
+    parser.add_argument('--mode', choices=('realtime', 'lockstep'), default='realtime',
+                        help='graph mode (default realtime; lockstep takes the machine\'s '
+                             'speed out of the checks)')
     args = parser.parse_args(argv)
     out = Path(args.out)
     if out.exists():
@@ -101,7 +112,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         shutil.rmtree(out)
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     env.setdefault('ROS_DOMAIN_ID', str(process_domain_id()))
-    cmd = [sys.executable, '-m', 'fmfc_ros.cli', 'launch', '--mode', 'realtime', '--trajectory',
+    cmd = [sys.executable, '-m', 'fmfc_ros.cli', 'launch', '--mode', args.mode, '--trajectory',
            'soak', '--scenario', args.scenario, *([] if args.no_noise else ['--noise']),
            '--duration', repr(args.duration), '--out', str(out), '--json']
     warm_up_s = args.warm_up_s if args.warm_up_s is not None else 0.2 * args.duration
@@ -135,7 +146,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     reader.join()
     stdout = ''.join(lines)
     checks: dict[str, bool] = {}
-    result: dict = {'command': cmd, 'duration_s': args.duration, 'exit_code': launch.returncode,
+    result: dict = {'command': cmd, 'mode': args.mode, 'duration_s': args.duration,
+                    'exit_code': launch.returncode,
                     'flight_began_wall_s': flight_began[0] if flight_began else None,
                     'timeline': timeline}
     if launch.returncode != 0:
@@ -152,22 +164,33 @@ def main(argv: Sequence[str] | None = None) -> int:
         recorded = {t: v['recorded'] for t, v in summary['topics'].items() if v['recorded']}
         result['bag_counts'] = counts
         checks['bag valid, counts = recorder'] = counts == recorded
+    # The simulator's own account of the run (written on every ending): in real time its
+    # command delay says whether the machine kept the loop within its margin.
+    stats_path = out / 'sim_stats.json'
+    if stats_path.exists():
+        stats = json.loads(stats_path.read_text())
+        result['sim_stats'] = {key: stats.get(key) for key in ('sim_s', 'end_reason', 'slips',
+                                                               'slipped_s', 'realtime')}
     # Memory: per node, its first sample after the warm-up against its last one.
-    growth, first, last = {}, {}, {}
+    growth, first, last, window = {}, {}, {}, {}
     for name in NODES:
         mine = [s for s in timeline if name in s['nodes']]
         after = [s for s in mine if flight_began and s['wall_s'] >= flight_began[0] + warm_up_s]
         if after:
             first[name], last[name] = after[0]['nodes'][name], mine[-1]['nodes'][name]
             growth[name] = last[name]['rss_mb'] - first[name]['rss_mb']
+            window[name] = mine[-1]['wall_s'] - after[0]['wall_s']
     result['rss_growth_mb'] = growth
+    result['memory_window_s'] = window
     checks[f'memory growth <= {args.memory_bound_mb:g} MB per node'] = (
         len(growth) == len(NODES) and all(g <= args.memory_bound_mb for g in growth.values()))
+    checks[f'memory measured over >= {args.min_memory_window_s:g} s per node'] = (
+        len(window) == len(NODES) and all(w >= args.min_memory_window_s for w in window.values()))
     result['checks'] = checks
     out.mkdir(parents=True, exist_ok=True)
     (out / 'soak.json').write_text(json.dumps(result, indent=2, default=str) + '\n')
 
-    print(f'soak: {args.duration:g} s real time, {len(timeline)} samples, in '
+    print(f'soak: {args.duration:g} s {args.mode}, {len(timeline)} samples, in '
           f'{time.monotonic() - started:.0f} s wall')
     print('| node | RSS at warm-up (MB) | RSS at end (MB) | growth (MB) | mean CPU (%) | peak CPU (%) |')
     print('|---|---|---|---|---|---|')
@@ -177,6 +200,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"| {name} | {first[name]['rss_mb']:.1f} | "
                   f"{last[name]['rss_mb']:.1f} | {growth[name]:+.1f} | "
                   f"{sum(cpu) / max(1, len(cpu)):.1f} | {max(cpu, default=0.0):.1f} |")
+    realtime = result.get('sim_stats', {}).get('realtime') or {}
+    if args.mode == 'realtime' and realtime:
+        print('command delay (ms, sim_stats.json): median {command_delay_ms_median}, '
+              'p99 {command_delay_ms_p99}, max {command_delay_ms_max}'.format(**realtime)
+              + f"; slips {result['sim_stats']['slips']} ({result['sim_stats']['slipped_s']} s)")
     for check, ok in checks.items():
         print(f'{"ok  " if ok else "FAIL"} {check}')
     print(f'details: {out / "soak.json"}')
