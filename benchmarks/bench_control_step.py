@@ -16,12 +16,15 @@ from pathlib import Path
 from typing import Sequence
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from fmfc_ros.control.factory import (  # noqa: E402
     make_attitude_controller, make_position_controller)
 from fmfc_ros.engine import Engine, RunSpec, node_parameters  # noqa: E402
 
-STEP_BUDGET_US = 50.0
+from targets import TARGETS  # noqa: E402
+
+STEP_BUDGET_US = TARGETS['fipd_step_us'].limit
 
 
 def recorded_inputs(spec: RunSpec):

@@ -2,8 +2,9 @@
 real time, and, when a rotorpy venv is given, to rotorpy's sequential simulator flying the
 same square in the same run.
 
-Claim measured: the engine runs at least 50x faster than real time on one core (it is
-single-threaded). The physics run at 1 kHz with RK4 and the control at 100 Hz.
+Targets (benchmarks/targets.py, issue 15): the engine at >= 200x real time on one core (it
+is single-threaded), and >= 60x rotorpy's simulator on the same square. The physics run at
+1 kHz with RK4 and the control at 100 Hz.
 
     python benchmarks/bench_engine.py [--repeats N] [--baseline COMMIT] [--rounds N]
                                       [--rotorpy-python /tmp/rotorpy-venv/bin/python]
@@ -32,10 +33,10 @@ from pathlib import Path
 from typing import Sequence
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from fmfc_ros.engine import Engine, RunSpec  # noqa: E402
-
-REAL_TIME_TARGET = 50.0
+from targets import ISSUE_15_BASELINE, TARGETS  # noqa: E402
 
 
 def engine_real_time_factor(repeats: int) -> tuple[float, float]:
@@ -52,7 +53,7 @@ def engine_real_time_factor(repeats: int) -> tuple[float, float]:
 
 
 ROOT = Path(__file__).resolve().parents[1]
-BASELINE_COMMIT = '3687679'
+BASELINE_COMMIT = ISSUE_15_BASELINE
 #: One engine run of the square in a fresh process, kernels loaded first: prints wall s.
 _CHILD = (
     'import json, sys, time\n'
@@ -117,11 +118,11 @@ def main(argv: Sequence[str] | None = None) -> dict:
     args = parser.parse_args(argv)
     Engine(RunSpec(duration_s=0.1)).run()  # load the compiled kernels once
     wall, factor = engine_real_time_factor(args.repeats)
+    target = TARGETS['engine_x']
     figures = {'engine_wall_s': wall, 'engine_real_time_factor': factor,
-               'target_ratio': factor / REAL_TIME_TARGET}
+               'target_ratio': target.ratio(factor)}
     print(f'engine: 50 s square (FiPD, nominal, 1 kHz RK4, 100 Hz control) in {wall:.3f} s '
-          f'= {factor:.1f}x real time (target {REAL_TIME_TARGET:.0f}x: ratio '
-          f'{figures["target_ratio"]:.2f})')
+          f'= {factor:.1f}x real time; {target.text}: {target.verdict(factor)}')
     if args.baseline != 'none':
         both = old_vs_new(args.baseline, args.rounds)
         figures['old_vs_new'] = both
@@ -135,9 +136,11 @@ def main(argv: Sequence[str] | None = None) -> dict:
         if rotorpy is not None:
             figures['rotorpy'] = rotorpy
             figures['engine_over_rotorpy'] = factor / rotorpy['real_time_factor']
+            target = TARGETS['engine_over_rotorpy']
             print(f'rotorpy {rotorpy.get("version")}: same square in {rotorpy["wall_s"]:.3f} s = '
                   f'{rotorpy["real_time_factor"]:.1f}x real time at {rotorpy.get("sim_rate_hz")} Hz; '
-                  f'engine / rotorpy = {figures["engine_over_rotorpy"]:.2f}')
+                  f'engine / rotorpy = {figures["engine_over_rotorpy"]:.2f}; {target.text}: '
+                  f'{target.verdict(figures["engine_over_rotorpy"])}')
     else:
         print('rotorpy: not run (give --rotorpy-python or ROTORPY_PYTHON)')
     return figures

@@ -18,11 +18,14 @@ from typing import Callable, Sequence
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from fmfc_ros.control.fuzzy import (  # noqa: E402  (path set above)
     FuzzyGainScheduler, FuzzyScaling, ReferenceFuzzyScheduler, mamdani_with_skfuzzy_functions)
 
-SPEEDUP_TARGET = 1000.0
+from targets import TARGETS  # noqa: E402
+
+SPEEDUP_TARGET = TARGETS['fuzzy_speed_up'].limit
 FAST_PATH_BUDGET_US = 10.0
 
 

@@ -1,5 +1,5 @@
 """Lockstep speed of the full node graph on the paper's 50 s square (FiPD, nominal): an
-older commit's code (``--baseline``, default 3687679, run from a ``git archive`` of it)
+older commit's code (``--baseline``, default issue 15's commit, run from a ``git archive`` of it)
 against this tree, alternately in one run, as separate processes (``--composed`` adds this
 tree in one process, for a tree whose ``fmfc launch`` has that option); then the nodes' CPU in real time at 100 Hz, old against new.
 
@@ -27,6 +27,7 @@ sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from graph_runs import baseline_tree, launch  # noqa: E402
+from targets import ISSUE_15_BASELINE, TARGETS  # noqa: E402
 
 SQUARE = ('--controller', 'fipd', '--trajectory', 'square', '--scenario', 'nominal')
 NODES = ('sim_node', 'trajectory_generator', 'position_controller', 'attitude_controller',
@@ -66,7 +67,7 @@ def _median(runs: list[dict], key: str) -> float:
 
 def main(argv: Sequence[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    ap.add_argument('--baseline', default='3687679', help='git revision to compare against')
+    ap.add_argument('--baseline', default=ISSUE_15_BASELINE, help='git revision to compare against')
     ap.add_argument('--rounds', type=int, default=2)
     ap.add_argument('--realtime-s', type=float, default=10.0, help='0: skip real time')
     ap.add_argument('--composed', action='store_true',
@@ -96,7 +97,11 @@ def main(argv: Sequence[str] | None = None) -> dict:
             for r in runs.values()))
     same = {k: {(x['ise'], x['isci']) for x in r} for k, r in runs.items()}
     print('ISE, ISCI per variant:', {k: sorted(v) for k, v in same.items()})
-    figures = {'lockstep': runs}
+    figures = {'lockstep': runs, 'baseline': args.baseline,
+               'loop_x': _median(runs['new'], 'loop_x'), 'make_run_s': _median(runs['new'], 'wall_s'),
+               'speed_up': _median(runs['old'], 'step_ms') / _median(runs['new'], 'step_ms')}
+    for key, value in (('graph_loop_x', figures['loop_x']), ('make_run_s', figures['make_run_s'])):
+        print(f'{TARGETS[key].text}: {value:.2f} {TARGETS[key].unit}, {TARGETS[key].verdict(value)}')
     if args.realtime_s > 0:
         rt = {'old': _realtime(old_tree, args.realtime_s), 'new': _realtime(REPO, args.realtime_s)}
         if args.composed:
@@ -107,6 +112,10 @@ def main(argv: Sequence[str] | None = None) -> dict:
             print(f'  {name:13s} total {r["total_percent"]:.0f} % ({parts}); command delay '
                   f'{r["command_delay_ms_median"]} ms median')
         figures['realtime'] = rt
+        figures['realtime_cpu_ratio'] = rt['new']['total_percent'] / rt['old']['total_percent']
+        target = TARGETS['realtime_cpu_ratio']
+        print(f'{target.text}: new / old = {figures["realtime_cpu_ratio"]:.2f}, '
+              f'{target.verdict(figures["realtime_cpu_ratio"])}')
     return figures
 
 

@@ -18,6 +18,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from graph_runs import launch  # noqa: E402
+from targets import TARGETS  # noqa: E402
 
 NODES = ('sim_node', 'trajectory_generator', 'position_controller', 'attitude_controller',
          'metrics_recorder')
@@ -30,13 +31,17 @@ def main(argv: Sequence[str] | None = None) -> dict:
         report, stats = launch('--mode', 'realtime', '--trajectory', 'hover', '--duration', '10',
                                *sets)
         r = stats['realtime']
-        figures[rate] = {**r, 'overruns': stats['overruns'], 'steps': stats['steps']}
+        figures[str(rate)] = {**r, 'overruns': stats['overruns'], 'steps': stats['steps'],
+                              'slips': stats['slips']}
         print(f'{rate} Hz (period {1000 / rate:.1f} ms): sim steps jitter {r["step_jitter_ms_median"]:.3f} '
               f'ms median / {r["step_jitter_ms_p99"]:.3f} ms p99; motor command arrivals jitter '
               f'{r["command_jitter_ms_median"]:.3f} ms median / {r["command_jitter_ms_p99"]:.3f} ms '
               f'p99; command delay (odometry to rotor command in effect) '
               f'{r["command_delay_ms_median"]:g} ms median / {r["command_delay_ms_p99"]:g} ms p99; '
               f'{stats["overruns"]} late steps of {stats["steps"]}, {stats["slips"]} slips')
+    target = TARGETS['delay_250hz_p99_ms']
+    p99 = figures['250']['command_delay_ms_p99']
+    print(f'{target.text}: {p99:g} ms, {target.verdict(p99)}')
     return figures
 
 

@@ -27,6 +27,8 @@ from typing import Sequence
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from graph_runs import launch  # noqa: E402
+
 
 
 def writer_throughput(messages: int = 100_000) -> float:
@@ -46,42 +48,12 @@ def writer_throughput(messages: int = 100_000) -> float:
 
 
 def graph_cpu_share(*args: str) -> tuple[dict, dict, dict[str, float]]:
-    """Run the graph with the launcher API, sampling each node's CPU time from /proc."""
-    import threading
-
-    from fmfc_ros.cli import build_parser, launch_graph_run
-    out = Path(tempfile.mkdtemp(prefix='fmfc-bench-')) / 'run'
-    out.mkdir(parents=True)
-    parsed = build_parser().parse_args(['launch', '--quiet', *args])
-    cpu: dict[str, float] = {}
-    from fmfc_ros import launcher
-    original_wait = launcher.GraphProcesses.wait
-
-    def sampling_wait(self, timeout_s=None):
-        stop = threading.Event()
-
-        def sample():
-            tick = os.sysconf('SC_CLK_TCK')
-            while not stop.is_set():
-                for name, node in self.nodes.items():
-                    try:
-                        f = open(f'/proc/{node.process.pid}/stat').read().split()
-                        cpu[name] = (int(f[13]) + int(f[14])) / tick
-                    except OSError:
-                        pass
-                time.sleep(0.1)
-        thread = threading.Thread(target=sample, daemon=True)
-        thread.start()
-        try:
-            return original_wait(self, timeout_s)
-        finally:
-            stop.set()
-    launcher.GraphProcesses.wait = sampling_wait
-    try:
-        result, summary = launch_graph_run(parsed, out, quiet=True)
-    finally:
-        launcher.GraphProcesses.wait = original_wait
-    stats = json.loads((out / 'sim_stats.json').read_text())
+    """One `fmfc launch` (graph_runs.launch): the recorder's summary, the simulator's
+    statistics and each node's CPU seconds during the flight (sampled from /proc)."""
+    report, stats = launch(*args, cpu=True)
+    summary = json.loads((Path(report['out']) / 'summary.json').read_text())
+    summary['bag'] = report.get('bag')
+    cpu = {n: v for n, v in report['cpu'].get('flight_s', {}).items() if n != 'fmfc'}
     return summary, stats, cpu
 
 

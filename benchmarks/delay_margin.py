@@ -47,7 +47,7 @@ def scan(controller: str, scenario: str, trajectory: str, max_ms: int, step_ms: 
             'first_failure': failed[0]['end_reason'] if failed else None}
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def main(argv: Sequence[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--trajectory', default='square')
     parser.add_argument('--max-ms', type=int, default=40)
@@ -77,8 +77,9 @@ def main(argv: Sequence[str] | None = None) -> int:
               f"{ise_margin} | {margin} | {failure} |")
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=2) + '\n')
-    return 0
+    return {'trajectory': args.trajectory, 'noise': args.noise, 'max_ms': args.max_ms,
+            'step_ms': args.step_ms, 'scans': results}
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    main()

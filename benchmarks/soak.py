@@ -182,6 +182,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             window[name] = mine[-1]['wall_s'] - after[0]['wall_s']
     result['rss_growth_mb'] = growth
     result['memory_window_s'] = window
+    mean_cpu = {}
+    for name in NODES:
+        cpu = [s['nodes'][name]['cpu_percent'] for s in timeline[1:] if name in s['nodes']]
+        if cpu:
+            mean_cpu[name] = sum(cpu) / len(cpu)
+    result['mean_cpu_percent'] = mean_cpu
     checks[f'memory growth <= {args.memory_bound_mb:g} MB per node'] = (
         len(growth) == len(NODES) and all(g <= args.memory_bound_mb for g in growth.values()))
     checks[f'memory measured over >= {args.min_memory_window_s:g} s per node'] = (
