@@ -46,7 +46,7 @@ def _fuzzy(f: dict) -> list[tuple[str, str, str]]:
              f"{f['fast_us']:.1f} us vs {f['skfuzzy_control_us']:,.0f} us per evaluation: "
              f"{f['speedup_vs_skfuzzy_control']:,.0f}x; max difference "
              f"{f['max_diff_vs_skfuzzy_control']:.1e}",
-             f'{t.text}: {t.verdict(f["speedup_vs_skfuzzy_control"])}')]
+             t.said(f["speedup_vs_skfuzzy_control"]))]
 
 
 def _control_step(f: dict) -> list[tuple[str, str, str]]:
@@ -54,7 +54,7 @@ def _control_step(f: dict) -> list[tuple[str, str, str]]:
     return [('one outer-loop step, 3 axes with estimator (`bench_control_step.py`)',
              f"FiPD {f['fipd_step_us']:.1f} us, iPD {f['ipd_step_us']:.1f} us, Fuzzy PID "
              f"{f['fuzzy_pid_step_us']:.1f} us; attitude + mixer {f['attitude_step_us']:.1f} us",
-             f'{t.text}: {t.verdict(f["fipd_step_us"])}')]
+             t.said(f["fipd_step_us"]))]
 
 
 def _cdr(f: dict) -> list[tuple[str, str, str]]:
@@ -81,7 +81,7 @@ def _engine(f: dict) -> list[tuple[str, str, str]]:
         measured += (f"; medians of alternating runs: new {rtf['new']:.1f}x, old "
                      f"({both['commit']}) {rtf['old']:.1f}x: {both['speed_up']:.2f}x faster")
     rows = [('engine, 50 s square, FiPD nominal (`bench_engine.py`)', measured,
-             f'{t.text}: {t.verdict(f["engine_real_time_factor"])}')]
+             t.said(f["engine_real_time_factor"]))]
     rotorpy = f.get('rotorpy')
     t = TARGETS['engine_over_rotorpy']
     if rotorpy:
@@ -90,7 +90,7 @@ def _engine(f: dict) -> list[tuple[str, str, str]]:
                      f"rotorpy {rotorpy['wall_s']:.1f} s ({rotorpy['real_time_factor']:.1f}x real "
                      f"time, {rotorpy.get('sim_rate_hz')} Hz): the engine is "
                      f"{f['engine_over_rotorpy']:.1f}x faster",
-                     f'{t.text}: {t.verdict(f["engine_over_rotorpy"])}'))
+                     t.said(f["engine_over_rotorpy"])))
     else:
         rows.append(('engine vs rotorpy (`bench_engine.py`)', 'not run (no rotorpy venv given)',
                      f'{t.text}: not measured'))
@@ -119,8 +119,7 @@ def _graph(f: dict) -> list[tuple[str, str, str]]:
     loop, make_run = TARGETS['graph_loop_x'], TARGETS['make_run_s']
     rows = [('node graph, lockstep, 50 s square, FiPD (`bench_graph_lockstep.py`; the command '
              'is what `make run` runs)', measured,
-             f"{loop.text}: {loop.verdict(f['loop_x'])}; {make_run.text}: "
-             f"{make_run.verdict(f['make_run_s'])}")]
+             f"{loop.said(f['loop_x'])}; {make_run.said(f['make_run_s'])}")]
     rt = f.get('realtime')
     if rt:
         t = TARGETS['realtime_cpu_ratio']
@@ -130,7 +129,7 @@ def _graph(f: dict) -> list[tuple[str, str, str]]:
                      f"({f['baseline']}) {rt['old']['total_percent']:.0f} %: new / old "
                      f"{f['realtime_cpu_ratio']:.2f}; command delay "
                      f"{rt['new']['command_delay_ms_median']} ms median",
-                     f"{t.text}: {t.verdict(f['realtime_cpu_ratio'])}"))
+                     t.said(f['realtime_cpu_ratio'])))
     return rows
 
 
@@ -153,7 +152,7 @@ def _realtime_jitter(f: dict) -> list[tuple[str, str, str]]:
                      f"{r['overruns']:,} late steps of {r['steps']:,}, {r['slips']} slips")
     t = TARGETS['delay_250hz_p99_ms']
     return [('node graph, real time, 10 s hover (`bench_realtime_jitter.py`)', '; '.join(parts),
-             f"{t.text}: {t.verdict(f['250']['command_delay_ms_p99'])}")]
+             t.said(f['250']['command_delay_ms_p99']))]
 
 
 def _recorder(f: dict) -> list[tuple[str, str, str]]:
@@ -194,7 +193,7 @@ def _table(f: dict) -> list[tuple[str, str, str]]:
     return [('`fmfc table` over the graph (`bench_table.py`)',
              f"{f['runs']} runs{shortened}, {f['jobs']} at a time: {f['wall_s']:.0f} s "
              f"({f['wall_s'] / 60:.1f} min); {f['ended_early']} ended early",
-             f"{t.text}: {t.verdict(f['wall_s'])}")]
+             t.said(f['wall_s']))]
 
 
 def _studies(f: dict) -> list[tuple[str, str, str]]:
@@ -204,7 +203,7 @@ def _studies(f: dict) -> list[tuple[str, str, str]]:
              f"{f['runs']} engine runs: 1 worker {m['1']:.1f} s, 2 workers {m['2']:.1f} s: "
              f"{f['speed_up_2']:.2f}x; identical results: {_yes(f['identical_results'])} "
              f"(median of {f['rounds']})",
-             f"{t.text}: {t.verdict(f['speed_up_2'])}")]
+             t.said(f['speed_up_2']))]
 
 
 def _first_run(f: dict) -> list[tuple[str, str, str]]:
@@ -220,7 +219,7 @@ def _first_run(f: dict) -> list[tuple[str, str, str]]:
              f"{b['second']['command_s']:.1f} s) and its wall_s {b['first']['wall_s']:.3f} s; "
              f"kernels the first run after set-up compiled: {f['first_run_compiled']} "
              f"(without the set-up: {max(r['first']['kernels_compiled'] for r in b['rounds'])})",
-             f"{t.text}: {t.verdict(f['first_run_compiled'])}")]
+             t.said(f['first_run_compiled']))]
 
 
 def _soak(f: dict) -> list[tuple[str, str, str]]:

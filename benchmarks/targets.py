@@ -32,6 +32,10 @@ class Target:
             return f'not met ({value:g})'
         return f'not met ({self.ratio(value):.2f} of it)'
 
+    def said(self, value: float) -> str:
+        """The target and its verdict, as a table cell: '<text>: met'."""
+        return f'{self.text}: {self.verdict(value)}'
+
     def met(self, value: float) -> bool:
         return value >= self.limit if self.higher_is_better else value <= self.limit
 
