@@ -7,6 +7,7 @@ test/test_performance_doc.py checks that README's block is this rendering of the
 from __future__ import annotations
 
 import re
+from statistics import median as _median
 from typing import Any, Callable
 
 from targets import ISSUE_15_BASELINE, TARGETS
@@ -23,12 +24,6 @@ ISSUE_15_FILED = {
 
 NODES = ('sim_node', 'trajectory_generator', 'position_controller', 'attitude_controller',
          'metrics_recorder')
-
-
-def _median(values: list[float]) -> float:
-    ordered = sorted(values)
-    n = len(ordered)
-    return ordered[n // 2] if n % 2 else 0.5 * (ordered[n // 2 - 1] + ordered[n // 2])
 
 
 def _lockstep_median(runs: list[dict], key: str) -> float:

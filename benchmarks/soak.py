@@ -182,12 +182,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             window[name] = mine[-1]['wall_s'] - after[0]['wall_s']
     result['rss_growth_mb'] = growth
     result['memory_window_s'] = window
-    mean_cpu = {}
-    for name in NODES:
-        cpu = [s['nodes'][name]['cpu_percent'] for s in timeline[1:] if name in s['nodes']]
-        if cpu:
-            mean_cpu[name] = sum(cpu) / len(cpu)
-    result['mean_cpu_percent'] = mean_cpu
+    cpu_series = {name: [s['nodes'][name]['cpu_percent'] for s in timeline[1:] if name in s['nodes']]
+                  for name in NODES}
+    result['mean_cpu_percent'] = {name: sum(cpu) / len(cpu) for name, cpu in cpu_series.items() if cpu}
     checks[f'memory growth <= {args.memory_bound_mb:g} MB per node'] = (
         len(growth) == len(NODES) and all(g <= args.memory_bound_mb for g in growth.values()))
     checks[f'memory measured over >= {args.min_memory_window_s:g} s per node'] = (
@@ -201,11 +198,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     print('| node | RSS at warm-up (MB) | RSS at end (MB) | growth (MB) | mean CPU (%) | peak CPU (%) |')
     print('|---|---|---|---|---|---|')
     for name in NODES:
-        cpu = [s['nodes'][name]['cpu_percent'] for s in timeline[1:] if name in s['nodes']]
+        cpu = cpu_series[name]
         if name in growth:
             print(f"| {name} | {first[name]['rss_mb']:.1f} | "
                   f"{last[name]['rss_mb']:.1f} | {growth[name]:+.1f} | "
-                  f"{sum(cpu) / max(1, len(cpu)):.1f} | {max(cpu, default=0.0):.1f} |")
+                  f"{result['mean_cpu_percent'].get(name, 0.0):.1f} | {max(cpu, default=0.0):.1f} |")
     realtime = result.get('sim_stats', {}).get('realtime') or {}
     if args.mode == 'realtime' and realtime:
         print('command delay (ms, sim_stats.json): median {command_delay_ms_median}, '
