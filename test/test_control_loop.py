@@ -152,6 +152,22 @@ def test_switching_fipd_to_ipd_mid_flight_does_not_jump_the_thrust():
     assert max(result.metrics.max_abs_error_m) < SQUARE_MAX_ERROR_M
 
 
+@pytest.mark.parametrize('previous, successor', [('fipd', 'ipd'), ('ipd', 'fipd')])
+@pytest.mark.parametrize('swap_s', [17.9, 18.0, 18.02])
+def test_swapping_model_free_controllers_while_accelerating_does_not_jump_the_thrust(
+        previous, successor, swap_s):
+    """At t = 18 s the square accelerates the vehicle: a swap that restarted the estimate
+    of F as if it did not (the steady assumption) stepped the thrust by up to 0.095 N per
+    step in the steps after the swap (CI, graph swap test); the successor takes over the
+    estimate."""
+    result = simulate(RunSpec(controller=previous, duration_s=22.0, record=True,
+                              switches=((swap_s, successor),)))
+    swap = int(round(swap_s * 100))
+    assert result.series['t_s'][swap] == pytest.approx(swap_s)
+    steps = np.abs(np.diff(result.series['thrust_n'][swap - 1:swap + 300]))
+    assert steps.max() < 0.05, (swap + int(steps.argmax()), steps.max())
+
+
 @pytest.mark.parametrize('scenario', ['nominal', 'parameter_uncertainty', 'payload', 'wind'])
 @pytest.mark.parametrize('controller', CONTROLLERS)
 def test_every_controller_flies_the_aggressive_trajectory_in_every_scenario(controller, scenario):

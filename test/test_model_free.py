@@ -80,6 +80,34 @@ def test_estimator_reset_puts_it_in_steady_state_for_the_applied_command():
         assert est.update(0.0, 0.01 if k else 0.0, 7.0) == pytest.approx(-35.0)
 
 
+@pytest.mark.parametrize('successor', [
+    lambda: UltraLocalEstimator(2.0, LowPassFilter(0.1, 2)),      # same filter shape
+    lambda: UltraLocalEstimator(2.0, LowPassFilter(0.05, 3)),     # another shape: restarts
+    lambda: UltraLocalEstimator(2.0, ParabolicWindowFilter(0.3, 0.01)),
+])
+def test_an_estimator_taking_over_continues_the_measured_acceleration(successor):
+    """The swap's estimator transfer: the plant's acceleration x'' = F + lambda u is what
+    both estimate, so it carries over whatever the successor's lambda; and the successor
+    measures the next interval (it keeps the previous velocity)."""
+    dt, u = 0.01, 3.0
+    previous = UltraLocalEstimator(5.0, LowPassFilter(0.1, 2))
+    previous.reset(u)
+    velocity = 0.0
+    for _ in range(200):              # accelerating at 0.8 m/s^2 under u: F = 0.8 - 5 u
+        velocity += 0.8 * dt
+        previous.update(velocity, dt, u)
+    assert previous.f_hat + 5.0 * u == pytest.approx(0.8, rel=1e-6)
+    est = successor()
+    est.continue_from(previous, u)
+    assert est.f_hat + 2.0 * u == pytest.approx(0.8, rel=1e-6)
+    velocity += 0.8 * dt
+    assert est.update(velocity, dt, u) + 2.0 * u == pytest.approx(0.8, rel=1e-6)
+    # A reset instead (the steady assumption) would have forgotten the acceleration.
+    fresh = successor()
+    fresh.reset(u)
+    assert fresh.f_hat + 2.0 * u == 0.0
+
+
 def configured_loops():
     params = node_parameters(RunSpec())
     pos, att = params['position_controller'], params['attitude_controller']

@@ -44,6 +44,13 @@ class LowPassFilter:
     def reset(self, value: float) -> None:
         self._stages = [value] * len(self._stages)
 
+    def continue_from(self, other, offset: float) -> bool:
+        """Take ``other``'s state shifted by ``offset``; False if it has another shape."""
+        if type(other) is not LowPassFilter or len(other._stages) != len(self._stages):
+            return False
+        self._stages = [s + offset for s in other._stages]
+        return True
+
     def update(self, x: float, dt_s: float) -> float:
         gain = 1.0 - math.exp(-dt_s / self.time_constant_s)
         for i in range(len(self._stages)):
@@ -71,6 +78,13 @@ class ParabolicWindowFilter:
     def reset(self, value: float) -> None:
         self._history = deque([value] * len(self._weights), maxlen=len(self._weights))
 
+    def continue_from(self, other, offset: float) -> bool:
+        """Take ``other``'s window shifted by ``offset``; False if it has another shape."""
+        if type(other) is not ParabolicWindowFilter or len(other._history) != len(self._history):
+            return False
+        self._history = deque((h + offset for h in other._history), maxlen=len(self._weights))
+        return True
+
     def update(self, x: float, dt_s: float) -> float:  # noqa: ARG002 - fixed-step FIR
         self._history.append(x)
         return sum(w * h for w, h in zip(self._weights, self._history))
@@ -81,6 +95,9 @@ class PassThrough:
 
     def reset(self, value: float) -> None:
         pass
+
+    def continue_from(self, other, offset: float) -> bool:  # noqa: ARG002 - no state
+        return True
 
     def update(self, x: float, dt_s: float) -> float:  # noqa: ARG002
         return x
@@ -102,6 +119,18 @@ class UltraLocalEstimator:
         self.f_raw = acceleration - self.gain_lambda * applied_u
         self.f_hat = self.f_raw
         self._filter.reset(self.f_raw)
+
+    def continue_from(self, previous: 'UltraLocalEstimator', applied_u: float) -> None:
+        """Bumpless transfer: carry on from another estimator of the same axis. The plant
+        is the same, so its measured acceleration x''_hat = F + lambda u carries over and
+        F shifts by (lambda_previous - lambda) u; a filter of another shape restarts at
+        the shifted estimate."""
+        offset = (previous.gain_lambda - self.gain_lambda) * applied_u
+        self._velocity_prev = previous._velocity_prev
+        self.f_raw = previous.f_raw + offset
+        self.f_hat = previous.f_hat + offset
+        if not self._filter.continue_from(previous._filter, offset):
+            self._filter.reset(self.f_hat)
 
     def update(self, velocity: float, dt_s: float, applied_u_prev: float) -> float:
         if self._velocity_prev is None or dt_s <= 0.0:

@@ -100,6 +100,16 @@ class ModelFreeController(PositionController):
     def _gains(self, axis: int, error: float, error_rate: float) -> tuple[float, float]:
         raise NotImplementedError
 
+    def start_from(self, previous: PositionController) -> None:
+        """Bumpless transfer. From another model-free controller the estimate of F carries
+        over (the plant did not change): restarting it as if the vehicle were not
+        accelerating made the thrust step by up to 0.095 N per step for a few steps after
+        a swap at t = 18 s on the square, where the vehicle accelerates."""
+        super().start_from(previous)
+        if isinstance(previous, ModelFreeController):
+            for mine, theirs, u in zip(self._estimators, previous._estimators, self.applied):
+                mine.continue_from(theirs, u)
+
     def _virtual_inputs(self, est: VehicleEstimate, errors: AxisErrors, dt_s: float):
         u = [0.0, 0.0, 0.0]
         for k in range(3):
