@@ -7,6 +7,9 @@
     # reference of every odometry stamp (false: fly whatever reference is in force, e.g.
     # command/pose set points).
     reference_stream: true
+    # t = 0 waits until a reference has been received (a set-point source that publishes
+    # before the run, e.g. examples/send_reference.py; docs/external_reference.md).
+    wait_for_reference: false
     # Wall time to wait for the reference of an odometry stamp before using the last one.
     # Long for lockstep, where waiting keeps a run deterministic and the simulator judges
     # a missing node; `fmfc launch --mode realtime` sets 1 ms (go on at the next message).

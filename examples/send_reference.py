@@ -1,5 +1,6 @@
 """Fly the vehicle to a point, then along waypoints: any rclpy node, default QoS."""
 import rclpy
+from rclpy.duration import Duration
 from geometry_msgs.msg import PoseStamped, Transform
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
@@ -24,6 +25,6 @@ for k, (x, y) in enumerate([(1.0, 0.0), (1.0, 1.0), (0.0, 1.0)], start=1):
     point.time_from_start.sec = 4 * k
     waypoints.points.append(point)
 path.publish(waypoints)
-rclpy.spin_once(node, timeout_sec=1.0)
+path.wait_for_all_acked(Duration(seconds=10))                   # delivered before we leave
 node.destroy_node()
 rclpy.shutdown()

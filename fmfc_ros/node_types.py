@@ -168,7 +168,7 @@ def _position_controller_specs() -> dict[str, Spec]:
 def _position_dynamic() -> frozenset[str]:
     from fmfc_ros.control.failsafe import FAILSAFE_SPECS
     specs = _cached_specs('position_controller')
-    fixed = set(_common(odometry=True)) | set(_loop_specs()) | set(_vehicle_world()) | {'reference_stream'}
+    fixed = set(_common(odometry=True)) | set(_loop_specs()) | set(_vehicle_world()) | {'reference_stream', 'wait_for_reference'}
     return frozenset(name for name in specs if name not in fixed) | {s.name for s in FAILSAFE_SPECS}
 
 

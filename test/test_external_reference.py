@@ -38,14 +38,17 @@ def truth_at(bag: Path, t_s: float) -> tuple[float, float, float]:
 def test_the_documented_client_flies_the_vehicle_to_its_point_and_waypoints(ros_domain, tmp_path,
                                                                             mode, duration_s):
     out = tmp_path / 'run'
-    # The flight starts once the client's set-point publisher is in the graph (the recorder
-    # waits for it, docs/external_reference.md): otherwise how much sim time passed before
-    # the first set point depended on how fast the client started (a -n 3 run had the
-    # vehicle still climbing at 7.9 s of lockstep).
+    # The flight starts once the recorder sees the client's set-point publisher and the
+    # controller has received a set point (docs/external_reference.md): otherwise how much
+    # sim time passed before the first set point depended on how fast the client started
+    # (a -n 3 run had the vehicle still climbing at 7.9 s of lockstep) and, with the
+    # recorder's wait alone, on how fast the client's writer matched the controller (beside
+    # CPU hogs the first set point reached the controller at 4.7 s: z = 0.88 m at 7.9 s).
     wait_for = [*node_parameters(RunSpec())['metrics_recorder']['record_wait_for'], 'pose']
     launch = subprocess.Popen(launch_command(out, '--trajectory', 'external', '--mode', mode,
                                              '--duration', str(duration_s), '--set',
-                                             f'metrics_recorder.record_wait_for={wait_for}'),
+                                             f'metrics_recorder.record_wait_for={wait_for}',
+                                             '--set', 'position_controller.wait_for_reference=true'),
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         client = subprocess.run([sys.executable, str(CLIENT)], capture_output=True, text=True,

@@ -184,3 +184,18 @@ def test_the_engine_flies_an_odometry_outage_as_the_position_controller_node_doe
     assert s['thrust_n'][back] == s['thrust_n'][back - 1]        # the failsafe's instant
     assert s['thrust_n'][back + 1] != s['thrust_n'][back]        # the controller's next one
     assert abs(s['z_m'][-1] - 1.0) < 0.01 and result.end_reason is None
+
+
+@pytest.mark.parametrize('wait', [False, True])
+def test_wait_for_reference_holds_the_start_until_a_reference_is_queued(wait):
+    """position_controller.wait_for_reference: the node's start handshake is ready only
+    once a set point or trajectory has been received (docs/external_reference.md)."""
+    from fmfc_ros.loops.position import PositionLoop
+    from fmfc_ros.samples import ReferenceSample
+    params = dict(load_graph().node_by_executable('position_controller').run_parameters(),
+                  reference_stream=False, wait_for_reference=wait)
+    loop = PositionLoop(params, 'position_controller')
+    assert loop.start_ready() is not wait
+    zero = (0.0, 0.0, 0.0)
+    loop.references([ReferenceSample(0, (0.0, 0.0, 1.0), (1.0, 0.0, 0.0, 0.0), zero, zero, zero, zero)])
+    assert loop.start_ready()

@@ -34,7 +34,11 @@ from fmfc_ros.spec import Spec, read_params
 REFERENCE_STREAM_SPEC = Spec('reference_stream', 'bool', 'a trajectory generator is part of the '
                              'graph: wait for it at start and for the reference of every stamp '
                              '(false: use whatever reference is in force, e.g. command/pose)')
-POSITION_LOOP_SPECS = (REFERENCE_STREAM_SPEC,) + FAILSAFE_SPECS
+WAIT_FOR_REFERENCE_SPEC = Spec(
+    'wait_for_reference', 'bool', 'start handshake: t = 0 waits until this controller has '
+    'received a reference (set point or trajectory); for a source that publishes before the '
+    'run starts, since a volatile reader hears only what is sent after its writer matched it')
+POSITION_LOOP_SPECS = (REFERENCE_STREAM_SPEC, WAIT_FOR_REFERENCE_SPEC) + FAILSAFE_SPECS
 
 
 class PositionLoop:
@@ -45,6 +49,7 @@ class PositionLoop:
         values = read_params(POSITION_LOOP_SPECS, params, where, allow_unknown=True)
         self.period_ns = control_period_ns(params, where)
         self.reference_stream = values['reference_stream']
+        self.wait_for_reference = values['wait_for_reference']
         self.controller: PositionController = make_position_controller(params, where)
         self.failsafe = DescentFailsafe(self._failsafe_config(params))
         self.queue = ReferenceQueue()
@@ -65,6 +70,10 @@ class PositionLoop:
     def references(self, samples: list[ReferenceSample]) -> None:
         """Queue the points of one trajectory or set-point message."""
         self.queue.push(samples)
+
+    def start_ready(self) -> bool:
+        """The loop's own condition for t = 0 (``wait_for_reference``)."""
+        return not self.wait_for_reference or self.queue.last_stamp_ns is not None
 
     def reference_ready(self, stamp_ns: int) -> bool:
         """The reference for ``stamp_ns`` is final (always, without a reference stream)."""
