@@ -92,6 +92,13 @@
       ki: [0.5, 0.5, 0.1]
       kd: [0.224, 0.224, 0.115]
       integral_limit_rad_s: [0.2, 0.2, 0.5]
+    # When a rotor would go below zero the mixer raises the collective to keep the torques,
+    # the total thrust by at most this fraction of the rotors' maximum (4.8 N; the torques
+    # give way beyond). An unbounded rise flew Fuzzy PID out of the geofence with 18 ms of
+    # command delay; 0.05 (1.2 N) flipped FiPD's take-off towards a far set point
+    # (test_control_loop); 0.2 keeps both (docs/graph.md).
+    mixer:
+      max_collective_boost_fraction: 0.2
     # The PID attitude controller of mav_control_rw (fmfc_ros/control/mav_attitude.py):
     # the AscTec Hummingbird gains of mav_lowlevel_attitude_controller's
     # PID_attitude_hummingbird.yaml. Angular accelerations per error; the integrators sum

@@ -132,6 +132,31 @@ def test_a_saturated_mixer_keeps_the_torques_and_gives_up_collective_thrust():
     assert u[1] > 0.0 and u[2] < 0.0 and u[1] == pytest.approx(-u[2], rel=1e-9)
 
 
+
+def test_a_bounded_boost_raises_the_collective_only_so_far_then_the_torques_give_way():
+    vehicle = load_vehicle()
+    boost_n = 1.0
+    mixer = Mixer(vehicle, max_collective_boost_n=boost_n)
+    arm = vehicle.arm_length_m
+
+    def realised(u1, torque):
+        speeds = np.array(mixer.rotor_speeds_rad_s(u1, torque))
+        assert np.all((speeds >= 0.0) & (speeds <= vehicle.max_rotor_speed_rad_s))
+        return mixer.allocation @ (vehicle.thrust_coefficient_n_s2 * speeds ** 2)
+    # Within the boost: the torque in full, the total raised just enough (2 tau / l).
+    u = realised(0.0, (0.4 * boost_n * arm, 0.0, 0.0))
+    assert u[1] == pytest.approx(0.4 * boost_n * arm, rel=1e-9)
+    assert u[0] == pytest.approx(0.8 * boost_n, rel=1e-9)
+    # Beyond it: the total rises by the boost and no more; the torques shrink together,
+    # keeping their direction and ratio.
+    u = realised(2.0, (2.0 * arm, -1.0 * arm, 0.0))
+    assert u[0] == pytest.approx(2.0 + boost_n, rel=1e-9)
+    assert 0.0 < u[1] < 2.0 * arm and u[2] < 0.0 and u[1] == pytest.approx(-2.0 * u[2], rel=1e-9)
+    # Without saturation the boost changes nothing.
+    free = Mixer(vehicle)
+    torque = (0.01, -0.02, 0.003)
+    assert mixer.rotor_speeds_rad_s(7.0, torque) == free.rotor_speeds_rad_s(7.0, torque)
+
 def _point(t_ns, x=0.0):
     from fmfc_ros.trajectories import _sample
     return _sample(t_ns, (x, 0.0, 1.0), (0, 0, 0), (0, 0, 0), 0.0)

@@ -31,6 +31,10 @@ ATTITUDE_SPECS = (
     _axes('attitude.ki', 'integral gain', 'N m/(rad s)'),
     _axes('attitude.kd', 'derivative gain on the measured body rate', 'N m s/rad'),
     _axes('attitude.integral_limit_rad_s', 'bound on the integral of the angle error', 'rad s'),
+    Spec('mixer.max_collective_boost_fraction', 'float', 'how far the mixer may raise the '
+         'collective thrust to keep the torques when a rotor would go below zero, as a '
+         'fraction of 4 C_f omega_max^2 (beyond it the torques give way together)', '',
+         low=0.0, high=1.0),
 )
 
 
@@ -40,12 +44,13 @@ class AttitudeGains:
     ki: tuple[float, float, float]
     kd: tuple[float, float, float]
     integral_limit_rad_s: tuple[float, float, float]
+    max_collective_boost_fraction: float
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any], where: str) -> 'AttitudeGains':
         v = read_params(ATTITUDE_SPECS, params, where, allow_unknown=True)
         return cls(v['attitude.kp'], v['attitude.ki'], v['attitude.kd'],
-                   v['attitude.integral_limit_rad_s'])
+                   v['attitude.integral_limit_rad_s'], v['mixer.max_collective_boost_fraction'])
 
 
 class AttitudeController:
@@ -62,7 +67,9 @@ class AttitudeController:
 
     def __init__(self, params: Mapping[str, Any], where: str) -> None:
         self.gains = AttitudeGains.from_params(params, where)
-        self.mixer = Mixer(VehicleParams.from_params(params, where))
+        vehicle = VehicleParams.from_params(params, where)
+        self.mixer = Mixer(vehicle, self.gains.max_collective_boost_fraction
+                           * vehicle.max_total_thrust_n())
         self.integral = [0.0, 0.0, 0.0]
         self.error = [0.0, 0.0, 0.0]
         self.torque_n_m = (0.0, 0.0, 0.0)

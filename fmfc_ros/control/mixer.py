@@ -9,6 +9,13 @@ i.e. u2 = l (T_left - T_right), u3 = l (T_back - T_front) and, with RotorS's dir
 u4 = C_m (T_front + T_back - T_left - T_right). The mixer inverts this matrix with the
 controller's own (nominal) C_f, C_m and arm length, clips each thrust to what a rotor
 can give (0 .. C_f omega_max^2) and returns omega_i = sqrt(T_i / C_f).
+
+When a rotor would leave that range the torques keep priority (``desaturate``): the
+collective gives way at the top; at the bottom it may rise, but the total thrust by at
+most ``max_collective_boost_n`` above what was asked, and the torques give way beyond that.
+An unbounded rise keeps every torque but can fly the vehicle away: with 18 ms of command
+delay the delayed attitude loop's torques kept rotors at the bottom and the raised
+collective climbed Fuzzy PID out of the 30 m geofence (docs/graph.md).
 """
 from __future__ import annotations
 
@@ -20,7 +27,7 @@ from fmfc_ros.vehicle import VehicleParams
 
 
 class Mixer:
-    def __init__(self, vehicle: VehicleParams) -> None:
+    def __init__(self, vehicle: VehicleParams, max_collective_boost_n: float = math.inf) -> None:
         positions = vehicle.rotor_positions_m()
         directions = np.asarray(vehicle.rotor_directions, dtype=np.float64)
         self.allocation = np.vstack([
@@ -34,6 +41,7 @@ class Mixer:
         self._cf = vehicle.thrust_coefficient_n_s2
         self._max_speed = vehicle.max_rotor_speed_rad_s
         self._max_thrust = self._cf * self._max_speed ** 2
+        self.max_collective_boost_n = max_collective_boost_n
 
     def rotor_thrusts_n(self, thrust_n: float, torque_n_m) -> list[float]:
         """Per-rotor thrusts (N) realising (u1, u2, u3, u4) exactly, before clipping."""
@@ -55,11 +63,13 @@ class Mixer:
                 math.sqrt(min(max(t2, 0.0), top) / cf), math.sqrt(min(max(t3, 0.0), top) / cf))
 
     def desaturate(self, thrusts: list[float]) -> list[float]:
-        """Per-rotor thrusts within 0 .. T_max that keep the torques: the collective part
-        moves (less thrust when a rotor would exceed T_max, more when one would go below 0)
-        and, if the torques alone need more than a rotor's range, they are scaled down
-        together. Clipping each rotor on its own loses the torque exactly when it is needed
-        (a hard climb, or a low thrust in the air while the attitude is off)."""
+        """Per-rotor thrusts within 0 .. T_max that keep the torques where they can: the
+        collective part moves (less thrust when a rotor would exceed T_max; more when one
+        would go below 0, the total by at most ``max_collective_boost_n`` above the asked one),
+        and the torques are scaled down together when that is not enough or when they alone
+        need more than a rotor's range. Clipping each rotor on its own loses the torque
+        exactly when it is needed (a hard climb, or a low thrust in the air while the
+        attitude is off)."""
         mean = sum(thrusts) / len(thrusts)
         differential = [t - mean for t in thrusts]
         low, high = min(differential), max(differential)
@@ -68,5 +78,9 @@ class Mixer:
             scale = self._max_thrust / span
             differential = [d * scale for d in differential]
             low, high = low * scale, high * scale
-        collective = min(max(mean, -low), self._max_thrust - high)
+        ceiling = max(mean, 0.0) + self.max_collective_boost_n / len(thrusts)
+        collective = min(max(mean, min(-low, ceiling)), self._max_thrust - high)
+        if collective + low < 0.0:   # the boost is not enough: the torques give way together
+            scale = max(collective, 0.0) / -low
+            differential = [d * scale for d in differential]
         return [collective + d for d in differential]
