@@ -234,7 +234,8 @@ def _soak(f: dict) -> list[tuple[str, str, str]]:
                    if rt else '')
                 + (f"; {stats['slips']} slips gave up {stats['slipped_s']:.2f} s of sim time"
                    if 'slips' in stats else '')
-                + (f"; ended: {report.get('end_reason')}" if report.get('end_reason') else ''))
+                + (f"; ended: {reason}" if (reason := report.get('end_reason')
+                                             or stats.get('end_reason')) else ''))
     return [('soak, real time, wind and noise, bag (`soak.py`)', measured,
              f"{f['duration_s']:g} s, no drops, RSS growth <= 25 MB: "
              + ('met' if all(checks.values()) else 'not met'))]
