@@ -25,6 +25,7 @@ for k, (x, y) in enumerate([(1.0, 0.0), (1.0, 1.0), (0.0, 1.0)], start=1):
     point.time_from_start.sec = 4 * k
     waypoints.points.append(point)
 path.publish(waypoints)
-path.wait_for_all_acked(Duration(seconds=10))                   # delivered before we leave
+if not path.wait_for_all_acked(Duration(seconds=10)):           # delivered before we leave
+    raise SystemExit('my_reference: the waypoints were not acknowledged within 10 s')
 node.destroy_node()
 rclpy.shutdown()

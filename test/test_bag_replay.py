@@ -162,6 +162,29 @@ def test_replay_refuses_a_bag_without_the_controllers_parameters(tmp_path):
     assert not default_output(bag, 'fipd').exists()
 
 
+def test_a_bag_recorded_before_a_parameter_existed_replays_with_its_default_and_says_so():
+    """A bag keeps the parameters its nodes had; one added since (here the start wait and
+    the mixer's bound) takes today's default, named in the replay's events."""
+    from fmfc_ros.bag.replay import recorded_run
+    position = merged_parameters('position_controller', 'hummingbird')
+    attitude = merged_parameters('attitude_controller', 'hummingbird')
+    today = (position.pop('wait_for_reference'), attitude.pop('mixer.max_collective_boost_fraction'))
+
+    class OldBag:
+        path = 'old.mcap'
+
+        def run_configuration(self):
+            return {'parameters/hummingbird/position_controller': dict(position),
+                    'parameters/hummingbird/attitude_controller': dict(attitude), 'run': {}}
+
+    run = recorded_run(OldBag())
+    assert run.defaulted == {'position_controller': ['wait_for_reference'],
+                             'attitude_controller': ['mixer.max_collective_boost_fraction']}
+    assert (run.position['wait_for_reference'],
+            run.attitude['mixer.max_collective_boost_fraction']) == today
+    ReplayLoop(run.position, run.attitude, 'replay of old.mcap')   # builds: nothing missing
+
+
 # -- the loop core (no bags, no DDS) ---------------------------------------------------------
 def _loop():
     return ReplayLoop(merged_parameters('position_controller', 'hummingbird'),

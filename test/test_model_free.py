@@ -100,8 +100,11 @@ def test_an_estimator_taking_over_continues_the_measured_acceleration(successor)
     est = successor()
     est.continue_from(previous, u)
     assert est.f_hat + 2.0 * u == pytest.approx(0.8, rel=1e-6)
-    velocity += 0.8 * dt
-    assert est.update(velocity, dt, u) + 2.0 * u == pytest.approx(0.8, rel=1e-6)
+    # The first interval after the swap is measured (2 m/s^2 now): the previous velocity
+    # carried over.
+    velocity += 2.0 * dt
+    est.update(velocity, dt, u)
+    assert est.f_raw + 2.0 * u == pytest.approx(2.0, rel=1e-6)
     # A reset instead (the steady assumption) would have forgotten the acceleration.
     fresh = successor()
     fresh.reset(u)

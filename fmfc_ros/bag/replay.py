@@ -170,6 +170,9 @@ class RecordedRun:
     position: dict[str, Any]
     attitude: dict[str, Any]
     run: dict[str, Any]
+    #: Per node, the parameters the bag lacks (added after it was recorded): today's
+    #: defaults fly in their place, and the replay says so.
+    defaulted: dict[str, list[str]] = field(default_factory=dict)
 
     def topic(self, key: str) -> str:
         params = self.attitude if OUTPUT_KEYS.get(key) == 'attitude' else self.position
@@ -189,9 +192,16 @@ def recorded_run(reader: BagReader) -> RecordedRun:
         raise BagError(f'{reader.path} does not hold the parameters of its '
                        f'{" and ".join(missing)} (a bag of fmfc launch has them); a replay '
                        'needs them')
-    namespace = nodes['position_controller'][0]
-    return RecordedRun(namespace, dict(nodes['position_controller'][1]),
-                       dict(nodes['attitude_controller'][1]), dict(config.get('run', {})))
+    from fmfc_ros.node_types import node_type
+    params, defaulted = {}, {}
+    for node in ('position_controller', 'attitude_controller'):
+        node_namespace, values = nodes[node]
+        defaults = node_type(node).defaults(node_namespace)
+        defaulted[node] = sorted(set(defaults) - set(values))
+        params[node] = {**defaults, **values}
+    return RecordedRun(nodes['position_controller'][0], params['position_controller'],
+                       params['attitude_controller'], dict(config.get('run', {})),
+                       {n: names for n, names in defaulted.items() if names})
 
 
 def default_output(bag: Path, controller: str) -> Path:
@@ -374,7 +384,8 @@ def _replay(reader: BagReader, loop: ReplayLoop, topics: dict[str, str], present
 
     recorded = {'attitude_thrust': {}, 'motor_speed': {}}
     replayed = {'attitude_thrust': {}, 'motor_speed': {}}
-    events: list[str] = []
+    events: list[str] = [f'{node}: not in the bag, today\'s default used: {", ".join(names)}'
+                         for node, names in run.defaulted.items()]
 
     def emit(outputs: list[Output], log_ns: int) -> None:
         for o in outputs:

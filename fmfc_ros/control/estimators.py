@@ -123,8 +123,10 @@ class UltraLocalEstimator:
     def continue_from(self, previous: 'UltraLocalEstimator', applied_u: float) -> None:
         """Bumpless transfer: carry on from another estimator of the same axis. The plant
         is the same, so its measured acceleration x''_hat = F + lambda u carries over and
-        F shifts by (lambda_previous - lambda) u; a filter of another shape restarts at
-        the shifted estimate."""
+        F shifts by (lambda_previous - lambda) u, with u the last applied input: exact
+        while u held over the filter's memory, else approximate (FiPD and iPD share
+        ``model_free.lambda``: no shift); a filter of another shape restarts at the
+        shifted estimate."""
         offset = (previous.gain_lambda - self.gain_lambda) * applied_u
         self._velocity_prev = previous._velocity_prev
         self.f_raw = previous.f_raw + offset

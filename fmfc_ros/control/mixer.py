@@ -12,7 +12,8 @@ can give (0 .. C_f omega_max^2) and returns omega_i = sqrt(T_i / C_f).
 
 When a rotor would leave that range the torques keep priority (``desaturate``): the
 collective gives way at the top; at the bottom it may rise, but the total thrust by at
-most ``max_collective_boost_n`` above what was asked, and the torques give way beyond that.
+most ``max_collective_boost_n`` above what was asked (above zero if less was asked), and
+the torques give way beyond that.
 An unbounded rise keeps every torque but can fly the vehicle away: with 18 ms of command
 delay the delayed attitude loop's torques kept rotors at the bottom and the raised
 collective climbed Fuzzy PID out of the 30 m geofence (docs/graph.md).
