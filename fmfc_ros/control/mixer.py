@@ -14,9 +14,10 @@ When a rotor would leave that range the torques keep priority (``desaturate``): 
 collective gives way at the top; at the bottom it may rise, but the total thrust by at
 most ``max_collective_boost_n`` above what was asked (above zero if less was asked), and
 the torques give way beyond that.
-An unbounded rise keeps every torque but can fly the vehicle away: with 18 ms of command
-delay the delayed attitude loop's torques kept rotors at the bottom and the raised
-collective climbed Fuzzy PID out of the 30 m geofence (docs/graph.md).
+An unbounded rise keeps every torque but can fly the vehicle away: with it, Fuzzy PID
+climbed out of the 30 m geofence with 18 ms of command delay, and the bound brought its
+delay margin back from 17 to 27 ms (that the delayed torques kept rotors at the bottom
+is inferred from this, docs/graph.md).
 """
 from __future__ import annotations
 
