@@ -49,6 +49,7 @@ from fmfc_ros.bag.writer import BagError, BagWriter, TopicInfo, qos_dict
 from fmfc_ros.loops.attitude import AttitudeLoop
 from fmfc_ros.loops.position import PositionLoop
 from fmfc_ros.loops.pairing import StampedPairing
+from fmfc_ros.node_types import node_type
 from fmfc_ros.samples import (AttitudeThrustCommand, MotorSpeedCommand, OdometrySample,
                               ReferenceSample)
 from fmfc_ros.wire import MessageError, cdr_header_stamp_ns
@@ -192,7 +193,6 @@ def recorded_run(reader: BagReader) -> RecordedRun:
         raise BagError(f'{reader.path} does not hold the parameters of its '
                        f'{" and ".join(missing)} (a bag of fmfc launch has them); a replay '
                        'needs them')
-    from fmfc_ros.node_types import node_type
     params, defaulted = {}, {}
     for node in ('position_controller', 'attitude_controller'):
         node_namespace, values = nodes[node]
