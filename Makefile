@@ -25,7 +25,9 @@ install: $(VENV)/.installed
 
 $(VENV)/.requirements: requirements.txt constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/pip install --quiet -r requirements.txt -c constraints.txt
+	# --no-compile: no byte-code for the ~100 installed packages up front (half the set-up
+	# time here); Python writes it for the modules actually imported, on first import.
+	$(BIN)/pip install --quiet --no-compile -r requirements.txt -c constraints.txt
 	touch $@
 
 $(VENV)/.installed: $(VENV)/.requirements $(SOURCES)

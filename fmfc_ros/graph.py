@@ -22,7 +22,8 @@ from typing import Any, Mapping
 
 import yaml
 
-from fmfc_ros.paramfile import ParameterError, config_dir, config_path, params_for_node
+from fmfc_ros.paramfile import (ParameterError, config_dir, config_path, params_for_node,
+                               safe_load_yaml)
 
 _SUBSTITUTION = re.compile(r'\$\(([a-z-]+)\s*([^)]*)\)')
 
@@ -176,7 +177,7 @@ def load_graph(path: str | Path | None = None, args: Mapping[str, Any] | None = 
     """Read a graph file; ``args`` override the file's ``arg`` defaults."""
     path = Path(path) if path else config_path('graph.yaml')
     try:
-        doc = yaml.safe_load(path.read_text())
+        doc = safe_load_yaml(path.read_text())
     except OSError as exc:
         raise ParameterError(f'cannot read graph file {path}: {exc.strerror}') from exc
     except yaml.YAMLError as exc:

@@ -15,6 +15,16 @@ from typing import Any, Iterable, Mapping
 
 import yaml
 
+#: libyaml's parser where PyYAML was built with it (the wheels are): the same safe
+#: constructor and resolver, about ten times faster than the pure-Python parser, which
+#: was a tenth of a launch's start-up CPU (every node type's defaults, every config file).
+_SafeLoader = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+
+
+def safe_load_yaml(text: str) -> Any:
+    """``yaml.safe_load`` through libyaml when available (same result, same errors)."""
+    return yaml.load(text, Loader=_SafeLoader)
+
 
 class ParameterError(ValueError):
     """A parameter is missing, of the wrong type or out of its accepted range."""
@@ -71,7 +81,7 @@ def load_param_file(path: str | os.PathLike) -> dict[str, dict[str, Any]]:
     except OSError as exc:
         raise ParameterError(f'cannot read parameter file {path}: {exc.strerror}') from exc
     try:
-        doc = yaml.safe_load(text)
+        doc = safe_load_yaml(text)
     except yaml.YAMLError as exc:
         raise ParameterError(f'{path}: malformed YAML: {exc}') from exc
     if doc is None:
