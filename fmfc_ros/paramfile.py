@@ -8,6 +8,8 @@ rcl flattens them.
 """
 from __future__ import annotations
 
+import copy
+import functools
 import os
 import re
 from pathlib import Path
@@ -41,6 +43,13 @@ def config_dir() -> Path:
     env = os.environ.get('FMFC_CONFIG_DIR')
     if env:
         return Path(env)
+    return _packaged_config_dir()
+
+
+@functools.lru_cache(maxsize=1)
+def _packaged_config_dir() -> Path:
+    """The checkout's or the install's config directory: fixed for the process (looked up
+    once: resolving it took a millisecond, and every parameter file asks)."""
     source = Path(__file__).resolve().parent.parent
     if (source / 'package.xml').is_file() and (source / 'config').is_dir():
         return source / 'config'
@@ -80,6 +89,13 @@ def load_param_file(path: str | os.PathLike) -> dict[str, dict[str, Any]]:
         text = path.read_text()
     except OSError as exc:
         raise ParameterError(f'cannot read parameter file {path}: {exc.strerror}') from exc
+    # Parsed once per content (an engine run reads about twenty files; parsing them was
+    # most of its set-up); each caller gets its own copy to change.
+    return copy.deepcopy(_parse_param_text(str(path), text))
+
+
+@functools.lru_cache(maxsize=256)
+def _parse_param_text(path: str, text: str) -> dict[str, dict[str, Any]]:
     try:
         doc = safe_load_yaml(text)
     except yaml.YAMLError as exc:

@@ -138,8 +138,12 @@ def test_parameters_swap_the_controller_mid_flight_and_refusals_carry_the_nodes_
     client = launch.client()
     try:
         state = client.subscribe(STATE)
-        # In the air, on the square's first leg (the take-off starts at 5 s).
-        assert client.pump(lambda: (client.time_ns or 0) >= 12_000_000_000, 180.0)
+        # In the air, on the square's first leg (the take-off starts at 5 s), and FiPD's
+        # states served: the bridge forwards them once its own subscription has matched the
+        # controller's, which under load came later (a run of `pytest -n 2` had none by the
+        # swap), so the swap waits for one flying state.
+        assert client.pump(lambda: (client.time_ns or 0) >= 12_000_000_000 and any(
+            not _state(m)['idle'] for m in client.messages[state][-5:]), 180.0)
         everything = client.get_parameters([])
         assert everything[CONTROLLER_TYPE] == 'fipd'
         assert everything[f'{NS}/position_controller.ipd.kp'] == table4
