@@ -82,11 +82,9 @@ def fifo_priority_problem(priority: int) -> str | None:
 
 
 def launch_environment(domain_id: int | None = None) -> dict[str, str]:
-    from fmfc_ros.paramfile import config_dir
-    env = dict(os.environ)
+    from fmfc_ros.dds_profile import with_package_profile
+    env = with_package_profile(dict(os.environ))
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    if not (env.get('FASTRTPS_DEFAULT_PROFILES_FILE') or env.get('FASTDDS_DEFAULT_PROFILES_FILE')):
-        env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(config_dir() / 'fastdds.xml')
     env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
     if domain_id is not None:
         env['ROS_DOMAIN_ID'] = str(domain_id)

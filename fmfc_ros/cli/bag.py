@@ -161,11 +161,14 @@ def _cmd_play(args: argparse.Namespace) -> int:
                 from rclpy.impl.implementation_singleton import rclpy_implementation
 
                 from fmfc_ros import shm_ports
+                from fmfc_ros.dds_profile import with_package_profile
                 from fmfc_ros.nodes.bag_player import BagPlayer, PlayOptions
             options = PlayOptions(rate=rate, clock=args.clock, loop=args.loop,
                                   wait_for_subscribers_s=args.wait_for_subscribers,
                                   wait_for_nodes=tuple(args.wait_for or ()))
             shm_ports.heal('fmfc bag play')
+            # Its end waits for every reader's acknowledgement: 0.1 s heartbeats, not 3 s.
+            with_package_profile(os.environ)
             try:
                 rclpy.init(args=['fmfc', '--ros-args', *(args.ros_args or [])],
                            signal_handler_options=SignalHandlerOptions.NO)

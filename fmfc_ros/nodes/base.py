@@ -22,6 +22,7 @@
 """
 from __future__ import annotations
 
+import os
 import sys
 import time
 from collections import Counter
@@ -41,6 +42,7 @@ from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
 from fmfc_ros import shm_ports, stop
+from fmfc_ros.dds_profile import with_package_profile
 from fmfc_ros.handshake import Report, output_report
 from fmfc_ros.loops.events import LoopEvent
 from fmfc_ros.node_types import NodeType, inferred_spec, node_type
@@ -389,6 +391,7 @@ def run_node(factory: Callable[[], FmfcNode], args: list[str] | None = None,
         with stop.raising():
             check_params_files(sys.argv if args is None else args)
             shm_ports.heal(name)
+            with_package_profile(os.environ)   # a node started on its own, as launched
             rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
             # Built whole, stops deferred: a stop that lands between the end of the
             # constructor and this assignment would leave a node (and the bag a recorder
