@@ -141,8 +141,10 @@ def test_replaying_a_bag_into_a_fresh_recorder_gives_the_same_messages(recorded_
                                  '-p', 'use_sim_time:=true'],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        time.sleep(3.0)
+        # The player starts once the recorder reads every played topic (it subscribes to
+        # each as its publisher appears), not after a guessed delay.
         play = fmfc('bag', 'play', str(out / 'bag'), '--rate', '4', '--wait-for-subscribers', '30',
+                    '--wait-for', '/hummingbird/metrics_recorder',
                     '--exclude', '/hummingbird/metrics', '.*/lockstep/ready', timeout=300)
         assert play.returncode == 0, play.stderr
         assert 'acknowledged' not in play.stderr, play.stderr
@@ -401,3 +403,35 @@ def test_the_recorder_drains_what_is_queued_even_when_descheduled_longer_than_it
     monkeypatch.setattr(metrics_recorder.stop, 'requested', lambda: True)
     metrics_recorder.spin_and_drain(node, quiet_s=0.3)
     assert node.received == 20
+
+
+def test_a_timer_that_cuts_every_wait_short_does_not_keep_the_recorder_draining(monkeypatch):
+    """A node that never met its peers keeps its start handshake's timer (every 0.02 s):
+    each wait of the drain then ends early. With nothing else arriving, the drain ends
+    once it has seen quiet_s of such waits (the old rule counted none of them and drained
+    until limit_s: 10.4 s from SIGINT to exit, a recorder run on its own)."""
+    from fmfc_ros.nodes import metrics_recorder
+
+    class Node:
+        def activity(self):
+            return 0
+
+    spins = []
+
+    class Executor:
+        def add_node(self, _):
+            pass
+
+        def remove_node(self, _):
+            pass
+
+        def spin_once(self, timeout_sec):
+            spins.append(timeout_sec)
+            time.sleep(0.02)            # the handshake timer's callback
+
+    monkeypatch.setattr(metrics_recorder, 'make_executor', Executor)
+    monkeypatch.setattr(metrics_recorder.stop, 'requested', lambda: True)
+    metrics_recorder.spin_and_drain(Node(), quiet_s=0.3, limit_s=10.0)
+    # Each return took at least 0.02 s, so 0.3 s of them is at most 15 (+1 for rounding);
+    # draining to limit_s would have taken about 500.
+    assert 6 <= len(spins) <= 16, len(spins)

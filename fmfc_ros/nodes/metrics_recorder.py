@@ -315,25 +315,31 @@ def spin_and_drain(node: MetricsRecorderNode, quiet_s: float = 0.3, limit_s: flo
     ``quiet_s`` (``limit_s`` at most), so the bag holds everything that was sent before
     the stop.
 
-    Quiet is counted in empty waits of the executor, not in wall time since the last
-    message: on a loaded machine this process can be descheduled for longer than
-    ``quiet_s`` with messages still queued, and a wall-clock rule would then stop
-    before taking them. A wait cut short by a timer counts neither way."""
+    Quiet is counted in the executor's returns without a message, not in wall time since
+    the last message: on a loaded machine this process can be descheduled for longer than
+    ``quiet_s`` with messages still queued (inside a timer's callback, say), and a
+    wall-clock rule would then stop before taking them. It ends after enough such returns
+    in a row (``quiet_s`` in waits of 0.05 s) that also spent ``quiet_s`` in all: a timer
+    that cuts the waits short (the start handshake's, every 0.02 s, in a node that never
+    met its peers) no longer keeps it draining until ``limit_s`` (10.4 s from SIGINT to
+    exit for a recorder run on its own, measured; the waits it cut counted for nothing)."""
     executor = make_executor()
     executor.add_node(node)
     while not stop.requested():
         executor.spin_once(timeout_sec=0.1)
     deadline = time.monotonic() + limit_s
     wait_s = 0.05
-    empty_waits_needed = max(1, math.ceil(quiet_s / wait_s))
-    empty_waits = 0
-    while empty_waits < empty_waits_needed and time.monotonic() < deadline:
+    empty_returns_needed = max(1, math.ceil(quiet_s / wait_s))
+    empty_returns, quiet_spent_s = 0, 0.0
+    while ((empty_returns < empty_returns_needed or quiet_spent_s < quiet_s)
+           and time.monotonic() < deadline):
         before, started = node.activity(), time.monotonic()
         executor.spin_once(timeout_sec=wait_s)
         if node.activity() != before:
-            empty_waits = 0
-        elif time.monotonic() - started >= wait_s:
-            empty_waits += 1     # waited the whole time and nothing came (a timer ran: no count)
+            empty_returns, quiet_spent_s = 0, 0.0
+        else:
+            empty_returns += 1
+            quiet_spent_s += time.monotonic() - started
     executor.remove_node(node)
 
 
