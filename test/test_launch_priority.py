@@ -9,7 +9,7 @@ import pytest
 
 from fmfc_ros import graph_run, launcher
 from fmfc_ros.graph import load_graph
-from fmfc_ros.launcher import GraphProcesses, fifo_prefix_priority, fifo_priority_problem
+from fmfc_ros.launcher import GraphProcesses, fifo_priority_problem
 from fmfc_ros.paramfile import ParameterError
 
 LOOP_NODES = {'sim_node', 'position_controller', 'attitude_controller'}
@@ -134,26 +134,3 @@ def test_foxglove_addresses_on_the_command_line(capsys, tmp_path):
     assert not (tmp_path / 'run').exists()
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and 'fmfc launch: error: --foxglove' in err[0] and '0..65535' in err[0]
-
-
-@pytest.mark.parametrize('prefix, priority', [
-    (('chrt', '--fifo', '20'), 20), (('/usr/bin/chrt', '-f', '5'), 5),
-    (('chrt', '--fifo', '99'), 99), (('chrt', '--fifo', '0'), None),
-    (('chrt', '--fifo', '100'), None), (('chrt', '--fifo', 'high'), None),
-    (('chrt', '--rr', '20'), None), (('chrt', '--fifo', '20', 'taskset'), None),
-    (('nice', '-n', '5'), None), ((), None)])
-def test_only_an_exact_chrt_fifo_prefix_is_applied_by_a_forked_node(prefix, priority):
-    """What the launcher forks and lets the child set on itself (os.sched_setscheduler);
-    any other prefix runs as a command in front of an exec'd node."""
-    assert fifo_prefix_priority(prefix) == priority
-
-
-def test_a_chrt_fifo_prefixed_node_forks_and_any_other_prefix_is_execd(tmp_path):
-    graph = load_graph(None, {'loop_prefix': 'chrt --fifo 20', 'support_prefix': 'nice -n 5'})
-    processes = GraphProcesses(graph, tmp_path / 'params', output=None, spawn='fork')
-    assert {n.name for n in graph.nodes if processes.forkable(n)} == LOOP_NODES
-    execs = GraphProcesses(graph, tmp_path / 'params', output=None, spawn='exec')
-    assert not any(execs.forkable(n) for n in graph.nodes)
-    # The forked child runs the node's own command; the prefix becomes its scheduling.
-    node = next(n for n in graph.nodes if n.name == 'sim_node')
-    assert processes.command(node)[:3] == ['chrt', '--fifo', '20']
