@@ -197,8 +197,7 @@ class GraphProcesses:
 
     def forkable(self, node: NodeLaunch) -> bool:
         return (self.spawn == 'fork' and node.executable in EXECUTABLES
-                and (not node.launch_prefix
-                     or fifo_prefix_priority(node.launch_prefix) is not None))
+                and (not node.launch_prefix or fifo_prefix_priority(node.launch_prefix)))
 
     def start(self) -> None:
         """Start every node: the forkable ones forked (while this process has no thread
