@@ -52,18 +52,6 @@ def resolve_executable(name: str) -> str:
     raise FileNotFoundError(f'executable {name!r} not found in {", ".join(map(str, candidates))}')
 
 
-def fifo_prefix_priority(prefix: tuple[str, ...]) -> int | None:
-    """N for a launch prefix that is exactly ``chrt --fifo N`` (or ``chrt -f N``, chrt
-    found on PATH or named by path), else None: what a forked node can do for itself."""
-    if len(prefix) != 3 or Path(prefix[0]).name != 'chrt' or prefix[1] not in ('--fifo', '-f'):
-        return None
-    try:
-        priority = int(prefix[2])
-    except ValueError:
-        return None
-    return priority if 1 <= priority <= 99 else None
-
-
 def fifo_priority_problem(priority: int) -> str | None:
     """Why the loop nodes cannot run under ``chrt --fifo priority`` here, or None.
 
@@ -181,12 +169,9 @@ class GraphProcesses:
                                     start_new_session=True)
 
     def _fork(self, node: NodeLaunch, others: list[int]) -> zygote.ForkedProcess:
-        # A ``chrt --fifo N`` prefix is applied by the child itself (the same policy for
-        # the whole process, its threads inheriting it), so that real time forks too.
-        command = self.command(node)[len(node.launch_prefix):]
+        command = self.command(node)
         with stop.blocked_in_children():
-            return zygote.fork_node(node.executable, command, self.env, others,
-                                    fifo_priority=fifo_prefix_priority(node.launch_prefix))
+            return zygote.fork_node(node.executable, command, self.env, others)
 
     def _watch(self, node: NodeLaunch, process) -> RunningNode:
         pump = threading.Thread(target=self._pump, args=(node.name, process.stdout), daemon=True)
@@ -196,8 +181,7 @@ class GraphProcesses:
         return running
 
     def forkable(self, node: NodeLaunch) -> bool:
-        return (self.spawn == 'fork' and node.executable in EXECUTABLES
-                and (not node.launch_prefix or fifo_prefix_priority(node.launch_prefix)))
+        return self.spawn == 'fork' and not node.launch_prefix and node.executable in EXECUTABLES
 
     def start(self) -> None:
         """Start every node: the forkable ones forked (while this process has no thread

@@ -138,12 +138,11 @@ class ForkedProcess:
 
 
 def fork_node(executable: str, argv: list[str], env: Mapping[str, str],
-              close_fds: list[int], fifo_priority: int | None = None) -> ForkedProcess:
+              close_fds: list[int]) -> ForkedProcess:
     """Fork a child that runs ``executable``'s entry point with ``argv`` (argv[0] the
     program) in ``env``, in a new session, its stdout and stderr on a pipe read by the
     returned process's ``stdout``. ``close_fds``: descriptors the child must not keep (the
-    other children's pipes). ``fifo_priority``: the child runs under SCHED_FIFO at it, as
-    ``chrt --fifo N`` would run it (and fails as chrt does where that is refused)."""
+    other children's pipes)."""
     read_fd, write_fd = os.pipe()
     sys.stdout.flush()
     sys.stderr.flush()
@@ -153,13 +152,6 @@ def fork_node(executable: str, argv: list[str], env: Mapping[str, str],
         try:
             stop.reset()
             os.setsid()
-            if fifo_priority:
-                try:
-                    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(fifo_priority))
-                except OSError as exc:
-                    os.write(write_fd, f"{executable}: failed to set SCHED_FIFO priority "
-                                       f"{fifo_priority}: {exc.strerror}\n".encode())
-                    os._exit(1)
             os.dup2(write_fd, 1)
             os.dup2(write_fd, 2)
             for fd in (read_fd, write_fd, *close_fds):

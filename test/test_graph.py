@@ -1,12 +1,9 @@
 """The node graph over Fast DDS: real processes, localhost only, one domain per test."""
 import json
 import math
-import os
 import signal
 import subprocess
 import sys
-import time
-from pathlib import Path
 
 import pytest
 from rosgraph_msgs.msg import Clock
@@ -14,7 +11,6 @@ from sensor_msgs.msg import JointState
 
 from fmfc_ros.bag.reader import message_class
 from fmfc_ros.engine import RunSpec, simulate
-from fmfc_ros.launcher import fifo_priority_problem
 from graph_helpers import ParameterClient, Probe, launch_command, run_graph
 
 pytestmark = pytest.mark.dds
@@ -246,56 +242,14 @@ def test_messages_the_recorder_did_not_receive_are_reported_as_dropped():
     assert dropped_messages(summary, {'published': {'/a': 5000}}) == {}
 
 
-def _scheduling_of_nodes(params_dir: Path) -> dict[str, tuple[int, int]]:
-    """(policy, priority) of each running node whose parameters are under ``params_dir``
-    (its run's), by executable name; read from /proc and the kernel, not from the run."""
-    found = {}
-    for cmdline in Path('/proc').glob('[0-9]*/cmdline'):
-        try:
-            # A forked node's title is its command in one string (setproctitle).
-            args = cmdline.read_bytes().decode(errors='replace').replace('\0', ' ').split()
-            pid = int(cmdline.parent.name)
-            if any(str(params_dir) in a for a in args):
-                found[Path(args[0]).name] = (os.sched_getscheduler(pid),
-                                             os.sched_getparam(pid).sched_priority)
-        except OSError:
-            continue                    # gone meanwhile
-    return found
-
-
 def test_realtime_mode_hovers_for_10_s(ros_domain, tmp_path):
-    """Real time forks its nodes too, the loop at SCHED_FIFO 20 and the others at 10 where
-    the OS permits it (as `chrt --fifo N`, their graph file prefix, would run them)."""
-    out = tmp_path / 'run'
-    launch = subprocess.Popen(launch_command(out, '--mode', 'realtime', '--trajectory', 'hover',
-                                             '--duration', '10'),
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        scheduling = {}
-        while len(scheduling) < 5 and launch.poll() is None:
-            scheduling = _scheduling_of_nodes(out / 'params')
-            time.sleep(0.2)
-        stdout, stderr = launch.communicate(timeout=120)
-    finally:
-        if launch.poll() is None:
-            launch.kill()
-    assert launch.returncode == 0, stderr
-    report = json.loads(stdout.strip().splitlines()[-1])
-    summary = json.loads((out / 'summary.json').read_text())
-    stats = json.loads((out / 'sim_stats.json').read_text())
+    report = run_graph(tmp_path / 'run', '--mode', 'realtime', '--trajectory', 'hover',
+                       '--duration', '10')
+    summary = json.loads((tmp_path / 'run' / 'summary.json').read_text())
+    stats = json.loads((tmp_path / 'run' / 'sim_stats.json').read_text())
     assert report['sim_s'] == pytest.approx(10.0, abs=0.05)
     assert math.dist(summary['final_position_m'], summary['final_reference_m']) < 0.05
     assert stats['mode'] == 'realtime' and stats['steps'] == 1000
-    started = [line for line in (out / 'launch.log').read_text().splitlines()
-               if line.startswith('[launch] started ')]
-    assert len(started) == 5 and all(line.endswith(', forked)') for line in started), started
-    permitted = fifo_priority_problem(20) is None
-    for name, (policy, priority) in scheduling.items():
-        loop = name in ('sim_node', 'position_controller', 'attitude_controller')
-        expected = ((os.SCHED_FIFO, 20 if loop else 10) if permitted else (os.SCHED_OTHER, 0))
-        assert (policy, priority) == expected, name
-    assert set(scheduling) == {'sim_node', 'trajectory_generator', 'position_controller',
-                               'attitude_controller', 'metrics_recorder'}
 
 
 def test_best_effort_odometry_reception_keeps_lockstep_equal_to_the_engine(ros_domain, tmp_path):
