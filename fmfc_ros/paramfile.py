@@ -17,9 +17,9 @@ from typing import Any, Iterable, Mapping
 
 import yaml
 
-#: libyaml's parser where PyYAML was built with it (the wheels are): the same safe
-#: constructor and resolver, about ten times faster than the pure-Python parser, which
-#: was a tenth of a launch's start-up CPU (every node type's defaults, every config file).
+#: libyaml's parser where PyYAML was built with it (the wheels are), with the same safe
+#: constructor and resolver: parsing in pure Python was about a sixth of the launcher's
+#: start-up CPU under cProfile (1.65 of 10.5 profiled CPU-s, one run, 2026-12-20).
 _SafeLoader = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
 
 
