@@ -25,9 +25,11 @@ install: $(VENV)/.installed
 
 $(VENV)/.requirements: requirements.txt constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	# --no-compile: no byte-code for the ~100 installed packages up front (half the set-up
-	# time here); Python writes it for the modules actually imported, on first import.
-	$(BIN)/pip install --quiet --no-compile -r requirements.txt -c constraints.txt
+	# Byte-compiled at install (pip's default), and it must stay so: this environment sets
+	# PYTHONDONTWRITEBYTECODE=1, so nothing is compiled later and, installed with
+	# --no-compile, every process recompiled all it imported (a fresh-clone suite run took
+	# 2266 s instead of 1386 s).
+	$(BIN)/pip install --quiet -r requirements.txt -c constraints.txt
 	touch $@
 
 $(VENV)/.installed: $(VENV)/.requirements $(SOURCES)
