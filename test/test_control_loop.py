@@ -200,3 +200,30 @@ def test_taking_off_towards_a_far_set_point_does_not_flip(controller):
     assert result.end_reason is None
     assert np.max(np.abs(s['pitch_rad'])) < 0.8
     np.testing.assert_allclose([s['x_m'][-1], s['z_m'][-1]], [2.0, 1.0], atol=0.05)
+
+
+@pytest.mark.parametrize('controller_type', ['fipd', 'ipd', 'fuzzy_pid'])
+def test_inputs_inside_the_limits_are_applied_exactly_at_any_heading(controller_type):
+    """`applied != commanded` must mean a limit acted: the yaw rotation's round trip alone
+    used to differ by rounding, and Fuzzy PID's anti-windup then froze its integral on
+    about half of the steps (and its ISE depended on the last bit of libm's sin/cos)."""
+    params = node_parameters(RunSpec())['position_controller']
+    ref = load_trajectory('hover').sample(0)
+    offset_m = (0.03, -0.02, 0.01)
+    steps, dt_ns = 40, 10_000_000
+    for yaw in np.linspace(-3.0, 3.0, 13):
+        controller = make_position_controller(params, 'test', controller_type)
+        quat = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+        position = tuple(p + d for p, d in zip(ref.position_m, offset_m))
+        for k in range(steps):
+            odom = OdometrySample(k * dt_ns, position, quat, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+            command = controller.update(odom, ref)
+            assert abs(command.roll_rad) < controller.loop.max_tilt_rad   # nothing clipped
+            assert abs(command.pitch_rad) < controller.loop.max_tilt_rad
+            assert controller.applied[:2] == controller.commanded[:2], (yaw, k)   # u_x, u_y
+        if controller_type == 'fuzzy_pid':
+            # The error never changed and no limit acted: every step after the first
+            # integrated it.
+            for axis, error in enumerate(offset_m):
+                assert controller.integral[axis] == pytest.approx((steps - 1) * error * 0.01,
+                                                                  rel=1e-9), (yaw, axis)

@@ -215,13 +215,22 @@ class PositionController(ABC):
         g = self.loop.gravity_m_s2
         c, s = math.cos(est.yaw_rad), math.sin(est.yaw_rad)
         tilt = self.loop.max_tilt_rad
-        pitch = _clip((u_x * c + u_y * s) / g, -tilt, tilt)
-        roll = _clip((u_x * s - u_y * c) / g, -tilt, tilt)
+        pitch_wanted, roll_wanted = (u_x * c + u_y * s) / g, (u_x * s - u_y * c) / g
+        pitch = _clip(pitch_wanted, -tilt, tilt)
+        roll = _clip(roll_wanted, -tilt, tilt)
         airborne = est.position_m[2] > self.loop.contact_height_m + self.loop.ground_idle_margin_m
         thrust = _clip(u1, self.loop.min_airborne_thrust_n if airborne else 0.0,
                        self.loop.max_thrust_n)
-        # The inputs actually applied, from the limited angles (inverse of the map above).
-        self.applied = (g * (pitch * c + roll * s), g * (pitch * s - roll * c), thrust)
+        # The inputs actually applied. Unclipped, they are the commanded ones exactly: the
+        # round trip through the yaw rotation would differ from them by rounding alone, and
+        # `applied != commanded` must mean a limit acted (Fuzzy PID's anti-windup froze its
+        # integral on that rounding on about half of all steps, which made its ISE depend on
+        # the last bit of libm's sin and cos). Clipped, they come from the limited angles
+        # (the inverse of the map above).
+        if pitch == pitch_wanted and roll == roll_wanted:
+            self.applied = (u_x, u_y, thrust)
+        else:
+            self.applied = (g * (pitch * c + roll * s), g * (pitch * s - roll * c), thrust)
         return self._remember(AttitudeThrustCommand(odom.stamp_ns, roll, pitch, yaw_ref, thrust,
                                                     self._yaw_rate(est.yaw_rad, yaw_ref, ref)))
 
