@@ -224,9 +224,9 @@ class PositionController(ABC):
         # The inputs actually applied. Unclipped, they are the commanded ones exactly: the
         # round trip through the yaw rotation would differ from them by rounding alone, and
         # `applied != commanded` must mean a limit acted (Fuzzy PID's anti-windup froze its
-        # integral on that rounding on about half of all steps, which made its ISE depend on
-        # the last bit of libm's sin and cos). Clipped, they come from the limited angles
-        # (the inverse of the map above).
+        # x and y integrals on that rounding on 24 % of the nominal square's airborne steps,
+        # which made its ISE depend on the last bit of libm's sin and cos). Clipped, they
+        # come from the limited angles (the inverse of the map above).
         if pitch == pitch_wanted and roll == roll_wanted:
             self.applied = (u_x, u_y, thrust)
         else:
