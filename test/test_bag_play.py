@@ -1,5 +1,5 @@
 """`fmfc bag play`: which topics its patterns select, what it publishes and in which order
-(bag time, /clock), every combination of its options, and clean stops at any moment.
+(bag time, /clock), every pair of its options' values, and clean stops at any moment.
 
 The DDS tests play a small bag made here, shaped like a recorded run's (namespace
 hummingbird, the lockstep handshake's messages first, transient-local publishers), to a
@@ -253,22 +253,49 @@ def expected_order(bag, topics, clock):
     return out
 
 
+def expected_topics(topics, exclude, clock) -> set[str]:
+    return TOPIC_CHOICES[topics][1] - EXCLUDE_CHOICES[exclude][1] - ({CLOCK} if clock else set())
+
+
+@pytest.mark.parametrize('topics, exclude, clock', list(itertools.product(
+    TOPIC_CHOICES, EXCLUDE_CHOICES, (False, True))))
+def test_every_combination_of_topics_exclude_and_clock_selects_the_expected_topics(
+        topics, exclude, clock):
+    include = [TopicPattern.parse('--topics', p) for p in TOPIC_CHOICES[topics][0][1:]]
+    excluded = [TopicPattern.parse('--exclude', p) for p in EXCLUDE_CHOICES[exclude][0][1:]]
+    assert set(select_topics(ALL, include, excluded, clock=clock).topics) == \
+        expected_topics(topics, exclude, clock)
+
+
+#: Every pair of option values (topics x exclude x clock x rate) in at least one run: a
+#: pairwise covering array, 6 runs instead of the product's 24 (each starts a player and
+#: waits for DDS discovery). The selection alone is checked on the whole product above.
+PAIRWISE_RUNS = [('all', 'none', False, '1'), ('all', 'odometry', True, '8'),
+                 ('relative', 'none', True, '8'), ('relative', 'odometry', False, '1'),
+                 ('full', 'none', False, '8'), ('full', 'odometry', True, '1')]
+
+
+def test_the_runs_cover_every_pair_of_option_values():
+    choices = (TOPIC_CHOICES, EXCLUDE_CHOICES, (False, True), ('1', '8'))
+    for a, b in itertools.combinations(range(4), 2):
+        wanted = set(itertools.product(choices[a], choices[b]))
+        assert {(run[a], run[b]) for run in PAIRWISE_RUNS} == wanted, (a, b)
+
+
 @pytest.mark.dds
-@pytest.mark.parametrize('topics, exclude, clock, rate', list(itertools.product(
-    TOPIC_CHOICES, EXCLUDE_CHOICES, (False, True), ('1', '8'))))
-def test_play_publishes_the_selected_messages_and_clock_in_bag_order_for_every_combination(
+@pytest.mark.parametrize('topics, exclude, clock, rate', PAIRWISE_RUNS)
+def test_play_publishes_the_selected_messages_and_clock_in_bag_order_for_every_pair_of_options(
         small_bag, ros_domain, topics, exclude, clock, rate):
-    topic_args, selected = TOPIC_CHOICES[topics]
-    exclude_args, excluded = EXCLUDE_CHOICES[exclude]
-    expected_topics = selected - excluded - ({CLOCK} if clock else set())
+    topic_args, exclude_args = TOPIC_CHOICES[topics][0], EXCLUDE_CHOICES[exclude][0]
+    expected = expected_topics(topics, exclude, clock)
     args = [*topic_args, *exclude_args, '--rate', rate] + (['--clock'] if clock else [])
     code, out, err, received = _play_and_listen(small_bag, args)
     assert code == 0 and 'Traceback' not in err and 'acknowledged' not in err, err
     # Exactly the selected topics' recorded bytes (so their counts and stamps) and, with
     # --clock, the player's own ticks from the bag's time, in the order the bag says.
-    assert same_messages(received, expected_order(small_bag, expected_topics, clock))
+    assert same_messages(received, expected_order(small_bag, expected, clock))
     assert out.startswith(f'played {len(received) - (STEPS if clock else 0)} messages on '
-                          f'{len(expected_topics)} topics')
+                          f'{len(expected)} topics')
 
 
 #: A reader in a process of its own, default QoS: it says when its first message came.
