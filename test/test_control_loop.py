@@ -1,6 +1,8 @@
 """Closed-loop behaviour of the control core in the in-process engine."""
 import math
+import os
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -227,3 +229,29 @@ def test_inputs_inside_the_limits_are_applied_exactly_at_any_heading(controller_
             for axis, error in enumerate(offset_m):
                 assert controller.integral[axis] == pytest.approx((steps - 1) * error * 0.01,
                                                                   rel=1e-9), (yaw, axis)
+
+
+#: glibc picks the FMA builds of sin, cos, exp... on CPUs that have FMA; this hides them.
+NO_FMA_LIBM = 'glibc.cpu.hwcaps=-AVX2_Usable,-FMA_Usable,-FMA4_Usable,-AVX2,-FMA,-FMA4'
+ISE_OF_A_RUN = ('from fmfc_ros.engine import RunSpec, simulate; '
+                "print(repr(simulate(RunSpec(controller='fuzzy_pid')).summary().ise))")
+
+
+def test_the_fuzzy_pid_square_gives_the_same_ise_with_either_build_of_libm(monkeypatch):
+    """The last bit of libm's results differs between its FMA and plain builds; a loop that
+    amplifies it (as the anti-windup did, deciding on rounding) prints other numbers on
+    another machine. On a CPU without FMA both runs take the plain build."""
+    import subprocess
+    import sys
+    repo = str(Path(__file__).resolve().parent.parent)
+    monkeypatch.setenv('PYTHONPATH', repo)
+    runs = {}
+    for build, tunables in (('default', None), ('no FMA', NO_FMA_LIBM)):
+        env = dict(os.environ)
+        env.pop('GLIBC_TUNABLES', None)
+        if tunables:
+            env['GLIBC_TUNABLES'] = tunables
+        runs[build] = subprocess.run([sys.executable, '-c', ISE_OF_A_RUN], env=env, cwd=repo,
+                                     capture_output=True, text=True, check=True,
+                                     timeout=300).stdout.strip()
+    assert runs['default'] == runs['no FMA'], runs

@@ -32,12 +32,16 @@ FORMATS = {'ISE': '{:.4f}', 'ISCI': '{:.0f}'}
 # percent in one parameter moves them by 0.4-6 % (measured: the x/y estimator's time
 # constant 0.1 -> 0.12 s +1.1 %, the attitude kp -10 % +0.4 %, lambda_z 5 -> 4.5 -5.6 %).
 # A deliberate change of the controllers or the plant updates them here, with the reason.
+# 2026-12-22, Fuzzy PID's four: its anti-windup no longer freezes the integral on the
+# rounding of the yaw rotation (fmfc_ros/control/position.py, docs/control.md); before,
+# they also depended on libm's build of sin/cos (nominal 0.18255 here, 0.18340 on the
+# machine that pinned them).
 PINNED_ISE = {
-    ('nominal', 'fipd'): 0.06716, ('nominal', 'ipd'): 0.07421, ('nominal', 'fuzzy_pid'): 0.18340,
+    ('nominal', 'fipd'): 0.06716, ('nominal', 'ipd'): 0.07421, ('nominal', 'fuzzy_pid'): 0.18668,
     ('parameter_uncertainty', 'fipd'): 0.05300, ('parameter_uncertainty', 'ipd'): 0.05528,
-    ('parameter_uncertainty', 'fuzzy_pid'): 0.34699,
-    ('payload', 'fipd'): 0.09131, ('payload', 'ipd'): 0.10061, ('payload', 'fuzzy_pid'): 0.33925,
-    ('wind', 'fipd'): 0.07519, ('wind', 'ipd'): 0.08419, ('wind', 'fuzzy_pid'): 1.65760,
+    ('parameter_uncertainty', 'fuzzy_pid'): 0.34831,
+    ('payload', 'fipd'): 0.09131, ('payload', 'ipd'): 0.10061, ('payload', 'fuzzy_pid'): 0.34111,
+    ('wind', 'fipd'): 0.07519, ('wind', 'ipd'): 0.08419, ('wind', 'fuzzy_pid'): 1.47506,
 }
 PIN_TOLERANCE = 2e-3    # relative: 0.2 %, below what any of the changes above moves
 
