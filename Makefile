@@ -15,14 +15,17 @@ export AMENT_PREFIX_PATH := $(abspath $(VENV))$(if $(AMENT_PREFIX_PATH),:$(AMENT
 run: $(VENV)/.installed
 	$(BIN)/fmfc launch --controller fipd --trajectory square --scenario nominal
 
-# Two workers (pytest-xdist), one per core: the suite's graphs wait on DDS as much as they
-# compute. `make test PYTEST_WORKERS=0` runs it in one process.
+# Two workers (pytest-xdist), one per core (a run on 2026-12-22 kept 1.6 of the 2 cores
+# busy on average). `make test PYTEST_WORKERS=0` runs it in one process.
 PYTEST_WORKERS ?= 2
 test: $(VENV)/.installed
 	# The tests start their subprocesses from this tree (`python -m fmfc_ros.cli`), and with
 	# PYTHONDONTWRITEBYTECODE=1 set here nothing would ever compile it: every one of them
 	# would compile what it imports again.
 	$(BIN)/python -m compileall -q fmfc_ros sim_node test conftest.py
+	# The same for this tree's numba kernels (their cache sits beside the sources, apart
+	# from the installed copy's): compiled once here, not by the first tests at once.
+	$(BIN)/python -m fmfc_ros.warm
 	$(BIN)/python -m pytest -n $(PYTEST_WORKERS) $(PYTEST_ARGS)
 
 bench: $(VENV)/.installed

@@ -17,7 +17,7 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.pop('ROS_STATIC_PEERS', None)
 
 
-# The modules that take longest, started first (with `pytest -n 3` the workers take
+# The modules that take longest, started first (with `pytest -n 2` the workers take
 # modules in this order), so that none of them is left running alone at the end. Order
 # only: no test depends on it.
 LONGEST_FIRST = ('test_report.py', 'test_reproduction.py', 'test_graph.py', 'test_bags.py',
