@@ -1,6 +1,8 @@
 """Closed-loop behaviour of the control core in the in-process engine."""
 import math
 import os
+import subprocess
+import sys
 from dataclasses import replace
 from pathlib import Path
 
@@ -207,8 +209,8 @@ def test_taking_off_towards_a_far_set_point_does_not_flip(controller):
 @pytest.mark.parametrize('controller_type', ['fipd', 'ipd', 'fuzzy_pid'])
 def test_inputs_inside_the_limits_are_applied_exactly_at_any_heading(controller_type):
     """`applied != commanded` must mean a limit acted: the yaw rotation's round trip alone
-    used to differ by rounding, and Fuzzy PID's anti-windup then froze its integral on
-    about half of the steps (and its ISE depended on the last bit of libm's sin/cos)."""
+    used to differ by rounding, and Fuzzy PID's anti-windup then froze its x and y
+    integrals on a quarter of the airborne steps (its ISE depended on libm's sin/cos)."""
     params = node_parameters(RunSpec())['position_controller']
     ref = load_trajectory('hover').sample(0)
     offset_m = (0.03, -0.02, 0.01)
@@ -227,8 +229,8 @@ def test_inputs_inside_the_limits_are_applied_exactly_at_any_heading(controller_
             # The error never changed and no limit acted: every step after the first
             # integrated it.
             for axis, error in enumerate(offset_m):
-                assert controller.integral[axis] == pytest.approx((steps - 1) * error * 0.01,
-                                                                  rel=1e-9), (yaw, axis)
+                assert controller.integral[axis] == pytest.approx(
+                    (steps - 1) * error * dt_ns * 1e-9, rel=1e-9), (yaw, axis)
 
 
 #: glibc picks the FMA builds of sin, cos, exp... on CPUs that have FMA; this hides them.
@@ -237,18 +239,15 @@ ISE_OF_A_RUN = ('from fmfc_ros.engine import RunSpec, simulate; '
                 "print(repr(simulate(RunSpec(controller='fuzzy_pid')).summary().ise))")
 
 
-def test_the_fuzzy_pid_square_gives_the_same_ise_with_either_build_of_libm(monkeypatch):
+def test_the_fuzzy_pid_square_gives_the_same_ise_with_either_build_of_libm():
     """The last bit of libm's results differs between its FMA and plain builds; a loop that
     amplifies it (as the anti-windup did, deciding on rounding) prints other numbers on
     another machine. On a CPU without FMA both runs take the plain build."""
-    import subprocess
-    import sys
     repo = str(Path(__file__).resolve().parent.parent)
-    monkeypatch.setenv('PYTHONPATH', repo)
     runs = {}
     for build, tunables in (('default', None), ('no FMA', NO_FMA_LIBM)):
-        env = dict(os.environ)
-        env.pop('GLIBC_TUNABLES', None)
+        env = {k: v for k, v in os.environ.items() if k != 'GLIBC_TUNABLES'}
+        env['PYTHONPATH'] = repo
         if tunables:
             env['GLIBC_TUNABLES'] = tunables
         runs[build] = subprocess.run([sys.executable, '-c', ISE_OF_A_RUN], env=env, cwd=repo,
