@@ -76,6 +76,9 @@ class Findings:
     raw_estimator: dict | None
     floor: dict[str, float]
     figures: list[Path] = field(default_factory=list)
+    #: What made the report, read before it wrote anything: its own figures in the checkout
+    #: would otherwise mark the commit `-dirty`.
+    versions: dict[str, str] = field(default_factory=dict)
 
 
 def _versions() -> dict[str, str]:
@@ -133,6 +136,7 @@ def build_report(out: Path, runs_dir: Path, plan: ReportPlan, jobs: int | None =
     from fmfc_ros.table import TableRun, protocol_runs, run_engine, run_graph, write_outputs
 
     started = time.monotonic()
+    versions = _versions()
     figures = out.parent / 'figures'
     figures.mkdir(parents=True, exist_ok=True)
 
@@ -228,7 +232,8 @@ def build_report(out: Path, runs_dir: Path, plan: ReportPlan, jobs: int | None =
              for s in plan.aggressive_scenarios]
 
     findings = Findings(plan, graph, equal, inner_loop, steps, tuned, tuning, held, held_tuned,
-                        robust_rows, sweeps, control, trap, delays, raw, ground_floor(), figs)
+                        robust_rows, sweeps, control, trap, delays, raw, ground_floor(), figs,
+                        versions)
     wall_s = time.monotonic() - started
     text = render(findings, out.parent, wall_s, command)
     out.write_text(text)
@@ -612,7 +617,7 @@ def render(f: Findings, root: Path, wall_s: float, command: str) -> str:
     # -- provenance -----------------------------------------------------------------------
     lines += ['## How this was made', '', '```', command or 'fmfc report', '```', '',
               '| component | version |', '|---|---|']
-    lines += [f'| {k} | {v} |' for k, v in _versions().items()]
+    lines += [f'| {k} | {v} |' for k, v in f.versions.items()]
     lines += ['', 'Single runs: `fmfc launch --controller C --trajectory T --scenario S` '
               '(graph), `fmfc simulate ...` (engine); with the paper\'s inner loop: '
               '`--set attitude_controller.controller_type=mav_pid`; the table alone: '
