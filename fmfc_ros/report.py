@@ -75,10 +75,10 @@ class Findings:
     delays: dict[str, list[tuple[float, dict]]]
     raw_estimator: dict | None
     floor: dict[str, float]
-    figures: list[Path] = field(default_factory=list)
     #: What made the report, read before it wrote anything: its own figures in the checkout
     #: would otherwise mark the commit `-dirty`.
-    versions: dict[str, str] = field(default_factory=dict)
+    versions: dict[str, str]
+    figures: list[Path] = field(default_factory=list)
 
 
 def _versions() -> dict[str, str]:
@@ -232,8 +232,8 @@ def build_report(out: Path, runs_dir: Path, plan: ReportPlan, jobs: int | None =
              for s in plan.aggressive_scenarios]
 
     findings = Findings(plan, graph, equal, inner_loop, steps, tuned, tuning, held, held_tuned,
-                        robust_rows, sweeps, control, trap, delays, raw, ground_floor(), figs,
-                        versions)
+                        robust_rows, sweeps, control, trap, delays, raw, ground_floor(),
+                        versions, figs)
     wall_s = time.monotonic() - started
     text = render(findings, out.parent, wall_s, command)
     out.write_text(text)
