@@ -208,9 +208,8 @@ def test_taking_off_towards_a_far_set_point_does_not_flip(controller):
 
 @pytest.mark.parametrize('controller_type', ['fipd', 'ipd', 'fuzzy_pid'])
 def test_inputs_inside_the_limits_are_applied_exactly_at_any_heading(controller_type):
-    """`applied != commanded` must mean a limit acted: the yaw rotation's round trip alone
-    used to differ by rounding, and Fuzzy PID's anti-windup then froze its x and y
-    integrals on a quarter of the airborne steps (its ISE depended on libm's sin/cos)."""
+    """`applied != commanded` must mean a limit acted, not the rounding of the yaw
+    rotation's round trip (docs/control.md: Fuzzy PID's anti-windup decides on it)."""
     params = node_parameters(RunSpec())['position_controller']
     ref = load_trajectory('hover').sample(0)
     offset_m = (0.03, -0.02, 0.01)

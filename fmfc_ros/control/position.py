@@ -221,12 +221,10 @@ class PositionController(ABC):
         airborne = est.position_m[2] > self.loop.contact_height_m + self.loop.ground_idle_margin_m
         thrust = _clip(u1, self.loop.min_airborne_thrust_n if airborne else 0.0,
                        self.loop.max_thrust_n)
-        # The inputs actually applied. Unclipped, they are the commanded ones exactly: the
-        # round trip through the yaw rotation would differ from them by rounding alone, and
-        # `applied != commanded` must mean a limit acted (Fuzzy PID's anti-windup froze its
-        # x and y integrals on that rounding on 24 % of the nominal square's airborne steps,
-        # which made its ISE depend on the last bit of libm's sin and cos). Clipped, they
-        # come from the limited angles (the inverse of the map above).
+        # The inputs actually applied: unclipped, the commanded ones exactly, so that
+        # `applied != commanded` means a limit acted and never the rounding of the yaw
+        # round trip (anti-windup decides on it: docs/control.md); clipped, from the
+        # limited angles (the inverse of the map above).
         if pitch == pitch_wanted and roll == roll_wanted:
             self.applied = (u_x, u_y, thrust)
         else:
