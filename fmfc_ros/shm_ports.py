@@ -1,11 +1,13 @@
 """Fast DDS shared-memory ports that would hang every new participant, found and removed.
 
 With ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` rmw_fastrtps (Jazzy) gives every
-participant Fast DDS's shared-memory transport, whatever the XML profile says. Its ports are
-files in /dev/shm named ``fastrtps_port<N>``, machine-wide (7000, 7001, ... whatever the
-domain, and 7400 + 250 * domain + ... per domain). A process killed between creating such a
-file and sizing it leaves it zero bytes long, and every later participant that opens port
-N waits for it to be sized, for ever, inside ``rclpy.create_node`` (boost.interprocess's
+participant Fast DDS's shared-memory transport, whatever the XML profile says. The package's
+own participants listen over UDP only (config/fastdds.xml), but any other one (a user's
+node, a test's rclpy probe) listens on shared-memory ports: files in /dev/shm named
+``fastrtps_port<N>``, machine-wide (7000, 7001, ... whatever the domain, and 7400 + 250 *
+domain + ... per domain). A process killed between creating such a file and sizing it
+leaves it zero bytes long, and every later participant that opens port N waits for it to be
+sized, for ever, inside ``rclpy.create_node`` (boost.interprocess's
 ``managed_open_or_create_impl`` spin wait; measured here: SIGTERM does not end it). One
 such file ended a CI run: every graph test after it hung until its time-out.
 

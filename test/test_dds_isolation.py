@@ -139,8 +139,10 @@ def test_only_zero_length_port_files_old_enough_to_have_no_creator_are_stale(tmp
 def test_a_node_starts_beside_a_port_left_zero_length_by_a_killed_process(ros_domain):
     """The CI-run hang, reproduced on this test's own domain: a zero-length shared-memory
     port file where the domain's first participant puts its user-data port (7400 + 250 *
-    domain + 11, RTPS's port formula) makes rclpy.create_node wait for ever; a node of the
-    package removes it (an old, empty port file has no creator left) and comes up."""
+    domain + 11, RTPS's port formula) makes rclpy.create_node of a participant that
+    listens on shared memory (one without the package's profile, here the watcher) wait for
+    ever; a node of the package removes it (an old, empty port file has no creator left),
+    comes up, and the watcher after it."""
     import time
 
     from fmfc_ros.shm_ports import SHM_DIR
@@ -155,9 +157,9 @@ def test_a_node_starts_beside_a_port_left_zero_length_by_a_killed_process(ros_do
     node = subprocess.Popen([sys.executable, '-m', 'fmfc_ros.cli', 'run', 'attitude_controller'],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        # The node removes the file before it creates its participant (which then makes
-        # that port again, sized); only then may the watcher create its own (a peer of the
-        # user's, which would hang on the empty file too).
+        # The node removes the file before it creates its participant (which listens over
+        # UDP only, config/fastdds.xml); only then may the watcher create its own (a peer
+        # of the user's, without that profile, which would hang on the empty file).
         def empty() -> bool:
             try:
                 return port_file.stat().st_size == 0 and port_file.stat().st_mtime <= old + 1.0

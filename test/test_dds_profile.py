@@ -1,10 +1,15 @@
-"""Every participant of the package takes config/fastdds.xml (2 s lease, 0.1 s heartbeat)
-unless the user named a profile file: the nodes fmfc launch starts, a node started on its
-own, and fmfc bag play (whose end waits for its readers' acknowledgements: with Fast DDS's
-3 s heartbeat each standalone play waited up to 3 s more)."""
+"""Every participant of the package takes config/fastdds.xml (2 s lease, 0.1 s heartbeat,
+UDP-only locators) unless the user named a profile file: the nodes fmfc launch starts, a
+node started on its own, and fmfc bag play (whose end waits for its readers'
+acknowledgements: with Fast DDS's 3 s heartbeat each standalone play waited up to 3 s
+more)."""
 from __future__ import annotations
 
 import os
+import re
+import subprocess
+import sys
+import textwrap
 import xml.etree.ElementTree as ET
 
 import pytest
@@ -27,7 +32,7 @@ def test_the_package_profile_is_named_only_where_the_user_named_none():
         'FASTRTPS_DEFAULT_PROFILES_FILE'] == PACKAGE_PROFILE
 
 
-def test_the_package_profile_sets_the_lease_and_the_heartbeat():
+def test_the_package_profile_sets_the_lease_the_heartbeat_and_udp_only_locators():
     ns = {'p': 'http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles'}
     root = ET.parse(PACKAGE_PROFILE).getroot()
     lease = root.find('.//p:discovery_config/p:leaseDuration', ns)
@@ -35,6 +40,49 @@ def test_the_package_profile_sets_the_lease_and_the_heartbeat():
     assert (lease.find('p:sec', ns).text, lease.find('p:nanosec', ns).text) == ('2', '0')
     assert (heartbeat.find('p:sec', ns).text, heartbeat.find('p:nanosec', ns).text) == \
         ('0', '100000000')
+    for where in ('p:builtin/p:metatrafficUnicastLocatorList', 'p:defaultUnicastLocatorList'):
+        locators = root.findall(f'.//p:participant/p:rtps/{where}/p:locator', ns)
+        assert [[child.tag.split('}')[1] for child in locator] for locator in locators] == \
+            [['udpv4']], where
+
+
+# Creates a participant and prints the names of its process's threads: Fast DDS 2.14 names
+# a transport's receive thread after it and its port (dds.udp.7410, dds.shm.7411).
+THREAD_NAMES = textwrap.dedent('''
+    import time
+    import rclpy
+    from fmfc_ros.zygote import thread_names
+    rclpy.init()
+    node = rclpy.create_node('thread_names')
+    time.sleep(0.5)
+    print('\\n'.join(thread_names()))
+    rclpy.shutdown()
+''')
+
+
+def receive_threads(env) -> dict[str, int]:
+    """How many receive threads each transport of a fresh participant runs ('udp', 'shm')."""
+    names = subprocess.run([sys.executable, '-c', THREAD_NAMES], env=env, capture_output=True,
+                           text=True, timeout=120, check=True).stdout.split()
+    counts = {'udp': 0, 'shm': 0}
+    for name in names:
+        if found := re.fullmatch(r'dds\.(udp|shm)\.\d+', name):
+            counts[found.group(1)] += 1
+    return counts
+
+
+@pytest.mark.dds
+def test_a_participant_with_the_package_profile_listens_on_no_shared_memory_port(ros_domain):
+    """Under ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST rmw_fastrtps gives a participant a
+    shared-memory port (the default, shown by the participant without the profile); one of
+    a SIGKILLed process can be left locked, and every sender to it then stalls. With the
+    package's profile a participant listens over UDP only."""
+    env = {k: v for k, v in os.environ.items() if k not in PROFILE_VARIABLES}
+    assert env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
+    without = receive_threads(env)
+    assert without['shm'] >= 1 and without['udp'] >= 1, without
+    with_profile = receive_threads(with_package_profile(dict(env)))
+    assert with_profile['shm'] == 0 and with_profile['udp'] >= 1, with_profile
 
 
 @pytest.fixture

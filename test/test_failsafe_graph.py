@@ -267,7 +267,10 @@ def test_killed_controller_in_lockstep_stops_the_run_naming_it_and_the_bag_is_in
         result = processes.wait(timeout_s=60.0)
     assert result.exit_codes['sim_node'] == 1
     errors = lines_of(processes, 'sim_node', 'gone from the graph')
-    assert errors and errors[-1].endswith('position_controller'), processes.lines[-10:]
+    # The killed node alone: a live one named too was a stall of Fast DDS's shared memory
+    # (config/fastdds.xml says why the nodes listen over UDP only).
+    assert errors and errors[-1].rsplit(': ', 1)[-1] == 'position_controller', \
+        processes.lines[-10:]
     assert not [line for line in processes.lines if 'Traceback' in line]
     # Quiet as it was, the run kept every node's log, and its error quotes the failed
     # node's last lines.
