@@ -16,6 +16,7 @@ from __future__ import annotations
 import base64
 import contextlib
 import json
+import re
 import socket
 import struct
 import time
@@ -50,6 +51,10 @@ class FoxgloveClient:
     statuses: list[dict] = field(default_factory=list)
     parameter_values: list[dict] = field(default_factory=list)
     time_ns: int | None = None
+    #: Subscriptions sent again after the server refused them as "Unknown channel ID" for a
+    #: channel it had advertised (the SDK race in docs/foxglove.md), as (channel id, sub id).
+    resubscribed: list[tuple[int, int]] = field(default_factory=list)
+    _subscriptions: dict[int, int] = field(default_factory=dict)    # channel id -> sub id
     _next_id: int = 1
     _stack: Any = None
 
@@ -104,6 +109,7 @@ class FoxgloveClient:
                     self.channels.pop(cid, None)
             elif op == 'status':
                 self.statuses.append(msg)
+                self._resubscribe_if_refused_early(msg)
             elif op == 'parameterValues':
                 self.parameter_values.append(msg)
             return
@@ -113,6 +119,23 @@ class FoxgloveClient:
             self.messages.setdefault(sub_id, []).append(Received(log_time, bytes(frame[13:])))
         elif opcode == 2:
             (self.time_ns,) = struct.unpack_from('<Q', frame, 1)
+
+    def _resubscribe_if_refused_early(self, status: dict) -> None:
+        """foxglove-sdk 0.30 can advertise a channel made while a client is connected a
+        moment before it will accept a subscription to it, and then refuses one that comes
+        in between with "Unknown channel ID: N" and forgets it. A subscription refused so
+        for a channel this client saw advertised (and not withdrawn) is sent again, at most
+        three times per channel; a channel the server really does not know stays refused."""
+        found = re.fullmatch(r'Unknown channel ID: (\d+)', status.get('message', ''))
+        if status.get('level') != 2 or found is None:
+            return
+        channel_id = int(found.group(1))
+        sub_id = self._subscriptions.get(channel_id)
+        tries = sum(1 for cid, _ in self.resubscribed if cid == channel_id)
+        if sub_id is None or channel_id not in self.channels or tries >= 3:
+            return
+        self.resubscribed.append((channel_id, sub_id))
+        self.send({'op': 'subscribe', 'subscriptions': [{'id': sub_id, 'channelId': channel_id}]})
 
     # -- requests --------------------------------------------------------------------------
     def _id(self) -> int:
@@ -134,12 +157,14 @@ class FoxgloveClient:
     def subscribe(self, topic: str, timeout_s: float = 60.0) -> int:
         channel = self.wait_channel(topic, timeout_s)
         sub_id = self._id()
+        self._subscriptions[channel['id']] = sub_id
         self.send({'op': 'subscribe',
                    'subscriptions': [{'id': sub_id, 'channelId': channel['id']}]})
         self.messages.setdefault(sub_id, [])
         return sub_id
 
     def unsubscribe(self, sub_id: int) -> None:
+        self._subscriptions = {c: s for c, s in self._subscriptions.items() if s != sub_id}
         self.send({'op': 'unsubscribe', 'subscriptionIds': [sub_id]})
 
     def advertise(self, topic: str, encoding: str, schema_name: str) -> int:

@@ -263,3 +263,44 @@ def test_bad_clients_are_dropped_with_one_line_each_and_the_flight_is_unchanged(
     assert len(launch.lines('Message too long')) == 1
     assert len(launch.lines('key must be a string')) == 1
     assert len(launch.lines('Unknown binary opcode')) == 1
+
+
+class _SentFrames:
+    """Stands in for the client's WebSocket: keeps what the client sends."""
+
+    def __init__(self):
+        self.sent: list[dict] = []
+
+    def send(self, text: str) -> None:
+        self.sent.append(json.loads(text))
+
+
+def test_the_client_subscribes_again_only_when_refused_for_a_channel_it_saw_advertised():
+    """The tests' client and the SDK race of docs/foxglove.md: the refusal of an advertised
+    channel is answered with the same subscription again (three times at most); the refusal
+    of a channel never advertised, or withdrawn, is left as it is."""
+    ws = _SentFrames()
+    client = FoxgloveClient('ws://unused', ws)
+
+    def frame(op: str, **fields) -> None:
+        client._handle(json.dumps({'op': op, **fields}))
+
+    def refused(channel_id: int) -> None:
+        frame('status', level=2, message=f'Unknown channel ID: {channel_id}')
+    frame('advertise', channels=[{'id': 14, 'topic': STATE}, {'id': 15, 'topic': '/other'}])
+    sub_id = client.subscribe(STATE, timeout_s=0.0)
+    first = ws.sent[-1]
+    refused(14)
+    assert ws.sent[-1] == first and len(ws.sent) == 2 and client.resubscribed == [(14, sub_id)]
+    refused(14)
+    refused(14)
+    refused(14)
+    assert len(ws.sent) == 4                        # three times, then the refusal stands
+    refused(99)                                     # never advertised
+    frame('status', level=2, message='Unknown channel ID: 15')   # advertised, not subscribed
+    frame('status', level=1, message='Unknown channel ID: 14')   # a warning, not a refusal
+    assert len(ws.sent) == 4
+    other = client.subscribe('/other', timeout_s=0.0)
+    frame('unadvertise', channelIds=[15])
+    refused(15)                                     # withdrawn since: no longer advertised
+    assert len(ws.sent) == 5 and other not in [s for _, s in client.resubscribed]
