@@ -3,8 +3,9 @@ no ``launch``), stream their logs with node-name prefixes, and stop them cleanly
 
 The simulator is the node the run depends on: when it exits (its duration is over, or it
 failed), or when another node fails by itself (a positive exit code: a crash, or 2 for a
-refused configuration), the others are stopped, the recorder first so that it processes everything
-already sent before it writes its files. A node killed by a signal is reported and the
+refused configuration), the others are stopped: the simulator first (the source of sim time
+and odometry: without it the loop goes quiet), then the recorder, which takes everything
+already sent before it writes its files, then the rest. A node killed by a signal is reported and the
 run goes on (a lockstep simulator then stops with an error naming it; in real time the
 graph keeps flying and a restarted node re-joins). Ctrl-C or SIGTERM stops everything in
 the same order. Children run in their own process group, so the terminal's Ctrl-C
@@ -35,7 +36,11 @@ from fmfc_ros.executables import EXECUTABLES
 from fmfc_ros.graph import Graph, NodeLaunch
 
 REQUIRED_EXECUTABLE = 'sim_node'
-FIRST_TO_STOP = ('metrics_recorder',)
+#: Stopped one group after the other, the rest last. The simulator goes first: a recorder
+#: stopped while the loop still flew never saw its inputs go quiet, so it drained for its
+#: whole limit (10 s) and recorded that much flight after the stop (measured: 10.6 s from
+#: Ctrl-C to exit, at 2 cores busy).
+STOP_ORDER = ((REQUIRED_EXECUTABLE,), ('metrics_recorder',))
 SPAWN_MODES = ('fork', 'exec')
 
 
@@ -251,10 +256,13 @@ class GraphProcesses:
         self._interrupted = True
 
     def stop(self, grace_s: float = 15.0) -> None:
-        """SIGINT the recorder, wait for it, then the others; escalate if they linger."""
-        first = [n for n in self.nodes.values() if n.launch.executable in FIRST_TO_STOP]
-        rest = [n for n in self.nodes.values() if n not in first]
-        for group in (first, rest):
+        """SIGINT each group of STOP_ORDER and wait for it, then the others; escalate if
+        they linger."""
+        groups = [[n for n in self.nodes.values() if n.launch.executable in executables]
+                  for executables in STOP_ORDER]
+        grouped = {id(n) for group in groups for n in group}
+        groups.append([n for n in self.nodes.values() if id(n) not in grouped])
+        for group in groups:
             alive = [n for n in group if n.process.poll() is None]
             for n in alive:
                 _signal_group(n.process, signal.SIGINT)

@@ -95,9 +95,21 @@ def test_a_launch_stops_cleanly_starting_flying_and_writing(ros_domain, tmp_path
         if (out_dir / 'bag').exists():
             with BagReader(out_dir / 'bag') as reader:
                 reader.topics()
-        stats = out_dir / 'sim_stats.json'
-        if stats.exists():
-            assert json.loads(stats.read_text())['stopped_by'] in ('SIGINT', 'SIGTERM')
+        stats_path, summary_path = out_dir / 'sim_stats.json', out_dir / 'summary.json'
+        if stats_path.exists():
+            stats = json.loads(stats_path.read_text())
+            assert stats['stopped_by'] in ('SIGINT', 'SIGTERM')
+            if stats['steps'] and summary_path.exists():
+                # The flight ends at the stop: the simulator is stopped first, so the
+                # recorder's inputs go quiet and it has everything the simulator sent (a
+                # recorder stopped while the loop still flew drained to its limit, 10 s
+                # later, with the simulator's last 10 s of messages never recorded).
+                summary = json.loads(summary_path.read_text())
+                assert summary['drain']['ended_by'] == 'quiet', (delay, summary['drain'])
+                received = {topic: counts['received']
+                            for topic, counts in summary['topics'].items()}
+                for topic, published in stats['published'].items():
+                    assert received.get(topic) == published, (delay, topic, published, received)
 
 
 def catches_sigterm(pid: int) -> bool:

@@ -69,6 +69,8 @@ class MetricsRecorderNode(FmfcNode):
         self._consumed = 0
         self.recorded: dict[str, int] = {}
         self.refused = {'trajectory': 0, 'attitude_thrust': 0}
+        #: How the drain after a stop ended (spin_and_drain); None without a stop.
+        self.drain: dict | None = None
         self._include = [self._regex(p, 'record_include') for p in params['record_include']]
         self._exclude = [self._regex(p, 'record_exclude') for p in params['record_exclude']]
         self.bag = None
@@ -298,7 +300,8 @@ class MetricsRecorderNode(FmfcNode):
         topics = {t: {'received': n, 'recorded': self.recorded.get(t, 0)}
                   for t, n in sorted(self.received.items())}
         return {**self.stamped.summary(), 'refused': dict(self.refused), 'topics': topics,
-                'bag': str(self.bag.path) if self.bag is not None else None}
+                'bag': str(self.bag.path) if self.bag is not None else None,
+                'drain': self.drain}
 
     def shutdown(self) -> None:
         if self._consumed:
@@ -322,7 +325,10 @@ def spin_and_drain(node: MetricsRecorderNode, quiet_s: float = 0.3, limit_s: flo
     in a row (``quiet_s`` in waits of 0.05 s) that also spent ``quiet_s`` in all: a timer
     that cuts the waits short (the start handshake's, every 0.02 s, in a node that never
     met its peers) no longer keeps it draining until ``limit_s`` (10.4 s from SIGINT to
-    exit for a recorder run on its own, measured; the waits it cut counted for nothing)."""
+    exit for a recorder run on its own, measured; the waits it cut counted for nothing).
+
+    ``node.drain`` says how it ended: ``quiet``, or ``limit`` with a warning (its inputs
+    were still arriving, so the bag ends at an arbitrary point after the stop)."""
     executor = make_executor()
     executor.add_node(node)
     while not stop.requested():
@@ -331,6 +337,7 @@ def spin_and_drain(node: MetricsRecorderNode, quiet_s: float = 0.3, limit_s: flo
     wait_s = 0.05
     empty_returns_needed = max(1, math.ceil(quiet_s / wait_s))
     empty_returns, quiet_spent_s = 0, 0.0
+    started_s, taken_before = time.monotonic(), node.activity()
     while ((empty_returns < empty_returns_needed or quiet_spent_s < quiet_s)
            and time.monotonic() < deadline):
         before, started = node.activity(), time.monotonic()
@@ -340,6 +347,14 @@ def spin_and_drain(node: MetricsRecorderNode, quiet_s: float = 0.3, limit_s: flo
         else:
             empty_returns += 1
             quiet_spent_s += time.monotonic() - started
+    quiet = empty_returns >= empty_returns_needed and quiet_spent_s >= quiet_s
+    node.drain = {'ended_by': 'quiet' if quiet else 'limit',
+                  'wall_s': round(time.monotonic() - started_s, 3),
+                  'messages': node.activity() - taken_before}
+    if not quiet:
+        node.get_logger().warning(
+            f'messages still arriving {limit_s:g} s after the stop '
+            f"({node.drain['messages']} taken meanwhile): the bag ends there")
     executor.remove_node(node)
 
 
