@@ -21,11 +21,8 @@ PYTEST_WORKERS ?= 2
 test: $(VENV)/.installed
 	# The tests start their subprocesses from this tree (`python -m fmfc_ros.cli`), and with
 	# PYTHONDONTWRITEBYTECODE=1 set here nothing would ever compile it: every one of them
-	# would compile what it imports again.
-	$(BIN)/python -m compileall -q fmfc_ros sim_node test conftest.py
-	# The same for this tree's numba kernels (their cache sits beside the sources, apart
-	# from the installed copy's): compiled once here, not by the first tests at once.
-	$(BIN)/python -m fmfc_ros.warm
+	# would compile what it imports again. (Its numba kernels are compiled at install.)
+	$(BIN)/python -m compileall -q -j 0 fmfc_ros sim_node test conftest.py
 	$(BIN)/python -m pytest -n $(PYTEST_WORKERS) $(PYTEST_ARGS)
 
 bench: $(VENV)/.installed
@@ -35,20 +32,26 @@ install: $(VENV)/.installed
 
 $(VENV)/.requirements: requirements.txt constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	# Byte-compiled at install (pip's default), and it must stay so: this environment sets
-	# PYTHONDONTWRITEBYTECODE=1, so nothing is compiled later and, installed with
-	# --no-compile, every process recompiled all it imported (a fresh-clone suite run took
-	# 2266 s instead of 1386 s).
-	$(BIN)/pip install --quiet -r requirements.txt -c constraints.txt
+	# Byte-compiled at install, and it must stay so: this environment sets
+	# PYTHONDONTWRITEBYTECODE=1, so nothing is compiled later and, left uncompiled, every
+	# process recompiled all it imported (a fresh-clone suite run took 2266 s instead of
+	# 1386 s). compileall does it on every core, pip one file after the other (this step
+	# took 66.6 s with pip's compiling, 49.8 s so; 2026-12-22).
+	$(BIN)/pip install --quiet --no-compile -r requirements.txt -c constraints.txt
+	$(BIN)/python -m compileall -q -j 0 "$$($(BIN)/python -c 'import sysconfig; print(sysconfig.get_path("purelib"))')"
 	touch $@
 
 $(VENV)/.installed: $(VENV)/.requirements $(SOURCES)
 	rm -rf build *.egg-info
 	$(BIN)/pip install --quiet --no-deps --no-build-isolation --force-reinstall .
 	rm -rf build *.egg-info
-	# Compile every numba kernel of the installed package into its cache, so that the
-	# first run is no slower than the next (run outside the source tree to import it).
-	cd / && $(abspath $(BIN))/python -m fmfc_ros.warm
+	# Compile every numba kernel into its cache, for both copies at once (one per core):
+	# the installed package's (run outside the source tree to import it), so that the first
+	# run is no slower than the next, and this tree's (its cache sits beside the sources;
+	# the tests start their processes from here), so that the first tests do not all
+	# compile them at once.
+	(cd / && exec $(abspath $(BIN))/python -m fmfc_ros.warm) & installed=$$!; \
+	    $(BIN)/python -m fmfc_ros.warm && wait $$installed
 	touch $@
 
 clean:
