@@ -17,12 +17,17 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.pop('ROS_STATIC_PEERS', None)
 
 
-# The modules that take longest, started first (with `pytest -n 2` the workers take
-# modules in this order), so that none of them is left running alone at the end. Order
+# The modules that take longest, longest first (with `pytest -n 2` the workers take
+# modules in this order), so that none of them is left running alone at the end: every
+# module of 10 s or more in a two-worker run of 2026-12-22, by its wall time then. Order
 # only: no test depends on it.
-LONGEST_FIRST = ('test_report.py', 'test_reproduction.py', 'test_graph.py', 'test_bags.py',
-                 'test_foxglove.py', 'test_failsafe_graph.py', 'test_bag_replay.py',
-                 'test_clean_stop.py', 'test_bag_play.py', 'test_documents.py')
+LONGEST_FIRST = ('test_graph.py', 'test_bag_play.py', 'test_failsafe_graph.py',
+                 'test_clean_stop.py', 'test_bags.py', 'test_foxglove.py',
+                 'test_bag_replay.py', 'test_report.py', 'test_reproduction.py',
+                 'test_plugins.py', 'test_external_reference.py', 'test_control_loop.py',
+                 'test_fuzzy.py', 'test_soak.py', 'test_cdr.py', 'test_bad_config.py',
+                 'test_documents.py', 'test_cli_simulate.py', 'test_dds_isolation.py',
+                 'test_simulator_contract.py')
 
 
 def pytest_collection_modifyitems(items):

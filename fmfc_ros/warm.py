@@ -59,10 +59,11 @@ def main() -> None:
     engine = Engine(RunSpec(duration_s=0.05))   # builds the default graph's config, warms up
     engine.run()
     kernels = jitted_functions()
-    called = sorted(name for name, f in kernels.items() if f.signatures)
-    # The rest are compiled into their callers (numba inlines them there).
-    print(f'numba kernels ready: {len(called)} called from Python, '
-          f'{len(kernels) - len(called)} compiled inside them')
+    # A kernel compiled here has an entry of its own, callees included; one loaded from the
+    # cache may have none, its code being inside its callers' (the count differs so).
+    own = sorted(name for name, f in kernels.items() if f.signatures)
+    print(f'numba kernels ready: {len(kernels)}, {len(own)} with an entry of their own, '
+          f'{len(kernels) - len(own)} only inside their callers')
 
 
 if __name__ == '__main__':
