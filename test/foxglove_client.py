@@ -27,6 +27,10 @@ from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
 SUBPROTOCOLS = ['foxglove.sdk.v1', 'foxglove.websocket.v1']
+#: Seconds after a refusal of the SDK race (docs/foxglove.md) that the subscription is sent
+#: again, one entry per try: sent back at once, three tries in a row were refused within
+#: the same window in a loaded CI run, so they are spread over about 8 s.
+RESUBSCRIBE_AFTER_S = (0.05, 0.2, 0.5, 1.0, 2.0, 4.0)
 
 
 def free_port() -> int:
@@ -55,6 +59,7 @@ class FoxgloveClient:
     #: channel it had advertised (the SDK race in docs/foxglove.md), as (channel id, sub id).
     resubscribed: list[tuple[int, int]] = field(default_factory=list)
     _subscriptions: dict[int, int] = field(default_factory=dict)    # channel id -> sub id
+    _resubscribe_due: list[tuple[float, int, int]] = field(default_factory=list)  # (t, cid, sub)
     _next_id: int = 1
     _stack: Any = None
 
@@ -83,11 +88,14 @@ class FoxgloveClient:
         """Handle incoming frames until ``done()`` or the timeout."""
         deadline = time.monotonic() + timeout_s
         while not done():
-            left = deadline - time.monotonic()
+            now = time.monotonic()
+            left = deadline - now
             if left <= 0:
                 return False
             try:
-                frame = self.ws.recv(timeout=min(left, 0.5))
+                self.send_due_resubscriptions(now)
+                frame = self.ws.recv(timeout=min(
+                    left, 0.5, *(due - now for due, _, _ in self._resubscribe_due)))
             except TimeoutError:
                 continue
             except ConnectionClosed:
@@ -125,17 +133,28 @@ class FoxgloveClient:
         moment before it will accept a subscription to it, and then refuses one that comes
         in between with "Unknown channel ID: N" and forgets it. A subscription refused so
         for a channel this client saw advertised (and not withdrawn) is sent again, at most
-        three times per channel; a channel the server really does not know stays refused."""
+        as many times per channel as RESUBSCRIBE_AFTER_S has delays, each that long after
+        the refusal (by ``pump``); a channel the server really does not know stays refused."""
         found = re.fullmatch(r'Unknown channel ID: (\d+)', status.get('message', ''))
         if status.get('level') != 2 or found is None:
             return
         channel_id = int(found.group(1))
         sub_id = self._subscriptions.get(channel_id)
         tries = sum(1 for cid, _ in self.resubscribed if cid == channel_id)
-        if sub_id is None or channel_id not in self.channels or tries >= 3:
+        if sub_id is None or channel_id not in self.channels or tries >= len(RESUBSCRIBE_AFTER_S):
             return
         self.resubscribed.append((channel_id, sub_id))
-        self.send({'op': 'subscribe', 'subscriptions': [{'id': sub_id, 'channelId': channel_id}]})
+        self._resubscribe_due.append((time.monotonic() + RESUBSCRIBE_AFTER_S[tries], channel_id,
+                                      sub_id))
+
+    def send_due_resubscriptions(self, now: float) -> None:
+        """Send the subscriptions due again by ``now`` (monotonic s) that still stand."""
+        due = [d for d in self._resubscribe_due if d[0] <= now]
+        self._resubscribe_due = [d for d in self._resubscribe_due if d[0] > now]
+        for _, channel_id, sub_id in due:
+            if self._subscriptions.get(channel_id) == sub_id and channel_id in self.channels:
+                self.send({'op': 'subscribe',
+                           'subscriptions': [{'id': sub_id, 'channelId': channel_id}]})
 
     # -- requests --------------------------------------------------------------------------
     def _id(self) -> int:

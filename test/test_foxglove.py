@@ -19,7 +19,8 @@ from sensor_msgs.msg import JointState
 from fmfc_ros.bag.msgdefs import full_text
 from fmfc_ros.engine import RunSpec, simulate
 from fmfc_ros.node_types import node_type
-from foxglove_client import FoxgloveClient, decode, double, free_port, message_fields
+from foxglove_client import (RESUBSCRIBE_AFTER_S, FoxgloveClient, decode, double, free_port,
+                             message_fields)
 
 pytestmark = pytest.mark.dds
 
@@ -277,30 +278,37 @@ class _SentFrames:
 
 def test_the_client_subscribes_again_only_when_refused_for_a_channel_it_saw_advertised():
     """The tests' client and the SDK race of docs/foxglove.md: the refusal of an advertised
-    channel is answered with the same subscription again (three times at most); the refusal
-    of a channel never advertised, or withdrawn, is left as it is."""
+    channel is answered with the same subscription again, each try later than the one
+    before (RESUBSCRIBE_AFTER_S), and no more tries than that lists; the refusal of a
+    channel never advertised, or withdrawn, is left as it is."""
     ws = _SentFrames()
     client = FoxgloveClient('ws://unused', ws)
 
     def frame(op: str, **fields) -> None:
         client._handle(json.dumps({'op': op, **fields}))
 
-    def refused(channel_id: int) -> None:
+    def refused(channel_id: int) -> float:
         frame('status', level=2, message=f'Unknown channel ID: {channel_id}')
+        return time.monotonic()
     frame('advertise', channels=[{'id': 14, 'topic': STATE}, {'id': 15, 'topic': '/other'}])
     sub_id = client.subscribe(STATE, timeout_s=0.0)
     first = ws.sent[-1]
-    refused(14)
-    assert ws.sent[-1] == first and len(ws.sent) == 2 and client.resubscribed == [(14, sub_id)]
-    refused(14)
-    refused(14)
-    refused(14)
-    assert len(ws.sent) == 4                        # three times, then the refusal stands
-    refused(99)                                     # never advertised
+    for k, after_s in enumerate(RESUBSCRIBE_AFTER_S):
+        at = refused(14)
+        client.send_due_resubscriptions(at + after_s * 0.9)
+        assert len(ws.sent) == 1 + k                 # not yet
+        client.send_due_resubscriptions(at + after_s)
+        assert ws.sent[-1] == first and len(ws.sent) == 2 + k
+    assert client.resubscribed == [(14, sub_id)] * len(RESUBSCRIBE_AFTER_S)
+    sent = len(ws.sent)
+    at = refused(14)                                 # the tries are spent: the refusal stands
+    refused(99)                                      # never advertised
     frame('status', level=2, message='Unknown channel ID: 15')   # advertised, not subscribed
     frame('status', level=1, message='Unknown channel ID: 14')   # a warning, not a refusal
-    assert len(ws.sent) == 4
+    client.send_due_resubscriptions(at + 3600.0)
+    assert len(ws.sent) == sent
     other = client.subscribe('/other', timeout_s=0.0)
-    frame('unadvertise', channelIds=[15])
-    refused(15)                                     # withdrawn since: no longer advertised
-    assert len(ws.sent) == 5 and other not in [s for _, s in client.resubscribed]
+    at = refused(15)
+    frame('unadvertise', channelIds=[15])            # withdrawn before the try was due
+    client.send_due_resubscriptions(at + 3600.0)
+    assert len(ws.sent) == sent + 1 and ws.sent[-1]['subscriptions'][0]['id'] == other
