@@ -16,7 +16,8 @@
       liveness_check_s: 0.5        # while it is late, check the participants are alive
       # ... and stop naming one missing from every check for this long: a live node
       # starved past its DDS lease (2 s, config/fastdds.xml) is back within an
-      # announcement (0.5 s); a killed one stays away.
+      # announcement (0.5 s); a killed one stays away. A start that timed out names a
+      # participant "not in the graph" by the same rule.
       absent_for_s: 3.0
       on_timeout: error            # error: stop the run; hold: keep the last command, warn
       # The recorder's metrics must not fall further behind than this (sim time), so that

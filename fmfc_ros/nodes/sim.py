@@ -250,7 +250,7 @@ class SimNode(FmfcNode):
             if missing:
                 # Whether each is in the graph at all tells a node that never came up
                 # (stuck starting, crashed) from one whose handshake did not complete.
-                absent = set(self._absent_nodes())
+                absent = self._absent_after_a_span(missing)
                 named = [f'{n} ({"not in the graph" if n in absent else "in the graph"})'
                          for n in missing]
                 raise NodeFailure(f'lockstep start: no ready announcement from '
@@ -258,6 +258,22 @@ class SimNode(FmfcNode):
             raise NodeFailure(f'lockstep start: within {timeout:g} s these publishers did not '
                               f'match their subscribers: {"; ".join(self._blocked(participants))}')
         self.get_logger().info(f'participants ready: {", ".join(participants) or "(none)"}')
+
+    def _absent_after_a_span(self, names: list[str]) -> set[str]:
+        """Those of ``names`` missing from every graph check for ``lockstep.absent_for_s``
+        (fmfc_ros/liveness.py's rule): one check could not tell a node that never came up
+        from one whose discovery was late on a loaded machine (a CI run named a probe that
+        had been up all along "not in the graph" after a 3 s start)."""
+        absence = AbsenceWatch(self.params['lockstep.absent_for_s'])
+        gone: list[str] = []
+
+        def settled() -> bool:
+            nonlocal gone
+            missing_now = [n for n in self._absent_nodes() if n in names]
+            gone = absence.gone(missing_now, time.monotonic())
+            return len(gone) == len(missing_now)
+        self._spin_until(settled, absence.absent_for_s + 0.5)
+        return set(gone)
 
     def _absent_nodes(self) -> list[str]:
         alive = {name for name, _ in self.get_node_names_and_namespaces()}
