@@ -5,10 +5,10 @@ The simulator is the node the run depends on: when it exits (its duration is ove
 failed), or when another node fails by itself (a positive exit code: a crash, or 2 for a
 refused configuration), the others are stopped: the simulator first (the source of sim time
 and odometry: without it the loop goes quiet), then the recorder, which takes everything
-already sent before it writes its files, then the rest. A node killed by a signal is reported and the
-run goes on (a lockstep simulator then stops with an error naming it; in real time the
-graph keeps flying and a restarted node re-joins). Ctrl-C or SIGTERM stops everything in
-the same order. Children run in their own process group, so the terminal's Ctrl-C
+already sent before it writes its files, then the rest. A node killed by a signal is
+reported and the run goes on (a lockstep simulator then stops with an error naming it; in
+real time the graph keeps flying and a restarted node re-joins). Ctrl-C or SIGTERM stops
+everything in the same order. Children run in their own process group, so the terminal's Ctrl-C
 reaches only the launcher, which orchestrates the shutdown.
 
 Spawning (``spawn``): ``exec`` (the library's default) starts each node's console script;
