@@ -233,22 +233,25 @@ def test_a_process_asked_for_its_stacks_prints_every_thread_and_goes_on():
 
 
 HUNG_TEARDOWN = '''
-import time
+import ctypes
 from fmfc_ros.nodes.base import finish_within
 done = []
-finish_within(30.0, 0, 'quick', [lambda: done.append(1), lambda: done.append(2)])
+finish_within(30.0, [lambda: done.append(1), lambda: done.append(2)])
 print('finished', done, flush=True)
-finish_within(0.5, 0, 'stuck', [lambda: time.sleep(120)])
+def hang_holding_the_gil():
+    ctypes.PyDLL(None).sleep(120)   # a C call that keeps the GIL, as rclpy's hang did
+finish_within(0.5, [hang_holding_the_gil])
 print('never printed', flush=True)
 '''
 
 
-def test_a_dds_teardown_that_hangs_ends_the_process_with_its_code_and_where_it_hung():
+def test_a_dds_teardown_that_hangs_holding_the_gil_ends_the_process_and_says_where():
     """Once in ~60 short launches a forked node hung in rclpy's destroy_node after writing
-    its files: the teardown has a time limit, says so, and exits with the node's code."""
+    its files, inside a C++ call that keeps the GIL (a Python timer could not end it): the
+    teardown has a time limit that holds then too, prints every thread's stack and exits 1."""
     proc = subprocess.run([sys.executable, '-c', HUNG_TEARDOWN], capture_output=True,
                           text=True, timeout=60)
-    assert proc.returncode == 0, proc.stderr
+    assert proc.returncode == 1, proc.stderr
     assert proc.stdout == 'finished [1, 2]\n'
-    assert '[stuck] DDS teardown still running after 0.5 s; exiting with code 0' in proc.stderr
-    assert 'time.sleep' in proc.stderr or '<lambda>' in proc.stderr, proc.stderr
+    assert 'Timeout (0:00:00.500000)!' in proc.stderr, proc.stderr
+    assert 'hang_holding_the_gil' in proc.stderr, proc.stderr

@@ -413,7 +413,7 @@ def run_node(factory: Callable[[], FmfcNode], args: list[str] | None = None,
         if node is not None:
             node.shutdown()
         teardown = [node.destroy_node] if node is not None else []
-        finish_within(TEARDOWN_TIMEOUT_S, code, name, teardown + [rclpy.try_shutdown])
+        finish_within(TEARDOWN_TIMEOUT_S, teardown + [rclpy.try_shutdown])
     return code
 
 
@@ -423,28 +423,22 @@ def run_node(factory: Callable[[], FmfcNode], args: list[str] | None = None,
 TEARDOWN_TIMEOUT_S = 5.0
 
 
-def finish_within(timeout_s: float, code: int, name: str, steps: list[Callable[[], Any]]) -> None:
-    """Run ``steps`` in order; if they take longer than
-    ``timeout_s``, print where they hung (every thread's stack) and end the process with
-    ``code`` (its files are already written; peers see it leave after the DDS lease)."""
-    import faulthandler
-    import os
-    import threading
+def finish_within(timeout_s: float, steps: list[Callable[[], Any]]) -> None:
+    """Run ``steps`` in order; if they take longer than ``timeout_s``, print where they
+    hung (every thread's stack) and end the process with exit code 1 (its files are
+    already written; peers see it leave after the DDS lease).
 
-    def hung() -> None:
-        print(f'[{name}] DDS teardown still running after {timeout_s:g} s; exiting with '
-              f'code {code} (where it hung follows)', file=sys.stderr, flush=True)
-        faulthandler.dump_traceback(all_threads=True)
-        sys.stderr.flush()
-        os._exit(code)
-    watchdog = threading.Timer(timeout_s, hung)
-    watchdog.daemon = True
-    watchdog.start()
+    The watch is faulthandler's, a thread that needs no GIL: the hang seen in CI is a C++
+    call that keeps the GIL (rclpy's destroy_when_not_in_use), in which a Python timer
+    never ran (a forked attitude_controller stayed 15 s in it past its 5 s limit, until
+    the launcher killed it). faulthandler exits with 1 whatever the node's own code."""
+    import faulthandler
+    faulthandler.dump_traceback_later(timeout_s, exit=True, file=sys.stderr)
     try:
         for step in steps:
             step()
     finally:
-        watchdog.cancel()
+        faulthandler.cancel_dump_traceback_later()
 
 
 def check_params_files(argv: Iterable[str]) -> None:
