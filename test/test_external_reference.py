@@ -32,9 +32,26 @@ def truth_at(bag: Path, t_s: float) -> tuple[float, float, float]:
     raise AssertionError(f'no ground truth at {t_s} s')
 
 
+def first_taken_s(bag: Path, topic: str) -> float:
+    """The sim time the recorder took the first message of ``topic`` at (its log time)."""
+    from rosbags.highlevel import AnyReader
+    with AnyReader([bag]) as reader:
+        connections = [c for c in reader.connections if c.topic == topic]
+        for _, log_time_ns, _ in reader.messages(connections=connections):
+            return log_time_ns * 1e-9
+    raise AssertionError(f'nothing on {topic} in the bag')
+
+
+#: The client's waypoints run from when they are taken (zero stamp: "now"), 4 s apart; the
+#: vehicle is within 5 cm of the last one this long after it is due (measured, taken at
+#: 8.0 s: 1.8 cm off 7.5 s after, still ringing 8.3 cm off 5.2 s after; a fresh-clone run
+#: took them at 10.4 s and was 6.5 cm off at 27.9 s, then the fixed time of the check).
+LAST_WAYPOINT_S, SETTLE_S = 12.0, 7.5
+
+
 # Real time flies the set point only (10 s): real-time flight on this shared 2-core machine
 # can be upset by load (docs/graph.md, "Time"); lockstep flies the whole client.
-@pytest.mark.parametrize('mode, duration_s', [('lockstep', 28.0), ('realtime', 10.0)])
+@pytest.mark.parametrize('mode, duration_s', [('lockstep', 36.0), ('realtime', 10.0)])
 def test_the_documented_client_flies_the_vehicle_to_its_point_and_waypoints(ros_domain, tmp_path,
                                                                             mode, duration_s):
     out = tmp_path / 'run'
@@ -68,7 +85,13 @@ def test_the_documented_client_flies_the_vehicle_to_its_point_and_waypoints(ros_
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['samples'] > 0
     if duration_s > 20.0:
-        x, y, z = truth_at(bag, 27.9)
+        # When the waypoints are taken depends on how fast the client ran beside the
+        # lockstep simulator (its clock read 8 s: a fresh-clone run's came at 10.4 s of sim
+        # time), so the check is that long after they were taken, not at a fixed time.
+        taken_s = first_taken_s(bag, '/hummingbird/command/trajectory')
+        at_s = taken_s + LAST_WAYPOINT_S + SETTLE_S
+        assert at_s < duration_s, f'the waypoints came too late to be flown: {taken_s:.2f} s'
+        x, y, z = truth_at(bag, at_s)
         assert abs(x) < 0.05 and abs(y - 1.0) < 0.05 and abs(z - 1.0) < 0.05, (x, y, z)
         assert summary['final_reference_m'] == [0.0, 1.0, 1.0]   # ISE against what was in force
 
