@@ -9,6 +9,8 @@ each participant reports, on ``lockstep/ready`` (std_msgs/String, JSON, repeated
 changes until the run starts):
 
 - ``ready``: a publisher of each of its inputs is discovered (and its own checks hold);
+- ``waiting_for``: while not ready, what it still waits for (inputs with no publisher
+  seen, its own check), which the simulator names if the start times out;
 - ``inputs``: how many readers it has on each topic (its own endpoints: exact);
 - ``outputs``: for each topic it publishes, whether its writer has matched every reader
   it can see, and which nodes those readers belong to (with their counts).
@@ -39,11 +41,13 @@ class Report:
     ready: bool
     inputs: Mapping[str, int] = field(default_factory=dict)       # topic -> own readers
     outputs: Mapping[str, OutputReport] = field(default_factory=dict)
+    waiting_for: tuple[str, ...] = ()                              # why not ready yet
 
     def to_json(self) -> str:
         return json.dumps({'node': self.node, 'ready': self.ready, 'inputs': dict(self.inputs),
                            'outputs': {t: {'matched': o.matched, 'readers': dict(o.readers)}
-                                       for t, o in self.outputs.items()}}, sort_keys=True)
+                                       for t, o in self.outputs.items()},
+                           'waiting_for': list(self.waiting_for)}, sort_keys=True)
 
     @classmethod
     def from_json(cls, text: str) -> 'Report':
@@ -58,8 +62,28 @@ class Report:
         outputs = {t: OutputReport(bool(o.get('matched')), {str(k): int(v) for k, v in
                                                            (o.get('readers') or {}).items()})
                    for t, o in (d.get('outputs') or {}).items()}
+        waiting = d.get('waiting_for') or []
         return cls(d['node'], bool(d.get('ready')),
-                   {str(k): int(v) for k, v in (d.get('inputs') or {}).items()}, outputs)
+                   {str(k): int(v) for k, v in (d.get('inputs') or {}).items()}, outputs,
+                   tuple(str(w) for w in waiting) if isinstance(waiting, list) else (str(waiting),))
+
+
+def waiting_for(unseen_inputs: list[str], own_check: str | None) -> tuple[str, ...]:
+    """What a participant that is not ready waits for, as the simulator names it: each
+    input topic with no publisher seen, then its own check (``own_check``: its name, None
+    when it holds)."""
+    return tuple([f'a publisher of {t}' for t in unseen_inputs] + ([own_check] if own_check else []))
+
+
+def describe_missing(name: str, report: Report | None, in_graph: bool) -> str:
+    """One participant the start is still waiting for, for the simulator's time-out
+    message: whether it is in the graph and, from its last report, what it waits for."""
+    where = 'in the graph' if in_graph else 'not in the graph'
+    if report is None:
+        return f'{name} ({where}, no report received)' if in_graph else f'{name} ({where})'
+    if report.waiting_for:
+        return f'{name} ({where}, waiting for {"; ".join(report.waiting_for)})'
+    return f'{name} ({where})'
 
 
 def output_report(matched_count: int, readers_by_node: Mapping[str, int]) -> OutputReport:

@@ -6,6 +6,7 @@ import subprocess
 import sys
 
 import pytest
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
@@ -212,23 +213,47 @@ def test_each_node_runs_alone_shows_its_topics_and_stops_on_sigint(ros_domain, n
 def test_a_lockstep_start_that_times_out_says_which_participants_are_not_in_the_graph(
         ros_domain):
     """A node that never came up (stuck starting, crashed) is told from one whose start
-    handshake did not complete: here a participant that does not exist and a probe node
-    of that name that never announces itself."""
-    probe = Probe('silent')
+    handshake did not complete, and that from one that says what it waits for: here a
+    participant that does not exist, a probe node of that name that never announces itself,
+    and one that reports, as a position controller does, an input with no publisher."""
+    from std_msgs.msg import String
+    probe, waiting = Probe('silent'), Probe('waiting')
     try:
+        report = waiting.node.create_publisher(String, '/hummingbird/lockstep/ready', QoSProfile(
+            depth=1, reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        not_ready = String(data=json.dumps({
+            'node': '/hummingbird/waiting', 'ready': False,
+            'waiting_for': ['a publisher of /hummingbird/relay/odometry']}))
         sim = subprocess.Popen([sys.executable, '-m', 'fmfc_ros.cli', 'run', 'sim_node',
                                 '--ros-args', '-r', '__ns:=/hummingbird', '-p',
-                                'lockstep.participants:=[ghost, silent]', '-p',
+                                'lockstep.participants:=[ghost, silent, waiting]', '-p',
                                 'lockstep.start_timeout_s:=3.0'],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        while sim.poll() is None:
-            probe.executor.spin_once(timeout_sec=0.1)
+        while sim.poll() is None:   # sent again and again: the simulator's reader is volatile
+            report.publish(not_ready)
+            probe.executor.spin_once(timeout_sec=0.05)
+            waiting.executor.spin_once(timeout_sec=0.05)
         _, err = sim.communicate(timeout=30)
     finally:
         probe.close()
+        waiting.close()
     assert sim.returncode == 1, err
-    assert ('no ready announcement from ghost (not in the graph), silent (in the graph) '
-            'within 3 s') in err, err
+    assert ('no ready announcement from ghost (not in the graph), silent (in the graph, no '
+            'report received), waiting (in the graph, waiting for a publisher of '
+            '/hummingbird/relay/odometry) within 3 s') in err, err
+
+
+def test_a_participant_that_is_not_ready_reports_what_it_waits_for():
+    from fmfc_ros.handshake import Report, waiting_for
+    waits = waiting_for(['/a/odometry', '/a/trajectory'], 'a first reference (wait_for_reference)')
+    assert waits == ('a publisher of /a/odometry', 'a publisher of /a/trajectory',
+                     'a first reference (wait_for_reference)')
+    assert waiting_for([], None) == ()
+    report = Report('/a/position_controller', False, {'/a/odometry': 1}, {}, waits)
+    assert Report.from_json(report.to_json()) == report
+    # An older report without the field still parses (a node of an earlier version).
+    assert Report.from_json('{"node": "/a/n", "ready": false}').waiting_for == ()
 
 
 def test_messages_the_recorder_did_not_receive_are_reported_as_dropped():

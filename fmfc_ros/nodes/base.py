@@ -43,7 +43,7 @@ from std_msgs.msg import String
 
 from fmfc_ros import shm_ports, stop
 from fmfc_ros.dds_profile import with_package_profile
-from fmfc_ros.handshake import Report, output_report
+from fmfc_ros.handshake import Report, output_report, waiting_for
 from fmfc_ros.loops.events import LoopEvent
 from fmfc_ros.node_types import NodeType, inferred_spec, node_type
 from fmfc_ros.paramfile import ParameterError
@@ -305,12 +305,13 @@ class FmfcNode(Node):
         """Hook for nodes to flush files before they are destroyed."""
 
     def start_handshake(self, topics: Iterable[str],
-                        also: Callable[[], bool] | None = None) -> None:
+                        also: Callable[[], bool] | None = None, also_name: str = '') -> None:
         """Take part in the lockstep start handshake (``fmfc_ros.handshake``): report on
         ``lockstep/ready``, whenever the report changes until the run has started, whether
         a publisher of every topic in ``topics`` has been discovered (and ``also()``
-        holds), this node's readers, and whether its writers have matched every reader
-        they can see. The report is latched: a simulator that subscribes later gets it."""
+        holds; ``also_name`` says what it checks), this node's readers, and whether its
+        writers have matched every reader they can see. The report is latched: a simulator
+        that subscribes later gets it."""
         topics = [self.resolve_topic_name(t) for t in topics]
         self._ready_publisher = self.latched_publisher(String, 'lockstep_ready')
         last: list[str] = []
@@ -319,15 +320,17 @@ class FmfcNode(Node):
             if self.get_parameter('use_sim_time').value and self.get_clock().now().nanoseconds > 0:
                 timer.cancel()   # the run has started
                 return
-            ready = all(self.count_publishers(t) > 0 for t in topics) and (also is None or also())
-            text = self.handshake_report(ready).to_json()
+            unseen = [t for t in topics if self.count_publishers(t) == 0]
+            own_check = None if also is None or also() else (also_name or 'its own start check')
+            text = self.handshake_report(not unseen and own_check is None,
+                                         waiting_for(unseen, own_check)).to_json()
             if not last or text != last[0]:
                 last[:] = [text]
                 self._ready_publisher.publish(String(data=text))
         timer = self.create_timer(0.02, check, clock=rclpy.clock.Clock(
             clock_type=rclpy.clock.ClockType.STEADY_TIME))
 
-    def handshake_report(self, ready: bool) -> Report:
+    def handshake_report(self, ready: bool, waiting: tuple[str, ...] = ()) -> Report:
         """This node's part of the start handshake (see ``fmfc_ros.handshake``)."""
         ready_topic = self.resolve_topic_name(self.topic('lockstep_ready'))
         inputs = Counter(s.topic_name for s in self.subscriptions if s.topic_name != ready_topic)
@@ -340,7 +343,7 @@ class FmfcNode(Node):
                 f'{info.node_namespace.rstrip("/")}/{info.node_name}'
                 for info in self.get_subscriptions_info_by_topic(topic))
             outputs[topic] = output_report(publisher.get_subscription_count(), readers)
-        return Report(self.get_fully_qualified_name(), ready, dict(inputs), outputs)
+        return Report(self.get_fully_qualified_name(), ready, dict(inputs), outputs, waiting)
 
 
 EXECUTORS = ('events', 'single')

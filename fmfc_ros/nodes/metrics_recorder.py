@@ -125,7 +125,8 @@ class MetricsRecorderNode(FmfcNode):
         inputs = [self.topic(k) for k in self._metrics_inputs]
         if self.bag is not None:
             inputs += [self._wait_topic(key) for key in self._wait_for]
-        self.start_handshake(inputs, also=self._recording_ready)
+        self.start_handshake(inputs, also=self._recording_ready,
+                             also_name="the bag's channels and subscriptions")
 
     # -- configuration -----------------------------------------------------------------
     @staticmethod

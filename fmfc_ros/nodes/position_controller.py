@@ -34,7 +34,8 @@ class PositionControllerNode(ControllerNode):
         self.create_subscription(PoseStamped, self.topic('pose'), self._on_pose, self.input_qos())
         inputs = [self.topic('odometry')] + ([self.topic('trajectory')]
                                              if self.loop.reference_stream else [])
-        self.start_handshake(inputs, also=self.loop.start_ready)
+        self.start_handshake(inputs, also=self.loop.start_ready,
+                             also_name='a first reference (wait_for_reference)')
         self.get_logger().info(f'controller {self.loop.controller.name} ready')
 
     def warm_up(self, params) -> None:

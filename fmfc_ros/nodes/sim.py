@@ -46,7 +46,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from fmfc_ros import cdr, stop
-from fmfc_ros.handshake import Report, unmatched_edges
+from fmfc_ros.handshake import Report, describe_missing, unmatched_edges
 from fmfc_ros.liveness import AbsenceWatch
 from fmfc_ros.loops.plant import PlantLoop
 from fmfc_ros.nodes.base import FmfcNode, NodeFailure, make_executor, run_node
@@ -249,10 +249,10 @@ class SimNode(FmfcNode):
             missing = self._missing(participants)
             if missing:
                 # Whether each is in the graph at all tells a node that never came up
-                # (stuck starting, crashed) from one whose handshake did not complete.
+                # (stuck starting, crashed) from one whose handshake did not complete, and
+                # its last report what it waits for.
                 absent = self._absent_after_a_span(missing)
-                named = [f'{n} ({"not in the graph" if n in absent else "in the graph"})'
-                         for n in missing]
+                named = [describe_missing(n, self._report_of(n), n not in absent) for n in missing]
                 raise NodeFailure(f'lockstep start: no ready announcement from '
                                   f'{", ".join(named)} within {timeout:g} s')
             raise NodeFailure(f'lockstep start: within {timeout:g} s these publishers did not '
