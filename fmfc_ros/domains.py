@@ -17,6 +17,9 @@ from pathlib import Path
 from typing import IO
 
 FIRST_ID, LAST_ID = 1, 199
+#: The largest domain id Fast DDS can give ports to (its port formula, 7400 + 250 * id + ...,
+#: stays below 65536); a larger one only fails inside every participant, with an RTPS error.
+MAX_DOMAIN_ID = 232
 
 
 def lock_directory() -> Path:

@@ -113,6 +113,17 @@ def test_an_out_of_range_priority_is_refused(tmp_path, priority):
     assert not (tmp_path / 'run' / 'bag').exists()
 
 
+@pytest.mark.parametrize('domain_id', ['233', '-1'])
+def test_an_out_of_range_domain_id_is_refused(tmp_path, domain_id):
+    # Fast DDS takes 233 and fails inside every node with "Calculated port number is too high".
+    result = subprocess.run([sys.executable, '-m', 'fmfc_ros.cli', 'launch', '--domain-id',
+                             domain_id, '--out', str(tmp_path / 'run')],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2
+    assert f'--domain-id {domain_id}: must be 0-232' in result.stderr, result.stderr
+    assert not (tmp_path / 'run').exists()
+
+
 def test_the_foxglove_bridge_runs_below_the_loop_and_outside_lockstep(tmp_path):
     from fmfc_ros.engine import RunSpec
     graph = load_graph(None, {'loop_prefix': 'chrt --fifo 20', 'support_prefix': 'chrt --fifo 10',

@@ -342,6 +342,10 @@ def _cmd_launch(args: argparse.Namespace) -> int:
     from fmfc_ros.graph_run import GraphRunError
     if not 0 <= args.rt_priority <= 99:
         raise CliError(f'--rt-priority {args.rt_priority}: must be 0 (normal scheduling) or 1-99')
+    from fmfc_ros.domains import MAX_DOMAIN_ID
+    if args.domain_id is not None and not 0 <= args.domain_id <= MAX_DOMAIN_ID:
+        raise CliError(f'--domain-id {args.domain_id}: must be 0-{MAX_DOMAIN_ID} (Fast DDS has '
+                       'no ports for a larger one)')
     foxglove_address(args.foxglove)   # refused before any output directory is made
     if args.out:
         out = Path(args.out)
@@ -466,7 +470,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help='realtime mode: sim seconds per wall second')
     launch.add_argument('--namespace', default='hummingbird')
     launch.add_argument('--domain-id', type=int, default=None,
-                        help='ROS_DOMAIN_ID for this graph (default: the environment\'s)')
+                        help='ROS_DOMAIN_ID for this graph, 0-232 (default: the '
+                             'environment\'s)')
     launch.add_argument('--out', default=None, help='output directory (default: runs/<time>-...)')
     launch.add_argument('--force', action='store_true', help='reuse an existing output directory')
     launch.add_argument('--bag', default=None, metavar='DIR',
