@@ -9,7 +9,9 @@ already sent before it writes its files, then the rest. A node killed by a signa
 reported and the run goes on (a lockstep simulator then stops with an error naming it; in
 real time the graph keeps flying and a restarted node re-joins). Ctrl-C or SIGTERM stops
 everything in the same order. Children run in their own process group, so the terminal's Ctrl-C
-reaches only the launcher, which orchestrates the shutdown.
+reaches only the launcher, which orchestrates the shutdown. A node that did its work but
+hung in its DDS teardown ends itself by ``stop.TEARDOWN_HUNG_SIGNAL``: a warning, not a
+failed run (docs/graph.md, "Stopping").
 
 Spawning (``spawn``): ``exec`` (the library's default) starts each node's console script;
 ``fork`` (``fmfc launch``'s default) forks the package's nodes from this process once it
@@ -107,12 +109,22 @@ class LaunchResult:
 
     @property
     def failed(self) -> dict[str, int]:
-        """Nodes that exited with a non-zero code (or were killed), by name."""
-        return {name: code for name, code in self.exit_codes.items() if code not in (0, None)}
+        """Nodes that exited with a non-zero code (or were killed), by name; not those
+        whose work was done but whose DDS teardown hung (``teardown_hung``)."""
+        return {name: code for name, code in self.exit_codes.items()
+                if code not in (0, None) and name not in self.teardown_hung}
+
+    @property
+    def teardown_hung(self) -> list[str]:
+        """Nodes that did their work and wrote their files, then hung in their DDS teardown
+        and were ended by their own watch (``fmfc_ros.nodes.base.finish_within``)."""
+        return [name for name, code in self.exit_codes.items()
+                if code == -stop.TEARDOWN_HUNG_SIGNAL]
 
     @property
     def ok(self) -> bool:
-        return self.required_code == 0 and not self.interrupted and not self.failed
+        return (self.required_code in (0, -stop.TEARDOWN_HUNG_SIGNAL) and not self.interrupted
+                and not self.failed)
 
 
 class GraphProcesses:
@@ -280,6 +292,11 @@ class GraphProcesses:
                     _signal_group(n.process, sig)
         for n in self.nodes.values():
             n.pump.join(timeout=5.0)
+        for n in self.nodes.values():
+            if n.process.returncode == -stop.TEARDOWN_HUNG_SIGNAL:
+                self._emit(f'[launch] warning: {n.name} did its work, then hung in its DDS '
+                           'teardown and ended itself (its stacks are above); its peers '
+                           'dropped it after its lease')
         with self._lock:
             if self.log is not None:
                 self.log.close()

@@ -21,6 +21,9 @@ traceback, at any moment of its life (starting, waiting for peers, flying, writi
 - ``STACK_SIGNAL`` (SIGUSR1) makes a process that ran ``install()`` print every Python
   thread's stack to stderr and go on (faulthandler): ``fmfc launch`` sends it to a node
   that did not stop after SIGINT, before it escalates, so launch.log shows where it hung.
+- ``TEARDOWN_HUNG_SIGNAL`` (SIGALRM) is how a node ends whose work was done (exit code 0
+  due) but whose DDS teardown hung (``fmfc_ros.nodes.base.finish_within``): ``fmfc
+  launch`` reports it as a warning, not a failure.
 
 No ROS here.
 """
@@ -35,6 +38,9 @@ from typing import Iterator
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 #: Asks a process for its threads' stacks (on stderr); it goes on running.
 STACK_SIGNAL = signal.SIGUSR1
+#: Ends a node whose work was done but whose DDS teardown hung past its limit: the
+#: kernel's default action (no GIL needed), so a killed-by-SIGALRM exit means exactly that.
+TEARDOWN_HUNG_SIGNAL = signal.SIGALRM
 
 
 class StopRequested(BaseException):

@@ -22,6 +22,7 @@ from pathlib import Path
 import pytest
 
 from fmfc_ros.bag.reader import BagReader
+from fmfc_ros import stop
 from fmfc_ros.stop import blocked_in_children
 
 pytestmark = pytest.mark.dds
@@ -233,25 +234,39 @@ def test_a_process_asked_for_its_stacks_prints_every_thread_and_goes_on():
 
 
 HUNG_TEARDOWN = '''
-import ctypes
+import ctypes, sys
 from fmfc_ros.nodes.base import finish_within
 done = []
 finish_within(30.0, [lambda: done.append(1), lambda: done.append(2)])
 print('finished', done, flush=True)
 def hang_holding_the_gil():
     ctypes.PyDLL(None).sleep(120)   # a C call that keeps the GIL, as rclpy's hang did
-finish_within(0.5, [hang_holding_the_gil])
+finish_within(0.5, [hang_holding_the_gil], work_done=sys.argv[1] == 'done')
 print('never printed', flush=True)
 '''
 
 
-def test_a_dds_teardown_that_hangs_holding_the_gil_ends_the_process_and_says_where():
-    """Once in ~60 short launches a forked node hung in rclpy's destroy_node after writing
-    its files, inside a C++ call that keeps the GIL (a Python timer could not end it): the
-    teardown has a time limit that holds then too, prints every thread's stack and exits 1."""
-    proc = subprocess.run([sys.executable, '-c', HUNG_TEARDOWN], capture_output=True,
+@pytest.mark.parametrize('work', ['done', 'failed'])
+def test_a_dds_teardown_that_hangs_holding_the_gil_ends_the_process_and_says_where(work):
+    """In 2 of 14 fresh-clone suite runs a forked node hung in rclpy's destroy_node after
+    writing its files, inside a C++ call that keeps the GIL (a Python timer could not end
+    it): the teardown has a time limit that holds then too and prints every thread's stack;
+    the process then ends by stop.TEARDOWN_HUNG_SIGNAL if its work was done (fmfc launch
+    warns, the run stands), with exit code 1 if it had failed (the failure still shows)."""
+    proc = subprocess.run([sys.executable, '-c', HUNG_TEARDOWN, work], capture_output=True,
                           text=True, timeout=60)
-    assert proc.returncode == 1, proc.stderr
+    assert proc.returncode == (-stop.TEARDOWN_HUNG_SIGNAL if work == 'done' else 1), proc.stderr
     assert proc.stdout == 'finished [1, 2]\n'
     assert 'Timeout (0:00:00.500000)!' in proc.stderr, proc.stderr
     assert 'hang_holding_the_gil' in proc.stderr, proc.stderr
+
+
+def test_a_node_whose_teardown_hung_after_its_work_is_a_warning_not_a_failed_run():
+    from fmfc_ros.launcher import LaunchResult
+    hung = -stop.TEARDOWN_HUNG_SIGNAL
+    result = LaunchResult({'sim_node': 0, 'attitude_controller': hung}, 0, False, 1.0)
+    assert result.ok and result.failed == {} and result.teardown_hung == ['attitude_controller']
+    assert LaunchResult({'sim_node': hung}, hung, False, 1.0).ok   # the simulator's own
+    for code in (1, 2, -9, -15):   # a failure, a refusal, killed, terminated: the run failed
+        other = LaunchResult({'sim_node': 0, 'attitude_controller': code}, 0, False, 1.0)
+        assert not other.ok and other.failed == {'attitude_controller': code}

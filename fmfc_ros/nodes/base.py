@@ -416,31 +416,48 @@ def run_node(factory: Callable[[], FmfcNode], args: list[str] | None = None,
         if node is not None:
             node.shutdown()
         teardown = [node.destroy_node] if node is not None else []
-        finish_within(TEARDOWN_TIMEOUT_S, teardown + [rclpy.try_shutdown])
+        finish_within(TEARDOWN_TIMEOUT_S, teardown + [rclpy.try_shutdown], work_done=code == 0)
     return code
 
 
 #: Wall time the DDS teardown (destroy_node, rclpy shutdown) may take once the node's
-#: files are written. Once in ~60 short launches here a forked node hung inside
-#: rclpy's Node.destroy_node (``destroy_when_not_in_use``) past SIGINT and SIGTERM.
+#: files are written. In 2 of 14 fresh-clone suite runs here (2026-12-22) a forked node
+#: hung inside rclpy's Node.destroy_node (``destroy_when_not_in_use``, the rcl node
+#: itself, after its publishers and subscriptions were gone) past SIGINT and SIGTERM; it
+#: did not happen in 137 launches stopped at the end of their flight and 100 SIGINTed in
+#: the middle of it (with a gdb watch on every teardown over 2 s), so its cause is not
+#: known.
 TEARDOWN_TIMEOUT_S = 5.0
+#: Between the stack dump and the end of a process whose teardown hung.
+TEARDOWN_END_AFTER_DUMP_S = 0.5
 
 
-def finish_within(timeout_s: float, steps: list[Callable[[], Any]]) -> None:
+def finish_within(timeout_s: float, steps: list[Callable[[], Any]], work_done: bool = True) -> None:
     """Run ``steps`` in order; if they take longer than ``timeout_s``, print where they
-    hung (every thread's stack) and end the process with exit code 1 (its files are
-    already written; peers see it leave after the DDS lease).
+    hung (every thread's stack) and end the process (its files are already written; peers
+    see it leave after the DDS lease): killed by ``stop.TEARDOWN_HUNG_SIGNAL`` when its
+    work was done (``fmfc launch`` warns and the run stands), exit code 1 when it was not
+    (the failure is not hidden).
 
-    The watch is faulthandler's, a thread that needs no GIL: the hang seen in CI is a C++
-    call that keeps the GIL (rclpy's destroy_when_not_in_use), in which a Python timer
-    never ran (a forked attitude_controller stayed 15 s in it past its 5 s limit, until
-    the launcher killed it). faulthandler exits with 1 whatever the node's own code."""
+    The watches need no GIL (faulthandler's thread, the kernel's timer and default signal
+    action): the hang seen in CI is a C++ call that keeps the GIL (rclpy's
+    destroy_when_not_in_use), in which a Python timer never ran (a forked attitude
+    controller stayed 15 s in it past its 5 s limit, until the launcher killed it). Call
+    it from the main thread (it sets a signal disposition)."""
     import faulthandler
-    faulthandler.dump_traceback_later(timeout_s, exit=True, file=sys.stderr)
+    import signal
+    faulthandler.dump_traceback_later(timeout_s, exit=not work_done, file=sys.stderr)
+    previous = None
+    if work_done:
+        previous = signal.signal(stop.TEARDOWN_HUNG_SIGNAL, signal.SIG_DFL)
+        signal.setitimer(signal.ITIMER_REAL, timeout_s + TEARDOWN_END_AFTER_DUMP_S)
     try:
         for step in steps:
             step()
     finally:
+        if work_done:
+            signal.setitimer(signal.ITIMER_REAL, 0.0)
+            signal.signal(stop.TEARDOWN_HUNG_SIGNAL, previous)
         faulthandler.cancel_dump_traceback_later()
 
 
