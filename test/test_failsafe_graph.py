@@ -178,7 +178,7 @@ def test_killed_position_controller_the_vehicle_lands_and_a_restart_resumes(ros_
         probe.close()
     result = processes.wait(timeout_s=120.0)
     assert victim.process.wait(timeout=10) == -signal.SIGKILL
-    assert result.exit_codes['sim_node'] == 0, result.lines[-30:]
+    assert 'sim_node' not in result.failed, result.lines[-30:]   # its flight ran to the end
     topics = bag_messages(summary_path, [f'{NS}/attitude_controller/state',
                                          f'{NS}/command/motor_speed', f'{NS}/ground_truth/odometry',
                                          f'{NS}/position_controller/state'])
