@@ -40,12 +40,12 @@ def pytest_collection_modifyitems(items):
 @pytest.fixture
 def ros_domain(monkeypatch) -> int:
     """A ROS_DOMAIN_ID reserved for this test (and the processes it starts) on this
-    machine (fmfc_ros.domains: a lock file, so concurrent sessions never share one),
+    machine (fmfc_ros.runtime.domains: a lock file, so concurrent sessions never share one),
     localhost only."""
-    from fmfc_ros import shm_ports
-    from fmfc_ros.domains import reserve_domain
+    from fmfc_ros.runtime import shm_ports
+    from fmfc_ros.runtime.domains import reserve_domain
     # The peers a test starts (foreign nodes, as a user's) do not clean up after a killed
-    # process; the test does it for them (fmfc_ros/shm_ports.py).
+    # process; the test does it for them (fmfc_ros/runtime/shm_ports.py).
     shm_ports.heal('test')
     reservation = reserve_domain()
     monkeypatch.setenv('ROS_DOMAIN_ID', str(reservation.domain_id))
@@ -58,7 +58,7 @@ def ros_domain(monkeypatch) -> int:
 
 def next_domain_id() -> int:
     """A domain id reserved until the test session ends (module-scoped fixtures)."""
-    from fmfc_ros.domains import reserve_domain
+    from fmfc_ros.runtime.domains import reserve_domain
     reservation = reserve_domain()
     _held.append(reservation)
     return reservation.domain_id

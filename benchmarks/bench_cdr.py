@@ -1,4 +1,4 @@
-"""Time per call of each fmfc_ros.cdr codec against the path it replaces, in one run.
+"""Time per call of each fmfc_ros.messages.cdr codec against the path it replaces, in one run.
 
 For each encoder: the old path (wire.<x>_message + rclpy serialize_message), rclpy's
 serialize_message of a message built beforehand (what rclpy alone costs), and cdr (the
@@ -26,9 +26,11 @@ from rclpy.serialization import deserialize_message, serialize_message  # noqa: 
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from fmfc_ros import cdr, wire  # noqa: E402
+from fmfc_ros.messages import cdr
+
+from fmfc_ros.messages import wire  # noqa: E402
 from fmfc_ros.control.failsafe import FAILSAFE_INTERNALS  # noqa: E402
-from fmfc_ros.samples import (AttitudeThrustCommand, MotorSpeedCommand,  # noqa: E402
+from fmfc_ros.model.samples import (AttitudeThrustCommand, MotorSpeedCommand,  # noqa: E402
                               OdometrySample, ReferenceSample)
 
 CHILD = 'hummingbird/base_link'

@@ -28,7 +28,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / 'test'))   # the protocol client the tests use
 
 from foxglove_client import FoxgloveClient, free_port  # noqa: E402
-from fmfc_ros.domains import process_domain_id  # noqa: E402
+from fmfc_ros.runtime.domains import process_domain_id  # noqa: E402
 
 CONFIGS = ('no bridge', 'bridge, no viewer', 'bridge, viewer on every channel')
 

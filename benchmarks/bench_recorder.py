@@ -59,7 +59,7 @@ def graph_cpu_share(*args: str) -> tuple[dict, dict, dict[str, float]]:
 
 def main(argv: Sequence[str] | None = None) -> dict:
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    from fmfc_ros.domains import process_domain_id
+    from fmfc_ros.runtime.domains import process_domain_id
     os.environ.setdefault('ROS_DOMAIN_ID', str(process_domain_id()))
     figures = {'writer_messages_per_s': writer_throughput()}
     print(f'bag writer alone: {figures["writer_messages_per_s"]:,.0f} Odometry messages/s (zstd chunks)')
@@ -98,7 +98,7 @@ def main(argv: Sequence[str] | None = None) -> dict:
         print(f'real time, 1 kHz odometry, normal priority: {topic} published '
               f'{fast_stats["published"][topic]}, received {counts["received"]}, recorded '
               f'{counts["recorded"]}')
-    from fmfc_ros.graph_run import dropped_messages
+    from fmfc_ros.runtime.graph_run import dropped_messages
     figures['realtime_1khz_dropped'] = dropped_messages(fast, fast_stats)
     print(f'  drops reported by the recorder: {figures["realtime_1khz_dropped"] or "none"}')
     return figures

@@ -1,7 +1,7 @@
 """What a graph run costs to start: ``fmfc launch`` with its nodes exec'd (``--spawn exec``:
 five interpreters, each importing rclpy, numpy, numba and setting numba's target up)
 against forked from the launcher (``--spawn fork``, the default: that work done once,
-fmfc_ros/zygote.py), alternately in one run, on a short lockstep flight so that start-up
+fmfc_ros/runtime/fork.py), alternately in one run, on a short lockstep flight so that start-up
 and stop dominate.
 
 Figures per variant (median over ``--rounds``): the command's wall time and the CPU time of

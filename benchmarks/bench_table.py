@@ -22,7 +22,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from fmfc_ros.domains import process_domain_id  # noqa: E402
+from fmfc_ros.runtime.domains import process_domain_id  # noqa: E402
 from targets import TARGETS  # noqa: E402
 
 

@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from fmfc_ros.domains import process_domain_id  # noqa: E402
+from fmfc_ros.runtime.domains import process_domain_id  # noqa: E402
 
 CPU_SAMPLE_S = 0.05
 NODES = ('sim_node', 'trajectory_generator', 'position_controller', 'attitude_controller',

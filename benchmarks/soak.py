@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Sequence
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from fmfc_ros.domains import process_domain_id  # noqa: E402
+from fmfc_ros.runtime.domains import process_domain_id  # noqa: E402
 
 NODES = ('sim_node', 'trajectory_generator', 'position_controller', 'attitude_controller',
          'metrics_recorder')

@@ -1,7 +1,7 @@
 # The node graph, in ROS 2 launch YAML form: `fmfc launch` starts it as separate processes
 # over DDS and the in-process engine flies the same nodes in one loop. Each node declares
 # its own parameters, with their defaults from the package's parameter files
-# (fmfc_ros/node_types.py: which files each node reads); this file only says which nodes
+# (fmfc_ros/graph/node_types.py: which files each node reads); this file only says which nodes
 # run, under which names, and what they change. `fmfc launch` adds the run's own values
 # (controller, trajectory, scenario, mode, duration, output files, --set) as each node's
 # last params file. On a full ROS 2 install `ros2 launch fmfc_ros graph.yaml` should work too.

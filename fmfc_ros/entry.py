@@ -1,12 +1,12 @@
 """The package's executables (console scripts): each takes over SIGINT and SIGTERM before
-anything slow is imported (``fmfc_ros.stop``), then imports and runs its module's
-``main``. Keep this module's imports to the standard library and ``fmfc_ros.stop``."""
+anything slow is imported (``fmfc_ros.runtime.stop``), then imports and runs its module's
+``main``. Keep this module's imports to the standard library and ``fmfc_ros.runtime.stop``."""
 from __future__ import annotations
 
 import importlib
 import sys
 
-from fmfc_ros import stop
+from fmfc_ros.runtime import stop
 from fmfc_ros.executables import EXECUTABLES
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from fmfc_ros.vehicle import VehicleParams, World
+from fmfc_ros.model.vehicle import VehicleParams, World
 from sim_node.plant import Quadrotor
 
 MS = 1_000_000

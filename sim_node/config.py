@@ -5,12 +5,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from fmfc_ros.paramfile import ParameterError
-from fmfc_ros.loop import control_period_ns
-from fmfc_ros.rotation import yaw_quaternion
-from fmfc_ros.samples import NS_PER_S
-from fmfc_ros.spec import Spec, read_params
-from fmfc_ros.vehicle import VehicleParams, World
+from fmfc_ros.params.files import ParameterError
+from fmfc_ros.model.control_period import control_period_ns
+from fmfc_ros.model.rotation import yaw_quaternion
+from fmfc_ros.model.samples import NS_PER_S
+from fmfc_ros.params.spec import Spec, read_params
+from fmfc_ros.model.vehicle import VehicleParams, World
 from sim_node.plant import Quadrotor
 from sim_node.safety import SAFETY_SPECS, SafetyLimits
 from sim_node.scenario import Scenario, scenario_from_params

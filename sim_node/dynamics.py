@@ -24,8 +24,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from fmfc_ros.rotation import rotation_matrix
-from fmfc_ros.vehicle import VehicleParams, World
+from fmfc_ros.model.rotation import rotation_matrix
+from fmfc_ros.model.vehicle import VehicleParams, World
 from sim_node.aerodynamics import airframe_drag_force, rotor_wrench
 from sim_node.ground import touch_down, wants_lift_off
 from sim_node.motors import MotorLag, rotor_speed_at

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from fmfc_ros.rotation import yaw_of_quaternion, yaw_quaternion
+from fmfc_ros.model.rotation import yaw_of_quaternion, yaw_quaternion
 
 
 @njit(cache=True)

@@ -12,7 +12,7 @@ from typing import NamedTuple
 
 from numba import njit
 
-from fmfc_ros.vehicle import VehicleParams
+from fmfc_ros.model.vehicle import VehicleParams
 
 
 class MotorLag(NamedTuple):

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 
-from fmfc_ros.samples import NS_PER_S
+from fmfc_ros.model.samples import NS_PER_S
 
 
 class WallClockPacer:

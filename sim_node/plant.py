@@ -12,9 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fmfc_ros.rotation import rotation_matrix
-from fmfc_ros.samples import NS_PER_S, OdometrySample
-from fmfc_ros.vehicle import VehicleParams, World
+from fmfc_ros.model.rotation import rotation_matrix
+from fmfc_ros.model.samples import NS_PER_S, OdometrySample
+from fmfc_ros.model.vehicle import VehicleParams, World
 from sim_node.dynamics import STATE_SIZE, advance_plain, plant_constants
 from sim_node.motors import motor_lag
 from sim_node.wind import Wind

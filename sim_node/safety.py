@@ -11,8 +11,8 @@ import math
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
-from fmfc_ros.paramfile import ParameterError
-from fmfc_ros.spec import Spec, read_params
+from fmfc_ros.params.files import ParameterError
+from fmfc_ros.params.spec import Spec, read_params
 
 SAFETY_SPECS = (
     Spec('safety.geofence_min_m', 'float[]', 'lower corner of the allowed box (world, ENU)', 'm',

@@ -10,9 +10,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from fmfc_ros.paramfile import ParameterError, config_path, params_for_node
-from fmfc_ros.spec import Spec, read_params
-from fmfc_ros.vehicle import VehicleParams
+from fmfc_ros.params.files import ParameterError, config_path, params_for_node
+from fmfc_ros.params.spec import Spec, read_params
+from fmfc_ros.model.vehicle import VehicleParams
 from sim_node.wind import Wind, wind_from_params
 
 SCENARIO_SPECS = (

@@ -14,9 +14,9 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from fmfc_ros.rotation import quaternion_from_rotation_vector, quaternion_multiply
-from fmfc_ros.samples import OdometrySample
-from fmfc_ros.spec import Spec, read_params
+from fmfc_ros.model.rotation import quaternion_from_rotation_vector, quaternion_multiply
+from fmfc_ros.model.samples import OdometrySample
+from fmfc_ros.params.spec import Spec, read_params
 
 
 def _triple(name: str, description: str, unit: str) -> Spec:

@@ -23,8 +23,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from fmfc_ros.paramfile import ParameterError
-from fmfc_ros.spec import Spec, read_params
+from fmfc_ros.params.files import ParameterError
+from fmfc_ros.params.spec import Spec, read_params
 
 WIND_MODELS = ('none', 'air_velocity', 'rotors_force')
 

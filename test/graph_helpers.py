@@ -14,7 +14,7 @@ from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 
-from fmfc_ros import shm_ports
+from fmfc_ros.runtime import shm_ports
 
 
 def launch_command(out: Path, *args: str) -> list[str]:

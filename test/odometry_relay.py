@@ -18,10 +18,10 @@ from nav_msgs.msg import Odometry
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.executors import ExternalShutdownException
 
-from fmfc_ros import shm_ports
-from fmfc_ros.dds_profile import with_package_profile
-from fmfc_ros.nodes.base import make_executor
-from fmfc_ros.wire import cdr_header_stamp_ns
+from fmfc_ros.runtime import shm_ports
+from fmfc_ros.runtime.dds_profile import with_package_profile
+from fmfc_ros.runtime.node import make_executor
+from fmfc_ros.messages.wire import cdr_header_stamp_ns
 
 
 def main() -> int:

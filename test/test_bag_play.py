@@ -19,12 +19,14 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
-from fmfc_ros import cdr, stop
-from fmfc_ros.bag.play import (Due, TopicPattern, check_rate, name_forms, schedule,
+from fmfc_ros.messages import cdr
+
+from fmfc_ros.runtime import stop
+from fmfc_ros.bag.selection import (Due, TopicPattern, check_rate, name_forms, schedule,
                                select_topics, wall_offset_s)
 from fmfc_ros.bag.reader import BagReader, message_class
 from fmfc_ros.bag.writer import BagError, BagWriter, TopicInfo, qos_dict
-from fmfc_ros.samples import OdometrySample, ReferenceSample
+from fmfc_ros.model.samples import OdometrySample, ReferenceSample
 from graph_helpers import Probe
 
 PERIOD_NS = 10_000_000

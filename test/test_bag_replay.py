@@ -13,10 +13,10 @@ import pytest
 from sensor_msgs.msg import JointState
 
 from fmfc_ros.bag.reader import BagReader
-from fmfc_ros.bag.replay import ReplayLoop, compare, default_output
-from fmfc_ros.node_types import merged_parameters
-from fmfc_ros.samples import OdometrySample, ReferenceSample
-from fmfc_ros.wire import attitude_thrust_command, motor_speed_command
+from fmfc_ros.offline.replay import ReplayLoop, compare, default_output
+from fmfc_ros.graph.node_types import merged_parameters
+from fmfc_ros.model.samples import OdometrySample, ReferenceSample
+from fmfc_ros.messages.wire import attitude_thrust_command, motor_speed_command
 from graph_helpers import Probe, launch_command
 
 NS = '/hummingbird'
@@ -165,7 +165,7 @@ def test_replay_refuses_a_bag_without_the_controllers_parameters(tmp_path):
 def test_a_bag_recorded_before_a_parameter_existed_replays_with_its_default_and_says_so():
     """A bag keeps the parameters its nodes had; one added since (here the start wait and
     the mixer's bound) takes today's default, named in the replay's events."""
-    from fmfc_ros.bag.replay import recorded_run
+    from fmfc_ros.offline.replay import recorded_run
     position = merged_parameters('position_controller', 'hummingbird')
     attitude = merged_parameters('attitude_controller', 'hummingbird')
     today = (position.pop('wait_for_reference'), attitude.pop('mixer.max_collective_boost_fraction'))

@@ -1,17 +1,17 @@
-"""The Foxglove bridge's rules (fmfc_ros.bridge_core) and JSON -> ROS messages
-(fmfc_ros.jsonmsg), without a server or a graph."""
+"""The Foxglove bridge's rules (fmfc_ros.foxglove.rules) and JSON -> ROS messages
+(fmfc_ros.messages.from_json), without a server or a graph."""
 import pytest
 from geometry_msgs.msg import PoseStamped
 from rclpy.serialization import deserialize_message, serialize_message
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from fmfc_ros.bridge_core import (AddressError, FloodGuard, ParameterValueError,
+from fmfc_ros.foxglove.rules import (AddressError, FloodGuard, ParameterValueError,
                                   SubscriptionPlan, TopicFilter, client_channel_refusal,
                                   client_pose_z_m, client_stamp_ns, coerce_parameter,
                                   parse_address,
                                   split_parameter_name, websocket_url)
-from fmfc_ros.jsonmsg import message_from_json
-from fmfc_ros.wire import MessageError
+from fmfc_ros.messages.from_json import message_from_json
+from fmfc_ros.messages.wire import MessageError
 
 
 @pytest.mark.parametrize('text, expected', [

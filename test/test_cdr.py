@@ -1,4 +1,4 @@
-"""fmfc_ros.cdr against the path it replaces: wire.py messages through rclpy.serialization.
+"""fmfc_ros.messages.cdr against the path it replaces: wire.py messages through rclpy.serialization.
 
 Encoders: the bytes must be those ``publish(wire.<x>_message(...))`` sends. rclpy
 leaves alignment padding uninitialised, and ``serialize_message`` sizes its buffer by
@@ -39,10 +39,10 @@ from rosidl_parser.definition import (AbstractString, Array, BasicType, Namespac
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-from fmfc_ros import cdr, wire
-from fmfc_ros.samples import (NS_PER_S, AttitudeThrustCommand, MotorSpeedCommand,
+from fmfc_ros.messages import cdr, wire
+from fmfc_ros.model.samples import (NS_PER_S, AttitudeThrustCommand, MotorSpeedCommand,
                               OdometrySample, ReferenceSample)
-from fmfc_ros.wire import MessageError
+from fmfc_ros.messages.wire import MessageError
 
 
 def _settings(examples: int) -> settings:

@@ -3,7 +3,7 @@ no traceback on SIGINT or SIGTERM at any moment (starting, waiting for peers, fl
 writing the bag), and a bag being written stays valid.
 
 The processes are started as `fmfc launch` starts its nodes, with both signals blocked
-until the package's entry point takes them over (fmfc_ros.stop): a signal sent at any
+until the package's entry point takes them over (fmfc_ros.runtime.stop): a signal sent at any
 moment, even while the interpreter is still starting, is then delivered to the handler.
 From a plain shell the first ~0.1-0.2 s of interpreter start-up, before any of the
 package's code runs, still have the default actions (docs/graph.md, "Stopping"); the
@@ -22,8 +22,8 @@ from pathlib import Path
 import pytest
 
 from fmfc_ros.bag.reader import BagReader
-from fmfc_ros import stop
-from fmfc_ros.stop import blocked_in_children
+from fmfc_ros.runtime import stop
+from fmfc_ros.runtime.stop import blocked_in_children
 
 pytestmark = pytest.mark.dds
 NODES = ('sim_node', 'trajectory_generator', 'position_controller', 'attitude_controller',
@@ -142,7 +142,7 @@ def test_started_from_a_shell_a_node_stops_cleanly_once_its_code_runs(ros_domain
 
 STOPPED_RECORDER = '''
 import os, signal, sys
-from fmfc_ros import stop
+from fmfc_ros.runtime import stop
 stop.install()
 from fmfc_ros.bag.writer import BagWriter
 from fmfc_ros.nodes import metrics_recorder
@@ -213,7 +213,7 @@ def test_a_stop_during_an_import_lets_the_import_finish_then_exits_0(tmp_path):
 
 STACKS_ASKED = '''
 import os, threading, time
-from fmfc_ros import stop
+from fmfc_ros.runtime import stop
 stop.install()
 def waiting_in_a_callback():
     time.sleep(30)
@@ -235,7 +235,7 @@ def test_a_process_asked_for_its_stacks_prints_every_thread_and_goes_on():
 
 HUNG_TEARDOWN = '''
 import ctypes, sys
-from fmfc_ros.nodes.base import finish_within
+from fmfc_ros.runtime.node import finish_within
 done = []
 finish_within(30.0, [lambda: done.append(1), lambda: done.append(2)])
 print('finished', done, flush=True)
@@ -262,7 +262,7 @@ def test_a_dds_teardown_that_hangs_holding_the_gil_ends_the_process_and_says_whe
 
 
 def test_a_node_whose_teardown_hung_after_its_work_is_a_warning_not_a_failed_run():
-    from fmfc_ros.launcher import LaunchResult
+    from fmfc_ros.runtime.launcher import LaunchResult
     hung = -stop.TEARDOWN_HUNG_SIGNAL
     result = LaunchResult({'sim_node': 0, 'attitude_controller': hung}, 0, False, 1.0)
     assert result.ok and result.failed == {} and result.teardown_hung == ['attitude_controller']

@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-from fmfc_ros.timeseries import read_series
+from fmfc_ros.engine.series import read_series
 
 
 def fmfc(*args, timeout=120):

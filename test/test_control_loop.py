@@ -11,9 +11,9 @@ import pytest
 
 from fmfc_ros.control.factory import make_position_controller
 from fmfc_ros.control.position import InvalidInputError
-from fmfc_ros.engine import Engine, RunSpec, node_parameters, simulate
-from fmfc_ros.samples import OdometrySample
-from fmfc_ros.trajectories import load_trajectory
+from fmfc_ros.engine.flight import Engine, RunSpec, node_parameters, simulate
+from fmfc_ros.model.samples import OdometrySample
+from fmfc_ros.model.trajectories import load_trajectory
 
 CONTROLLERS = ('fipd', 'ipd', 'fuzzy_pid')
 
@@ -187,7 +187,7 @@ def test_taking_off_towards_a_far_set_point_does_not_flip(controller):
     reference with --trajectory external): FiPD's hard climb used to overshoot into a zero
     thrust command, leaving the rotors no torque to hold the attitude; the minimum
     airborne thrust and the torque-keeping mixer fly it."""
-    from fmfc_ros.samples import ReferenceSample
+    from fmfc_ros.model.samples import ReferenceSample
     engine = Engine(RunSpec(controller=controller, trajectory='hover', duration_s=12.0,
                             record=True))
 
@@ -234,7 +234,7 @@ def test_inputs_inside_the_limits_are_applied_exactly_at_any_heading(controller_
 
 #: glibc picks the FMA builds of sin, cos, exp... on CPUs that have FMA; this hides them.
 NO_FMA_LIBM = 'glibc.cpu.hwcaps=-AVX2_Usable,-FMA_Usable,-FMA4_Usable,-AVX2,-FMA,-FMA4'
-ISE_OF_A_RUN = ('from fmfc_ros.engine import RunSpec, simulate; '
+ISE_OF_A_RUN = ('from fmfc_ros.engine.flight import RunSpec, simulate; '
                 "print(repr(simulate(RunSpec(controller='fuzzy_pid')).summary().ise))")
 
 

@@ -55,7 +55,7 @@ def test_same_domain_hears_and_other_domain_does_not(ros_domain):
 
 
 def test_the_entry_script_keeps_a_chosen_discovery_range_and_defaults_to_localhost(monkeypatch):
-    from fmfc_ros.launcher import launch_environment
+    from fmfc_ros.runtime.launcher import launch_environment
     monkeypatch.delenv('ROS_AUTOMATIC_DISCOVERY_RANGE', raising=False)
     assert launch_environment(7)['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
     assert launch_environment(7)['ROS_DOMAIN_ID'] == '7'
@@ -69,7 +69,7 @@ def test_two_graphs_at_once_on_their_own_domains_do_not_hear_each_other(ros_doma
     engine's numbers for its own controller, which crosstalk would make impossible."""
     import json
 
-    from fmfc_ros.engine import RunSpec, simulate
+    from fmfc_ros.engine.flight import RunSpec, simulate
     from graph_helpers import launch_command
     runs = {}
     for controller in ('fipd', 'ipd'):
@@ -92,7 +92,7 @@ def test_two_graphs_at_once_on_their_own_domains_do_not_hear_each_other(ros_doma
 def test_a_reserved_domain_is_never_handed_out_twice_while_held(tmp_path, monkeypatch):
     """Lock files: held ids are skipped, in this process and in another one; a
     process-wide id (benchmarks) stays the same and stays reserved."""
-    from fmfc_ros import domains
+    from fmfc_ros.runtime import domains
     monkeypatch.setenv('FMFC_DOMAIN_LOCK_DIR', str(tmp_path))
     monkeypatch.setattr(domains, '_process_reservation', None)
     first = domains.process_domain_id()
@@ -100,7 +100,7 @@ def test_a_reserved_domain_is_never_handed_out_twice_while_held(tmp_path, monkey
     held = [domains.reserve_domain() for _ in range(5)]
     ids = [r.domain_id for r in held]
     assert first not in ids and len(set(ids)) == 5
-    other = subprocess.run([sys.executable, '-c', 'from fmfc_ros.domains import reserve_domain; '
+    other = subprocess.run([sys.executable, '-c', 'from fmfc_ros.runtime.domains import reserve_domain; '
                             'print(reserve_domain().domain_id)'], capture_output=True,
                            text=True, check=True, env=dict(os.environ)).stdout
     assert int(other) not in ids + [first]
@@ -112,7 +112,7 @@ def test_a_reserved_domain_is_never_handed_out_twice_while_held(tmp_path, monkey
 def test_only_zero_length_port_files_old_enough_to_have_no_creator_are_stale(tmp_path):
     import time
 
-    from fmfc_ros import shm_ports
+    from fmfc_ros.runtime import shm_ports
     now = time.time()
 
     def make(name: str, size: int, age_s: float) -> None:
@@ -145,7 +145,7 @@ def test_a_node_starts_beside_a_port_left_zero_length_by_a_killed_process(ros_do
     comes up, and the watcher after it."""
     import time
 
-    from fmfc_ros.shm_ports import SHM_DIR
+    from fmfc_ros.runtime.shm_ports import SHM_DIR
     port_file = SHM_DIR / f'fastrtps_port{7400 + 250 * ros_domain + 11}'
     # The domain is this test's alone (reserved), so a port file already there is a
     # sized one left by a killed participant of an earlier test on this domain (Fast DDS
@@ -185,7 +185,7 @@ def test_a_node_starts_beside_a_port_left_zero_length_by_a_killed_process(ros_do
 
 def test_a_node_heals_stale_ports_before_it_creates_its_participant(monkeypatch):
     """run_node calls shm_ports.heal (with the node's name) before rclpy.init."""
-    from fmfc_ros.nodes import base
+    from fmfc_ros.runtime import node as base
     calls = []
 
     class Stop(Exception):
@@ -219,7 +219,7 @@ NODE_WATCHER = textwrap.dedent('''
 
 
 def test_a_young_empty_port_file_is_waited_for_then_removed_if_still_empty(tmp_path, capsys):
-    from fmfc_ros import shm_ports
+    from fmfc_ros.runtime import shm_ports
     young = tmp_path / 'fastrtps_port7003'
     young.write_bytes(b'')
     # Too young to judge when heal() starts: removed only because heal() waited for it.

@@ -16,9 +16,9 @@ import pytest
 import rclpy
 
 from fmfc_ros.bag.writer import BagWriter, TopicInfo
-from fmfc_ros.dds_profile import PROFILE_VARIABLES, with_package_profile
-from fmfc_ros.launcher import launch_environment
-from fmfc_ros.paramfile import config_dir
+from fmfc_ros.runtime.dds_profile import PROFILE_VARIABLES, with_package_profile
+from fmfc_ros.runtime.launcher import launch_environment
+from fmfc_ros.params.files import config_dir
 
 PACKAGE_PROFILE = str(config_dir() / 'fastdds.xml')
 
@@ -51,7 +51,7 @@ def test_the_package_profile_sets_the_lease_the_heartbeat_and_udp_only_locators(
 THREAD_NAMES = textwrap.dedent('''
     import time
     import rclpy
-    from fmfc_ros.zygote import thread_names
+    from fmfc_ros.runtime.fork import thread_names
     rclpy.init()
     node = rclpy.create_node('thread_names')
     time.sleep(0.5)
@@ -107,7 +107,7 @@ def test_launched_nodes_get_the_package_profile(no_profile):
 
 
 def test_a_node_started_on_its_own_names_it_before_rclpy_init(no_profile, monkeypatch):
-    from fmfc_ros.nodes import base
+    from fmfc_ros.runtime import node as base
     monkeypatch.setattr(base.rclpy, 'init', _seen_at_init)
     with pytest.raises(InitSeen) as seen:
         base.run_node(lambda: None, ['trajectory_generator'])

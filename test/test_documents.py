@@ -16,9 +16,9 @@ from pathlib import Path
 
 import pytest
 
-from fmfc_ros.engine import RunSpec
-from fmfc_ros.experiments import run_specs
-from fmfc_ros.paper import CONTROLLER_TITLES, SCENARIO_TITLES
+from fmfc_ros.engine.flight import RunSpec
+from fmfc_ros.engine.batch import run_specs
+from fmfc_ros.reproduction.paper import CONTROLLER_TITLES, SCENARIO_TITLES
 
 REPO = Path(__file__).resolve().parent.parent
 DOCUMENTS = ('README.md', 'docs/results.md')

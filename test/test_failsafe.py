@@ -8,10 +8,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fmfc_ros.control.failsafe import DescentFailsafe, FailsafeConfig
-from fmfc_ros.graph import load_graph
-from fmfc_ros.paramfile import ParameterError
-from fmfc_ros.samples import AttitudeThrustCommand, NS_PER_S
-from fmfc_ros.vehicle import VehicleParams, World
+from fmfc_ros.graph.file import load_graph
+from fmfc_ros.params.files import ParameterError
+from fmfc_ros.model.samples import AttitudeThrustCommand, NS_PER_S
+from fmfc_ros.model.vehicle import VehicleParams, World
 
 PERIOD_NS = 10_000_000
 
@@ -168,7 +168,7 @@ def test_the_engine_flies_an_odometry_outage_as_the_position_controller_node_doe
     11.5 s: its failsafe takes over 0.5 s (failsafe.stale_after_s) after the last sample,
     level, descending at 0.5 m/s; odometry back, the failsafe commands that instant and the
     controller resumes from the next, back to the hover."""
-    from fmfc_ros.engine import RunSpec, simulate
+    from fmfc_ros.engine.flight import RunSpec, simulate
     hover_only = {'trajectories.soak.times_s': [2.0, 100.0, 105.0, 110.0, 115.0],
                   'trajectories.soak.repeat_from_s': 100.0}
     result = simulate(RunSpec(trajectory='soak', duration_s=19.0, record=True,
@@ -191,7 +191,7 @@ def test_wait_for_reference_holds_the_start_until_a_reference_is_queued(wait):
     """position_controller.wait_for_reference: the node's start handshake is ready only
     once a set point or trajectory has been received (docs/external_reference.md)."""
     from fmfc_ros.loops.position import PositionLoop
-    from fmfc_ros.samples import ReferenceSample
+    from fmfc_ros.model.samples import ReferenceSample
     params = dict(load_graph().node_by_executable('position_controller').run_parameters(),
                   reference_stream=False, wait_for_reference=wait)
     loop = PositionLoop(params, 'position_controller')

@@ -1,13 +1,13 @@
-"""config/foxglove_layout.json: what fmfc_ros.foxglove_layout builds, pointing at the
+"""config/foxglove_layout.json: what fmfc_ros.foxglove.layout builds, pointing at the
 graph's real topics and fields."""
 import json
 import re
 
-from fmfc_ros.foxglove_layout import _position_state_names, layout_text
+from fmfc_ros.foxglove.layout import _position_state_names, layout_text
 from fmfc_ros.loops.attitude import AttitudeLoop
-from fmfc_ros.node_types import node_type
-from fmfc_ros.paramfile import config_path
-from fmfc_ros.wire import ATTITUDE_THRUST_NAMES
+from fmfc_ros.graph.node_types import node_type
+from fmfc_ros.params.files import config_path
+from fmfc_ros.messages.wire import ATTITUDE_THRUST_NAMES
 
 
 def _values(node):

@@ -11,7 +11,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from fmfc_ros.bag.reader import message_class
-from fmfc_ros.engine import RunSpec, simulate
+from fmfc_ros.engine.flight import RunSpec, simulate
 from graph_helpers import ParameterClient, Probe, launch_command, run_graph
 
 pytestmark = pytest.mark.dds
@@ -58,7 +58,7 @@ def test_faster_odometry_keeps_lockstep_equal_to_the_engine_and_the_recorder_com
 
 def test_two_lockstep_runs_give_identical_numbers_forked_or_exec(ros_domain, tmp_path):
     """Lockstep is deterministic, and the nodes forked from the launcher (fmfc launch's
-    default, fmfc_ros.zygote) fly as the console scripts do."""
+    default, fmfc_ros.runtime.fork) fly as the console scripts do."""
     args = ('--scenario', 'wind', '--noise', '--seed', '4', '--duration', '5')
     a = run_graph(tmp_path / 'a', *args, '--spawn', 'exec')
     b = run_graph(tmp_path / 'b', *args)
@@ -245,7 +245,7 @@ def test_a_lockstep_start_that_times_out_says_which_participants_are_not_in_the_
 
 
 def test_a_participant_that_is_not_ready_reports_what_it_waits_for():
-    from fmfc_ros.handshake import Report, waiting_for
+    from fmfc_ros.runtime.handshake import Report, waiting_for
     waits = waiting_for(['/a/odometry', '/a/trajectory'], 'a first reference (wait_for_reference)')
     assert waits == ('a publisher of /a/odometry', 'a publisher of /a/trajectory',
                      'a first reference (wait_for_reference)')
@@ -259,7 +259,7 @@ def test_a_participant_that_is_not_ready_reports_what_it_waits_for():
 def test_messages_the_recorder_did_not_receive_are_reported_as_dropped():
     """The run's `dropped` is published (sim_stats) minus received (recorder) per topic
     (how fast a machine must be to drop none is benchmarks/bench_recorder.py's part 4)."""
-    from fmfc_ros.graph_run import dropped_messages
+    from fmfc_ros.runtime.graph_run import dropped_messages
     summary = {'topics': {'/a': {'received': 5000, 'recorded': 5000},
                           '/b': {'received': 4980, 'recorded': 4980}}}
     stats = {'published': {'/a': 5000, '/b': 5000, '/clock': 5000}}

@@ -1,12 +1,12 @@
-"""The attitude loop alone (fmfc_ros/inner_loop.py): the step metrics against analytic
+"""The attitude loop alone (fmfc_ros/engine/step_response.py): the step metrics against analytic
 responses, and a 10 degree roll step with today's PID and with mav_pid."""
 import math
 
 import numpy as np
 import pytest
 
-from fmfc_ros.engine import RunSpec, node_parameters
-from fmfc_ros.inner_loop import attitude_step_response, step_metrics
+from fmfc_ros.engine.flight import RunSpec, node_parameters
+from fmfc_ros.engine.step_response import attitude_step_response, step_metrics
 
 
 @pytest.fixture(scope='module')

@@ -7,10 +7,10 @@ from pathlib import Path
 
 import pytest
 
-from fmfc_ros import graph_run, launcher
-from fmfc_ros.graph import load_graph
-from fmfc_ros.launcher import GraphProcesses, fifo_priority_problem
-from fmfc_ros.paramfile import ParameterError
+from fmfc_ros.runtime import graph_run, launcher
+from fmfc_ros.graph.file import load_graph
+from fmfc_ros.runtime.launcher import GraphProcesses, fifo_priority_problem
+from fmfc_ros.params.files import ParameterError
 
 LOOP_NODES = {'sim_node', 'position_controller', 'attitude_controller'}
 
@@ -125,7 +125,7 @@ def test_an_out_of_range_domain_id_is_refused(tmp_path, domain_id):
 
 
 def test_the_foxglove_bridge_runs_below_the_loop_and_outside_lockstep(tmp_path):
-    from fmfc_ros.engine import RunSpec
+    from fmfc_ros.engine.flight import RunSpec
     graph = load_graph(None, {'loop_prefix': 'chrt --fifo 20', 'support_prefix': 'chrt --fifo 10',
                               'foxglove': 'true'})
     assert graph.node('foxglove_bridge').launch_prefix == ('chrt', '--fifo', '10')

@@ -1,5 +1,5 @@
 """The lockstep simulator's liveness rule: a participant is gone only when every check of
-``lockstep.absent_for_s`` missed it (fmfc_ros/liveness.py), so a live node that a loaded
+``lockstep.absent_for_s`` missed it (fmfc_ros/runtime/liveness.py), so a live node that a loaded
 machine starved past its DDS lease for a moment does not stop the run, and a dead one
 still does.
 
@@ -15,7 +15,7 @@ import types
 import pytest
 import rclpy
 
-from fmfc_ros.liveness import AbsenceWatch
+from fmfc_ros.runtime.liveness import AbsenceWatch
 
 PARTICIPANTS = ['trajectory_generator', 'position_controller', 'attitude_controller',
                 'metrics_recorder']
@@ -92,7 +92,7 @@ def test_a_live_node_missing_from_one_check_does_not_stop_the_run(sim, monkeypat
 
 def test_a_node_missing_from_every_check_for_the_span_stops_the_run_naming_it(sim, monkeypatch):
     from fmfc_ros.nodes import sim as sim_module
-    from fmfc_ros.nodes.base import NodeFailure
+    from fmfc_ros.runtime.node import NodeFailure
     from fmfc_ros.nodes.sim import SimNode
     sim.shown = [[n for n in PARTICIPANTS if n != 'position_controller']]
     span_s = sim.params['lockstep.absent_for_s']

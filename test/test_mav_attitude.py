@@ -12,11 +12,11 @@ from fmfc_ros.control.mav_attitude import (ALLOCATION, ALLOCATION_ROTOR_DIRECTIO
                                            MavPidAttitudeController, MavPidGains)
 from fmfc_ros.control.mixer import Mixer
 from fmfc_ros.control.position import InvalidInputError
-from fmfc_ros.engine import RunSpec, node_parameters
-from fmfc_ros.paramfile import ParameterError
-from fmfc_ros.rotation import euler_zyx, quaternion_from_euler_zyx
-from fmfc_ros.samples import AttitudeThrustCommand, OdometrySample
-from fmfc_ros.vehicle import VehicleParams, World
+from fmfc_ros.engine.flight import RunSpec, node_parameters
+from fmfc_ros.params.files import ParameterError
+from fmfc_ros.model.rotation import euler_zyx, quaternion_from_euler_zyx
+from fmfc_ros.model.samples import AttitudeThrustCommand, OdometrySample
+from fmfc_ros.model.vehicle import VehicleParams, World
 from sim_node.config import SimConfig
 from sim_node.plant import Quadrotor
 

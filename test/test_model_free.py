@@ -10,7 +10,7 @@ from fmfc_ros.control.estimators import (LowPassFilter, ParabolicWindowFilter, P
 from fmfc_ros.control.model_free import model_free_input
 from fmfc_ros.control.stability import gain_margin, spectral_radius
 from fmfc_ros.control.stability import configured_loops as stability_loops
-from fmfc_ros.engine import RunSpec, node_parameters, simulate
+from fmfc_ros.engine.flight import RunSpec, node_parameters, simulate
 
 
 def double_integrator_run(period_s, duration_s, kp, kd, gain, f_of_t, filter_=None):

@@ -20,8 +20,8 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from conftest import next_domain_id
-from fmfc_ros.vehicle import VehicleParams
-from fmfc_ros.wire import ATTITUDE_THRUST_NAMES, ROTOR_NAMES, to_time
+from fmfc_ros.model.vehicle import VehicleParams
+from fmfc_ros.messages.wire import ATTITUDE_THRUST_NAMES, ROTOR_NAMES, to_time
 
 PERIOD_NS = 10_000_000
 SETTINGS = settings(max_examples=150, deadline=None,
@@ -298,7 +298,7 @@ def test_each_kind_of_bad_message_is_refused_counted_and_the_last_safe_output_ke
 
 
 def test_the_header_stamp_is_read_from_cdr_bytes_without_deserialising():
-    from fmfc_ros.wire import MessageError, cdr_header_stamp_ns
+    from fmfc_ros.messages.wire import MessageError, cdr_header_stamp_ns
     msg = Odometry()
     set_time(msg.header, 12 * 10**9 + 345_000_000)
     assert cdr_header_stamp_ns(serialize_message(msg)) == 12_345_000_000
@@ -342,9 +342,9 @@ def test_an_odometry_answered_already_is_answered_again_with_the_same_command(no
     that command again (the same message), since the one lost may be its own."""
     from fmfc_ros.nodes.attitude_controller import AttitudeControllerNode
     from fmfc_ros.nodes.position_controller import PositionControllerNode
-    from fmfc_ros.samples import AttitudeThrustCommand
-    from fmfc_ros.cdr import encode_attitude_thrust
-    from fmfc_ros.wire import cdr_header_stamp_ns
+    from fmfc_ros.model.samples import AttitudeThrustCommand
+    from fmfc_ros.messages.cdr import encode_attitude_thrust
+    from fmfc_ros.messages.wire import cdr_header_stamp_ns
     node = (PositionControllerNode if key == 'position' else AttitudeControllerNode)()
     try:
         sent = []

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from fmfc_ros.samples import OdometrySample
+from fmfc_ros.model.samples import OdometrySample
 from sim_node.sensors import OdometryNoise, OdometrySensor
 
 TRUTH = OdometrySample(10, (1.0, 2.0, 3.0), (1.0, 0.0, 0.0, 0.0), (0.5, 0.0, -0.1), (0.0, 0.1, 0.0))
@@ -50,7 +50,7 @@ def test_noise_has_the_configured_spread_and_keeps_the_quaternion_unit():
 
 
 def test_packaged_noise_levels_are_rotors_and_off_by_default():
-    from fmfc_ros.paramfile import config_path, params_for_node
+    from fmfc_ros.params.files import config_path, params_for_node
     params = params_for_node([config_path('sim.yaml')], '/hummingbird/sim_node')
     n = OdometryNoise.from_params(params, 'sim.yaml')
     assert not n.enabled

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from fmfc_ros.engine import CommandDelayError, Engine, RunSpec
+from fmfc_ros.engine.flight import CommandDelayError, Engine, RunSpec
 from sim_node.pacing import WallClockPacer
 
 MS = 1_000_000

@@ -8,7 +8,7 @@ import pytest
 
 from fmfc_ros.loops import pairing as pairing_module
 from fmfc_ros.loops.pairing import StampedPairing
-from fmfc_ros.samples import OdometrySample
+from fmfc_ros.model.samples import OdometrySample
 
 MS = 10_000_000        # one control period, ns
 

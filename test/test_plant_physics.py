@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from fmfc_ros.rotation import euler_zyx, quaternion_from_euler_zyx, rotation_matrix
-from fmfc_ros.vehicle import load_vehicle, load_world
+from fmfc_ros.model.rotation import euler_zyx, quaternion_from_euler_zyx, rotation_matrix
+from fmfc_ros.model.vehicle import load_vehicle, load_world
 from sim_node.plant import Quadrotor
 from sim_node.wind import AirVelocityWind, RotorsForceWind
 

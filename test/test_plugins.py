@@ -14,8 +14,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from fmfc_ros.control import registry
-from fmfc_ros.engine import RunSpec, simulate
-from fmfc_ros import node_types
+from fmfc_ros.engine.flight import RunSpec, simulate
+from fmfc_ros.graph import node_types
 from graph_helpers import ParameterClient, Probe, launch_command
 
 REPO = Path(__file__).resolve().parent.parent
@@ -72,7 +72,7 @@ def test_a_plugin_controller_flies_the_square_in_the_engine(with_plugin):
 
 
 def test_an_unknown_controller_lists_the_built_ins_and_the_plugins(with_plugin):
-    from fmfc_ros.paramfile import ParameterError
+    from fmfc_ros.params.files import ParameterError
     with pytest.raises(ParameterError, match='valid: fipd, ipd, fuzzy_pid, pd'):
         simulate(RunSpec(controller='lqr', duration_s=1.0))
 

@@ -10,7 +10,7 @@ import pytest
 @pytest.mark.dds
 @pytest.mark.timeout(1500)    # 166 s idle; the report subprocess has its own 900 s
 def test_report_runs_end_to_end_on_a_small_configuration(ros_domain, tmp_path):
-    from fmfc_ros.report import README_BEGIN, README_END
+    from fmfc_ros.reproduction.report import README_BEGIN, README_END
     out = tmp_path / 'docs' / 'results.md'
     out.parent.mkdir()
     readme = tmp_path / 'README.md'

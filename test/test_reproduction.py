@@ -4,9 +4,9 @@ import json
 
 import pytest
 
-from fmfc_ros.experiments import run_specs
-from fmfc_ros.studies import robustness_rows, robustness_specs, sweep_specs
-from fmfc_ros.table import protocol_runs, run_engine, run_graph, table5_markdown, write_outputs
+from fmfc_ros.engine.batch import run_specs
+from fmfc_ros.reproduction.studies import robustness_rows, robustness_specs, sweep_specs
+from fmfc_ros.reproduction.table import protocol_runs, run_engine, run_graph, table5_markdown, write_outputs
 
 
 @pytest.mark.dds
@@ -51,8 +51,8 @@ def test_a_study_on_a_dask_cluster_gives_the_process_pools_numbers():
 
 
 def test_tuning_candidates_are_anchored_to_table_4_and_the_defaults_are_on_the_grid():
-    from fmfc_ros.engine import RunSpec, node_parameters
-    from fmfc_ros.tuning import (ERROR_SCALES_M, GAIN_FACTORS, RATE_SCALES_M_S, TUNING_CASES,
+    from fmfc_ros.engine.flight import RunSpec, node_parameters
+    from fmfc_ros.reproduction.tuning import (ERROR_SCALES_M, GAIN_FACTORS, RATE_SCALES_M_S, TUNING_CASES,
                                  Candidate, candidates, tuning_run_count)
     base = node_parameters(RunSpec())['position_controller']
     for group, axes in (('horizontal', (0, 1)), ('vertical', (2,))):
@@ -73,7 +73,7 @@ def test_tuning_candidates_are_anchored_to_table_4_and_the_defaults_are_on_the_g
 
 
 def test_the_narrow_tuning_candidate_fails_with_a_payload_and_the_defaults_do_not():
-    from fmfc_ros.tuning import narrow_tuning_trap
+    from fmfc_ros.reproduction.tuning import narrow_tuning_trap
     trap = narrow_tuning_trap()
     narrow, defaults = trap['runs']['narrow'], trap['runs']['defaults']
     for kg in narrow:

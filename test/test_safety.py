@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from fmfc_ros.paramfile import ParameterError
+from fmfc_ros.params.files import ParameterError
 from sim_node.safety import SafetyLimits
 
 LEVEL = (1.0, 0.0, 0.0, 0.0)

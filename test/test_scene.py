@@ -1,12 +1,12 @@
-"""The 3D view's core (fmfc_ros.scene): entities from samples, no ROS, no Foxglove."""
+"""The 3D view's core (fmfc_ros.foxglove.scene): entities from samples, no ROS, no Foxglove."""
 import math
 
 import pytest
 
-from fmfc_ros.node_types import node_type
-from fmfc_ros.paramfile import ParameterError
-from fmfc_ros.samples import NS_PER_S, ReferenceSample
-from fmfc_ros.scene import (Arrow, Cube, Cylinder, FlightScene, Line, SceneSettings, Sphere,
+from fmfc_ros.graph.node_types import node_type
+from fmfc_ros.params.files import ParameterError
+from fmfc_ros.model.samples import NS_PER_S, ReferenceSample
+from fmfc_ros.foxglove.scene import (Arrow, Cube, Cylinder, FlightScene, Line, SceneSettings, Sphere,
                             quat_from_x_axis, rotate)
 
 ZERO = (0.0, 0.0, 0.0)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from fmfc_ros.engine import RunSpec, node_parameters
+from fmfc_ros.engine.flight import RunSpec, node_parameters
 
 ROOT = Path(__file__).resolve().parents[1]
 DURATION_S = 60.0

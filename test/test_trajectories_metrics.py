@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from fmfc_ros.control.mixer import Mixer
-from fmfc_ros.metrics import TrackingMetrics, compute_metrics
-from fmfc_ros.reference_queue import ReferenceQueue
-from fmfc_ros.rotation import yaw_of_quaternion
-from fmfc_ros.samples import nanoseconds
-from fmfc_ros.trajectories import load_trajectory, smooth_step
-from fmfc_ros.vehicle import load_vehicle
+from fmfc_ros.model.metrics import TrackingMetrics, compute_metrics
+from fmfc_ros.model.reference_queue import ReferenceQueue
+from fmfc_ros.model.rotation import yaw_of_quaternion
+from fmfc_ros.model.samples import nanoseconds
+from fmfc_ros.model.trajectories import load_trajectory, smooth_step
+from fmfc_ros.model.vehicle import load_vehicle
 
 
 def s5(s):
@@ -158,7 +158,7 @@ def test_a_bounded_boost_raises_the_collective_only_so_far_then_the_torques_give
     assert mixer.rotor_speeds_rad_s(7.0, torque) == free.rotor_speeds_rad_s(7.0, torque)
 
 def _point(t_ns, x=0.0):
-    from fmfc_ros.trajectories import _sample
+    from fmfc_ros.model.trajectories import _sample
     return _sample(t_ns, (x, 0.0, 1.0), (0, 0, 0), (0, 0, 0), 0.0)
 
 

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 import yaml
 
-from fmfc_ros.paramfile import ParameterError, config_path, load_param_file, params_for_node
-from fmfc_ros.vehicle import load_vehicle, load_world
+from fmfc_ros.params.files import ParameterError, config_path, load_param_file, params_for_node
+from fmfc_ros.model.vehicle import load_vehicle, load_world
 from sim_node.scenario import load_scenario
 from sim_node.wind import AirVelocityWind
 
@@ -125,6 +125,6 @@ def test_wind_gusts_are_seeded_and_shaped_1_minus_cos():
 
 def test_parameter_reference_is_generated_from_the_current_specs():
     from pathlib import Path
-    from fmfc_ros.parameter_docs import markdown
+    from fmfc_ros.graph.parameter_docs import markdown
     committed = (Path(__file__).resolve().parent.parent / 'docs' / 'parameters.md').read_text()
     assert committed == markdown(), 'docs/parameters.md is stale: run fmfc params --output docs/parameters.md'

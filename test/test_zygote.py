@@ -1,4 +1,4 @@
-"""fmfc_ros.zygote: when ``fmfc launch`` may fork its nodes instead of exec'ing them.
+"""fmfc_ros.runtime.fork: when ``fmfc launch`` may fork its nodes instead of exec'ing them.
 
 Forking copies only the calling thread: a process with another Python thread (a pump, a
 thread pool) or with DDS in it (rclpy initialised once, even if shut down since) could
@@ -24,7 +24,7 @@ SAFE = {'fresh': True, 'after importing what the nodes run': True, 'a second thr
 
 @pytest.mark.parametrize('case', CASES)
 def test_fork_is_safe_only_without_other_threads_and_without_dds(case, ros_domain):
-    script = ('import json, threading, time\nimport rclpy\nfrom fmfc_ros import zygote\n'
+    script = ('import json, threading, time\nimport rclpy\nfrom fmfc_ros.runtime import fork as zygote\n'
               f'{CASES[case]}\nprint(json.dumps(zygote.fork_safe()))')
     done = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
                           timeout=120)

@@ -48,7 +48,7 @@ def check_output_path(path: Path | None, force: bool) -> None:
 
 
 def _cmd_plant(args: argparse.Namespace) -> int:
-    from fmfc_ros.vehicle import load_vehicle, load_world
+    from fmfc_ros.model.vehicle import load_vehicle, load_world
     from sim_node.checks import plant_checks
 
     checks = plant_checks(load_vehicle(), load_world())
@@ -60,7 +60,7 @@ def _cmd_plant(args: argparse.Namespace) -> int:
 
 
 def run_spec_from_args(args: argparse.Namespace):
-    from fmfc_ros.engine import RunSpec
+    from fmfc_ros.engine.flight import RunSpec
 
     overrides = parse_overrides(args.set or [])
     if args.noise:
@@ -76,9 +76,9 @@ def run_spec_from_args(args: argparse.Namespace):
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from fmfc_ros.engine import EXTERNAL_TRAJECTORY, CommandDelayError, OutageError, simulate
-    from fmfc_ros.plots import plot_tracking
-    from fmfc_ros.timeseries import write_series
+    from fmfc_ros.engine.flight import EXTERNAL_TRAJECTORY, CommandDelayError, OutageError, simulate
+    from fmfc_ros.reproduction.plots import plot_tracking
+    from fmfc_ros.engine.series import write_series
 
     if args.trajectory == EXTERNAL_TRAJECTORY:
         raise CliError('--trajectory external needs the node graph (fmfc launch): in-process '
@@ -149,9 +149,9 @@ def format_summary(s: dict[str, Any]) -> str:
 
 
 def _cmd_table(args: argparse.Namespace) -> int:
-    from fmfc_ros.paper import CONTROLLERS, SCENARIOS
-    from fmfc_ros.progress import Progress
-    from fmfc_ros.table import (SUMMARY_KEYS, protocol_runs, run_engine, run_graph,
+    from fmfc_ros.reproduction.paper import CONTROLLERS, SCENARIOS
+    from fmfc_ros.reproduction.progress import Progress
+    from fmfc_ros.reproduction.table import (SUMMARY_KEYS, protocol_runs, run_engine, run_graph,
                                 table5_markdown, write_outputs)
 
     for name in args.scenarios or ():
@@ -193,7 +193,7 @@ def check_controllers(names) -> None:
 
 
 def _study_progress(total: int, label: str):
-    from fmfc_ros.progress import Progress
+    from fmfc_ros.reproduction.progress import Progress
     return Progress(total, label=label)
 
 
@@ -208,8 +208,8 @@ def _write_outputs(out: Path | None, name: str, markdown: str, data) -> list[Pat
 
 
 def _cmd_study(args: argparse.Namespace) -> int:
-    from fmfc_ros.studies import robustness_markdown, run_robustness
-    from fmfc_ros.paper import CONTROLLERS
+    from fmfc_ros.reproduction.studies import robustness_markdown, run_robustness
+    from fmfc_ros.reproduction.paper import CONTROLLERS
     if args.seeds < 2:
         raise CliError('--seeds must be at least 2 (a spread needs two runs)')
     check_controllers(args.controllers)
@@ -228,8 +228,8 @@ def _cmd_study(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from fmfc_ros.studies import SWEEPS, run_sweep, sweep_markdown, sweep_plot
-    from fmfc_ros.paper import CONTROLLERS
+    from fmfc_ros.reproduction.studies import SWEEPS, run_sweep, sweep_markdown, sweep_plot
+    from fmfc_ros.reproduction.paper import CONTROLLERS
     values = tuple(args.values) if args.values else SWEEPS[args.kind]['values']
     check_controllers(args.controllers)
     controllers = tuple(args.controllers or CONTROLLERS)
@@ -248,7 +248,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    from fmfc_ros.tuning import (GROUPS, TUNED_CONTROLLERS, run_full_tuning, tuned_overrides,
+    from fmfc_ros.reproduction.tuning import (GROUPS, TUNED_CONTROLLERS, run_full_tuning, tuned_overrides,
                                  tuning_markdown, tuning_run_count)
     controllers = tuple(args.controllers or ('fipd',))
     for name in controllers:
@@ -274,7 +274,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from fmfc_ros.report import run_report
+    from fmfc_ros.reproduction.report import run_report
     out = Path(args.out)
     if not out.parent.is_dir():
         raise CliError(f'directory {out.parent} does not exist')
@@ -311,8 +311,8 @@ def foxglove_address(text: str | None) -> tuple[str, int] | None:
     """``--foxglove [HOST:]PORT`` as (host, port), defaults from config/foxglove.yaml."""
     if text is None:
         return None
-    from fmfc_ros.bridge_core import AddressError, parse_address
-    from fmfc_ros.node_types import node_type
+    from fmfc_ros.foxglove.rules import AddressError, parse_address
+    from fmfc_ros.graph.node_types import node_type
     defaults = node_type('foxglove_bridge').defaults()
     try:
         return parse_address(text, defaults['host'], defaults['port'])
@@ -321,7 +321,7 @@ def foxglove_address(text: str | None) -> tuple[str, int] | None:
 
 
 def graph_options(args: argparse.Namespace, quiet: bool, keep_lines: bool = False):
-    from fmfc_ros.graph_run import GraphOptions
+    from fmfc_ros.runtime.graph_run import GraphOptions
     return GraphOptions(mode=args.mode, real_time_factor=args.real_time_factor,
                         foxglove=foxglove_address(getattr(args, 'foxglove', None)),
                         namespace=args.namespace, domain_id=args.domain_id,
@@ -333,16 +333,16 @@ def graph_options(args: argparse.Namespace, quiet: bool, keep_lines: bool = Fals
 
 def prepare_graph_run(args: argparse.Namespace, out: Path, quiet: bool, keep_lines: bool = False):
     """The graph run for ``args`` (not started)."""
-    from fmfc_ros.graph_run import GraphRun
+    from fmfc_ros.runtime.graph_run import GraphRun
     return GraphRun(run_spec_from_args(args), out, graph_options(args, quiet, keep_lines))
 
 
 def _cmd_launch(args: argparse.Namespace) -> int:
-    from fmfc_ros.engine import node_parameters, run_names
-    from fmfc_ros.graph_run import GraphRunError
+    from fmfc_ros.engine.flight import node_parameters, run_names
+    from fmfc_ros.runtime.graph_run import GraphRunError
     if not 0 <= args.rt_priority <= 99:
         raise CliError(f'--rt-priority {args.rt_priority}: must be 0 (normal scheduling) or 1-99')
-    from fmfc_ros.domains import MAX_DOMAIN_ID
+    from fmfc_ros.runtime.domains import MAX_DOMAIN_ID
     if args.domain_id is not None and not 0 <= args.domain_id <= MAX_DOMAIN_ID:
         raise CliError(f'--domain-id {args.domain_id}: must be 0-{MAX_DOMAIN_ID} (Fast DDS has '
                        'no ports for a larger one)')
@@ -355,7 +355,7 @@ def _cmd_launch(args: argparse.Namespace) -> int:
     prepare_run_directory(out, args.force)
     run = prepare_graph_run(args, out, args.quiet)
     if run.options.foxglove is not None:
-        from fmfc_ros.bridge_core import websocket_url
+        from fmfc_ros.foxglove.rules import websocket_url
         print(f'fmfc launch: Foxglove: open a connection to {websocket_url(*run.options.foxglove)} '
               '(docs/foxglove.md; layout config/foxglove_layout.json)', file=sys.stderr, flush=True)
     run.start()
@@ -397,7 +397,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_params(args: argparse.Namespace) -> int:
-    from fmfc_ros.parameter_docs import markdown
+    from fmfc_ros.graph.parameter_docs import markdown
     text = markdown()
     if args.output:
         Path(args.output).write_text(text)
@@ -407,7 +407,7 @@ def _cmd_params(args: argparse.Namespace) -> int:
 
 
 def _cmd_foxglove_layout(args: argparse.Namespace) -> int:
-    from fmfc_ros.foxglove_layout import layout_text
+    from fmfc_ros.foxglove.layout import layout_text
     text = layout_text(args.namespace)
     if args.output:
         Path(args.output).write_text(text)
@@ -577,10 +577,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     from fmfc_ros.bag.writer import BagError
-    from fmfc_ros.paramfile import ParameterError
-    from fmfc_ros import stop
+    from fmfc_ros.params.files import ParameterError
+    from fmfc_ros.runtime import stop
     # The commands that start ROS processes or nodes stop them in order on SIGINT/SIGTERM
-    # (they poll fmfc_ros.stop); the others are interrupted where they stand. Both exit 0.
+    # (they poll fmfc_ros.runtime.stop); the others are interrupted where they stand. Both exit 0.
     polls = args.command in ('launch', 'run') or getattr(args, 'bag_command', None) == 'play'
     try:
         if polls:

@@ -15,7 +15,7 @@ def _open(path: str):
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
-    from fmfc_ros.bag.analysis import duration_s
+    from fmfc_ros.offline.analysis import duration_s
     with _open(args.bag) as reader:
         duration = duration_s(reader)
         topics = reader.topics()
@@ -52,7 +52,7 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 
 def _cmd_metrics(args: argparse.Namespace) -> int:
-    from fmfc_ros.bag.analysis import offline_metrics
+    from fmfc_ros.offline.analysis import offline_metrics
     with _open(args.bag) as reader:
         result, run = offline_metrics(reader)
     out = {'bag': args.bag, 'controller': run.get('controller'), 'trajectory': run.get('trajectory'),
@@ -78,8 +78,8 @@ def _label(reader, path: str) -> str:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    from fmfc_ros.bag.analysis import time_series
-    from fmfc_ros.plots import plot_gains, plot_paths, plot_tracking
+    from fmfc_ros.offline.analysis import time_series
+    from fmfc_ros.reproduction.plots import plot_gains, plot_paths, plot_tracking
     runs = []
     for path in args.bags:
         with _open(path) as reader:
@@ -101,7 +101,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from fmfc_ros.bag.analysis import offline_metrics
+    from fmfc_ros.offline.analysis import offline_metrics
     rows = []
     for path in args.bags:
         with _open(path) as reader:
@@ -131,11 +131,11 @@ def _cmd_recover(args: argparse.Namespace) -> int:
 def _cmd_play(args: argparse.Namespace) -> int:
     """Select and check everything first (a bad option is one line, exit 2), then play
     until the end or SIGINT/SIGTERM (exit 0 either way, rclpy's signal handlers not
-    installed: ``fmfc_ros.stop``)."""
+    installed: ``fmfc_ros.runtime.stop``)."""
     import sys
 
-    from fmfc_ros import stop
-    from fmfc_ros.bag.play import check_rate, parse_patterns, select_topics
+    from fmfc_ros.runtime import stop
+    from fmfc_ros.bag.selection import check_rate, parse_patterns, select_topics
     if not args.wait_for_subscribers >= 0:
         raise BagError(f'--wait-for-subscribers {args.wait_for_subscribers:g} must not be negative')
     if args.wait_for and not args.wait_for_subscribers:
@@ -154,14 +154,14 @@ def _cmd_play(args: argparse.Namespace) -> int:
             for text in selection.unused_excludes:
                 print(f'fmfc bag play: note: --exclude {text} matches no topic of the bag',
                       file=sys.stderr, flush=True)
-            with stop.deferred():   # imports are never cut in the middle (fmfc_ros.stop)
+            with stop.deferred():   # imports are never cut in the middle (fmfc_ros.runtime.stop)
                 import rclpy
                 from rclpy.signals import SignalHandlerOptions
 
                 from rclpy.impl.implementation_singleton import rclpy_implementation
 
-                from fmfc_ros import shm_ports
-                from fmfc_ros.dds_profile import with_package_profile
+                from fmfc_ros.runtime import shm_ports
+                from fmfc_ros.runtime.dds_profile import with_package_profile
                 from fmfc_ros.nodes.bag_player import BagPlayer, PlayOptions
             options = PlayOptions(rate=rate, clock=args.clock, loop=args.loop,
                                   wait_for_subscribers_s=args.wait_for_subscribers,
@@ -197,9 +197,9 @@ def _cmd_play(args: argparse.Namespace) -> int:
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
-    from fmfc_ros.bag.analysis import offline_metrics
+    from fmfc_ros.offline.analysis import offline_metrics
     from fmfc_ros.bag.reader import BagReader
-    from fmfc_ros.bag.replay import describe, replay_bag, report_json
+    from fmfc_ros.offline.replay import describe, replay_bag, report_json
     report = replay_bag(args.bag, args.controller, args.out, args.force)
     with BagReader(report.out) as reader:
         metrics, _ = offline_metrics(reader)

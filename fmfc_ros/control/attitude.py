@@ -15,10 +15,10 @@ from typing import Any, Mapping
 
 from fmfc_ros.control.mixer import Mixer
 from fmfc_ros.control.position import InvalidInputError, check_finite, check_unit_quaternion
-from fmfc_ros.rotation import euler_zyx, wrap_angle
-from fmfc_ros.samples import AttitudeThrustCommand, MotorSpeedCommand, OdometrySample, seconds
-from fmfc_ros.spec import Spec, read_params
-from fmfc_ros.vehicle import VehicleParams
+from fmfc_ros.model.rotation import euler_zyx, wrap_angle
+from fmfc_ros.model.samples import AttitudeThrustCommand, MotorSpeedCommand, OdometrySample, seconds
+from fmfc_ros.params.spec import Spec, read_params
+from fmfc_ros.model.vehicle import VehicleParams
 
 
 def _axes(name: str, description: str, unit: str) -> Spec:

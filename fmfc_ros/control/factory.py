@@ -6,10 +6,10 @@ from typing import Any, Mapping
 
 from fmfc_ros.control import registry
 from fmfc_ros.control.position import PositionController, PositionLoopConfig
-from fmfc_ros.loop import control_period_ns
-from fmfc_ros.samples import seconds
-from fmfc_ros.spec import Spec
-from fmfc_ros.vehicle import VehicleParams, World
+from fmfc_ros.model.control_period import control_period_ns
+from fmfc_ros.model.samples import seconds
+from fmfc_ros.params.spec import Spec
+from fmfc_ros.model.vehicle import VehicleParams, World
 
 
 def position_controller_type_spec() -> Spec:
@@ -42,7 +42,7 @@ def make_attitude_controller(params: Mapping[str, Any], where: str,
 
 
 def _synthetic_inputs():
-    from fmfc_ros.samples import AttitudeThrustCommand, OdometrySample, ReferenceSample
+    from fmfc_ros.model.samples import AttitudeThrustCommand, OdometrySample, ReferenceSample
     zero = (0.0, 0.0, 0.0)
     level = (1.0, 0.0, 0.0, 0.0)
     odometry = [OdometrySample(stamp, (0.0, 0.0, 1.0), level, zero, zero)

@@ -26,8 +26,8 @@ import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from fmfc_ros.samples import AttitudeThrustCommand, nanoseconds, seconds
-from fmfc_ros.spec import Spec, read_params
+from fmfc_ros.model.samples import AttitudeThrustCommand, nanoseconds, seconds
+from fmfc_ros.params.spec import Spec, read_params
 
 FAILSAFE_SPECS = (
     Spec('failsafe.stale_after_s', 'float', 'sim time without a fresh input after which the '

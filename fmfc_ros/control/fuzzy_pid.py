@@ -23,7 +23,7 @@ from typing import Any, Mapping
 from fmfc_ros.control.model_free import AXES, _axes, fuzzy_schedulers, fuzzy_specs
 from fmfc_ros.control.position import (COMMON_INTERNALS, AxisErrors, PositionController,
                                        PositionLoopConfig, VehicleEstimate)
-from fmfc_ros.spec import read_params
+from fmfc_ros.params.spec import read_params
 
 FUZZY_PID_SPECS = fuzzy_specs('fuzzy_pid') + (
     _axes('fuzzy_pid.ki', 'integral gain', '1/s^3', low_open=False),

@@ -23,11 +23,11 @@ from typing import Any, Mapping
 import numpy as np
 
 from fmfc_ros.control.position import InvalidInputError, check_finite, check_unit_quaternion
-from fmfc_ros.paramfile import ParameterError
-from fmfc_ros.rotation import euler_zyx
-from fmfc_ros.samples import AttitudeThrustCommand, MotorSpeedCommand, OdometrySample
-from fmfc_ros.spec import Spec, read_params
-from fmfc_ros.vehicle import VehicleParams
+from fmfc_ros.params.files import ParameterError
+from fmfc_ros.model.rotation import euler_zyx
+from fmfc_ros.model.samples import AttitudeThrustCommand, MotorSpeedCommand, OdometrySample
+from fmfc_ros.params.spec import Spec, read_params
+from fmfc_ros.model.vehicle import VehicleParams
 
 MAV_PID_SPECS = (
     Spec('mav_pid.roll_gain', 'float', 'roll angular acceleration per rad of roll error '

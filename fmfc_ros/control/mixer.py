@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from fmfc_ros.vehicle import VehicleParams
+from fmfc_ros.model.vehicle import VehicleParams
 
 
 class Mixer:

@@ -18,7 +18,7 @@ from fmfc_ros.control.estimators import ESTIMATORS, UltraLocalEstimator, make_fi
 from fmfc_ros.control.fuzzy import FuzzyGainScheduler, FuzzyScaling
 from fmfc_ros.control.position import (COMMON_INTERNALS, AxisErrors, PositionController,
                                        PositionLoopConfig, VehicleEstimate)
-from fmfc_ros.spec import Spec, read_params
+from fmfc_ros.params.spec import Spec, read_params
 
 AXES = ('x', 'y', 'z')
 

@@ -24,10 +24,10 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from fmfc_ros.rotation import euler_zyx, rotation_matrix, wrap_angle, yaw_of_quaternion
-from fmfc_ros.samples import AttitudeThrustCommand, OdometrySample, ReferenceSample, seconds
-from fmfc_ros.spec import Spec, read_params
-from fmfc_ros.vehicle import VehicleParams, World
+from fmfc_ros.model.rotation import euler_zyx, rotation_matrix, wrap_angle, yaw_of_quaternion
+from fmfc_ros.model.samples import AttitudeThrustCommand, OdometrySample, ReferenceSample, seconds
+from fmfc_ros.params.spec import Spec, read_params
+from fmfc_ros.model.vehicle import VehicleParams, World
 
 
 class InvalidInputError(ValueError):

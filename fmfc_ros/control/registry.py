@@ -17,7 +17,7 @@ from importlib.metadata import entry_points
 from typing import Any
 
 from fmfc_ros.control import builtins
-from fmfc_ros.paramfile import ParameterError
+from fmfc_ros.params.files import ParameterError
 
 POSITION_GROUP = builtins.POSITION_GROUP
 ATTITUDE_GROUP = builtins.ATTITUDE_GROUP

@@ -4,7 +4,7 @@
 sample and each clock instant (the reference in force, failsafes on stale inputs, safe
 and hold commands on refused input, bumpless swaps, sub-steps, command delay, safety
 limits). The node shells (``fmfc_ros.nodes``) convert messages and call them; the
-in-process engine (``fmfc_ros.engine``) calls them directly, so the two fly the same
+in-process engine (``fmfc_ros.engine.flight``) calls them directly, so the two fly the same
 steps and give the same numbers (docs/architecture.md).
 """
 from fmfc_ros.loops.events import LoopEvent

@@ -20,11 +20,11 @@ from typing import Any, Mapping
 from fmfc_ros.control.factory import make_attitude_controller
 from fmfc_ros.control.failsafe import FAILSAFE_INTERNALS, FAILSAFE_SPECS, DescentFailsafe, FailsafeConfig
 from fmfc_ros.control.position import InvalidInputError, estimate_from_odometry
-from fmfc_ros.loop import control_period_ns
+from fmfc_ros.model.control_period import control_period_ns
 from fmfc_ros.loops.events import EventLog
-from fmfc_ros.samples import AttitudeThrustCommand, MotorSpeedCommand, OdometrySample
-from fmfc_ros.spec import read_params
-from fmfc_ros.vehicle import VehicleParams, World
+from fmfc_ros.model.samples import AttitudeThrustCommand, MotorSpeedCommand, OdometrySample
+from fmfc_ros.params.spec import read_params
+from fmfc_ros.model.vehicle import VehicleParams, World
 
 ATTITUDE_LOOP_SPECS = FAILSAFE_SPECS
 

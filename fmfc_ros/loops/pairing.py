@@ -20,7 +20,7 @@ import time
 from collections import deque
 from typing import Callable, Generic, TypeVar
 
-from fmfc_ros.samples import OdometrySample
+from fmfc_ros.model.samples import OdometrySample
 
 T = TypeVar('T')
 

@@ -21,7 +21,7 @@ from typing import Callable
 
 import numpy as np
 
-from fmfc_ros.samples import OdometrySample, seconds
+from fmfc_ros.model.samples import OdometrySample, seconds
 from sim_node.config import SimConfig
 
 

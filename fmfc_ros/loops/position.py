@@ -24,12 +24,12 @@ from typing import Any, Mapping
 from fmfc_ros.control.factory import make_position_controller
 from fmfc_ros.control.failsafe import FAILSAFE_INTERNALS, FAILSAFE_SPECS, DescentFailsafe, FailsafeConfig
 from fmfc_ros.control.position import InvalidInputError, PositionController, estimate_from_odometry
-from fmfc_ros.loop import control_period_ns
+from fmfc_ros.model.control_period import control_period_ns
 from fmfc_ros.loops.events import EventLog
-from fmfc_ros.reference_queue import ReferenceQueue
-from fmfc_ros.rotation import yaw_quaternion
-from fmfc_ros.samples import AttitudeThrustCommand, OdometrySample, ReferenceSample
-from fmfc_ros.spec import Spec, read_params
+from fmfc_ros.model.reference_queue import ReferenceQueue
+from fmfc_ros.model.rotation import yaw_quaternion
+from fmfc_ros.model.samples import AttitudeThrustCommand, OdometrySample, ReferenceSample
+from fmfc_ros.params.spec import Spec, read_params
 
 REFERENCE_STREAM_SPEC = Spec('reference_stream', 'bool', 'a trajectory generator is part of the '
                              'graph: wait for it at start and for the reference of every stamp '

@@ -13,10 +13,10 @@ from sensor_msgs.msg import JointState
 
 from fmfc_ros.control.factory import warm_up_attitude_controllers
 from fmfc_ros.loops.attitude import AttitudeLoop
-from fmfc_ros.nodes.base import run_node
+from fmfc_ros.runtime.node import run_node
 from fmfc_ros.nodes.controller import ControllerNode
-from fmfc_ros import cdr
-from fmfc_ros.wire import MessageError
+from fmfc_ros.messages import cdr
+from fmfc_ros.messages.wire import MessageError
 
 
 class AttitudeControllerNode(ControllerNode):
@@ -26,7 +26,7 @@ class AttitudeControllerNode(ControllerNode):
 
     def __init__(self) -> None:
         super().__init__()
-        # Raw: decoded straight from CDR (fmfc_ros.cdr, the outcome of the message path).
+        # Raw: decoded straight from CDR (fmfc_ros.messages.cdr, the outcome of the message path).
         self.create_subscription(JointState, self.topic('attitude_thrust'), self._on_command_cdr,
                                  self.input_qos(), raw=True)
         self.start_handshake([self.topic('odometry'), self.topic('attitude_thrust')])

@@ -1,6 +1,6 @@
 """bag_player: republish a bag's messages with their original timing (``fmfc bag play``).
 
-Each selected topic (``fmfc_ros.bag.play.select_topics``) gets a publisher of its
+Each selected topic (``fmfc_ros.bag.selection.select_topics``) gets a publisher of its
 recorded type and QoS (reliability and durability as the original publishers offered
 them); the messages go out as the exact bytes recorded, in file order, at their recorded
 (log) times divided by ``rate``. With ``clock`` the player publishes /clock from the
@@ -13,7 +13,7 @@ With ``wait_for_subscribers_s`` it starts once every topic has a reader (and eac
 it waits (up to ``ACK_TIMEOUT_S``) until its readers have acknowledged every
 message of a reliable topic, so the last ones are not lost with the process.
 
-Stops: the loops poll ``fmfc_ros.stop`` (SIGINT, SIGTERM), never sleeping more than
+Stops: the loops poll ``fmfc_ros.runtime.stop`` (SIGINT, SIGTERM), never sleeping more than
 ``POLL_S`` at a time, so the player ends where it stands, waiting or playing.
 """
 from __future__ import annotations
@@ -27,11 +27,11 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
-from fmfc_ros import stop
-from fmfc_ros.bag.play import CLOCK_TOPIC, schedule, wall_offset_s
+from fmfc_ros.runtime import stop
+from fmfc_ros.bag.selection import CLOCK_TOPIC, schedule, wall_offset_s
 from fmfc_ros.bag.reader import BagReader, message_class
 from fmfc_ros.bag.writer import BagError
-from fmfc_ros.cdr import encode_clock
+from fmfc_ros.messages.cdr import encode_clock
 
 POLL_S = 0.05
 #: At the end, how long to wait for the readers to acknowledge what was published

@@ -9,9 +9,9 @@ odometry sends its command for it again, since what was lost may be its command 
 wake-up for it) further down the loop; every reader ignores an exact repeat.
 
 The odometry subscription is raw: only samples of control instants (stamp a multiple of
-the control period) are decoded (fmfc_ros.cdr, the fields the loop uses), since a faster
+the control period) are decoded (fmfc_ros.messages.cdr, the fields the loop uses), since a faster
 sensor (``odometry_rate_multiplier``) would otherwise cost a full deserialisation per
-sample that is then dropped. Commands and states go out as CDR bytes from fmfc_ros.cdr's
+sample that is then dropped. Commands and states go out as CDR bytes from fmfc_ros.messages.cdr's
 encoders (the bytes ``publish(msg)`` sends, tested byte for byte in test_cdr): building
 the Python message was about a fifth of a publishing node's CPU.
 """
@@ -24,12 +24,12 @@ from rclpy.clock import Clock, ClockType
 from rosgraph_msgs.msg import Clock as ClockMessage
 from sensor_msgs.msg import JointState
 
-from fmfc_ros import cdr
-from fmfc_ros.loop import control_period_ns
-from fmfc_ros.nodes.base import FmfcNode
+from fmfc_ros.messages import cdr
+from fmfc_ros.model.control_period import control_period_ns
+from fmfc_ros.runtime.node import FmfcNode
 from fmfc_ros.loops.pairing import StampedPairing
-from fmfc_ros.paramfile import ParameterError
-from fmfc_ros.wire import MessageError, cdr_header_stamp_ns
+from fmfc_ros.params.files import ParameterError
+from fmfc_ros.messages.wire import MessageError, cdr_header_stamp_ns
 
 
 class ControllerNode(FmfcNode):
@@ -68,7 +68,7 @@ class ControllerNode(FmfcNode):
         raise NotImplementedError
 
     def encode_command(self, command) -> bytes:
-        """The command's CDR bytes (fmfc_ros.cdr)."""
+        """The command's CDR bytes (fmfc_ros.messages.cdr)."""
         raise NotImplementedError
 
     # -- inputs --------------------------------------------------------------------------

@@ -11,7 +11,7 @@ node of the graph:
   no lockstep participant;
 - the server's time is the sim time (Time capability, from ``/clock``), and each message
   goes out stamped with the sim time it arrived at;
-- ``scene_topic``: the 3D view (``fmfc_ros.scene``) as ``foxglove.SceneUpdate``
+- ``scene_topic``: the 3D view (``fmfc_ros.foxglove.scene``) as ``foxglove.SceneUpdate``
   (protobuf, the SDK's encoding for its own schemas);
 - parameters (Parameters capability): those of ``parameter_nodes``, named
   ``/<ns>/<node>.<parameter>``, read with the nodes' own rcl_interfaces services and kept
@@ -50,18 +50,20 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityP
 from rclpy.serialization import deserialize_message
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from fmfc_ros import cdr, scene as core
+from fmfc_ros.messages import cdr
+
+from fmfc_ros.foxglove import scene as core
 from fmfc_ros.bag.msgdefs import MessageDefinitionError, full_text, starts_with_stamp
-from fmfc_ros.bridge_core import (PARAMETER_KINDS, FloodGuard, ParameterValueError,
+from fmfc_ros.foxglove.rules import (PARAMETER_KINDS, FloodGuard, ParameterValueError,
                                   SubscriptionPlan, TopicFilter, client_channel_refusal,
                                   client_pose_z_m, client_stamp_ns, coerce_parameter,
                                   foxglove_parameter_name,
                                   split_parameter_name, websocket_url)
-from fmfc_ros.jsonmsg import message_from_json
-from fmfc_ros.nodes.base import FmfcNode, run_node
-from fmfc_ros.paramfile import ParameterError
-from fmfc_ros.trajectories import trajectory_from_params
-from fmfc_ros.wire import MessageError, from_time, pose_reference, reference_samples, to_time
+from fmfc_ros.messages.from_json import message_from_json
+from fmfc_ros.runtime.node import FmfcNode, run_node
+from fmfc_ros.params.files import ParameterError
+from fmfc_ros.model.trajectories import trajectory_from_params
+from fmfc_ros.messages.wire import MessageError, from_time, pose_reference, reference_samples, to_time
 
 #: Wall time between two looks at the work handed over by the SDK's threads.
 INBOX_PERIOD_S = 0.01

@@ -2,7 +2,7 @@
 
 Metrics: ground truth (``ground_truth/odometry``), the reference in force
 (``command/trajectory``, ``command/pose``) and the commanded thrust
-(``command/attitude_thrust``) are paired by stamp by ``fmfc_ros.metrics.StampedMetrics``,
+(``command/attitude_thrust``) are paired by stamp by ``fmfc_ros.model.metrics.StampedMetrics``,
 the class ``fmfc bag metrics`` uses offline. The running figures go out on ``metrics``
 (diagnostic_msgs/DiagnosticArray, header stamp = the last sample included) every
 ``publish_period_s`` of sim time; a JSON summary is written at shutdown
@@ -35,15 +35,17 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from fmfc_ros import cdr, stop
+from fmfc_ros.messages import cdr
+
+from fmfc_ros.runtime import stop
 from fmfc_ros.bag.reader import message_class
 from fmfc_ros.bag.writer import BagError, BagWriter, TopicInfo, qos_dict
-from fmfc_ros.loop import control_period_ns
-from fmfc_ros.metrics import StampedMetrics
-from fmfc_ros.nodes.base import FmfcNode, NodeFailure, make_executor, run_node
-from fmfc_ros.paramfile import ParameterError
-from fmfc_ros.samples import NS_PER_S, seconds
-from fmfc_ros.wire import MessageError, metrics_message, pose_reference
+from fmfc_ros.model.control_period import control_period_ns
+from fmfc_ros.model.metrics import StampedMetrics
+from fmfc_ros.runtime.node import FmfcNode, NodeFailure, make_executor, run_node
+from fmfc_ros.params.files import ParameterError
+from fmfc_ros.model.samples import NS_PER_S, seconds
+from fmfc_ros.messages.wire import MessageError, metrics_message, pose_reference
 
 def offered_qos(info) -> dict:
     """A publisher's QoS (rclpy TopicEndpointInfo) in rosbag2's form."""
@@ -92,7 +94,7 @@ class MetricsRecorderNode(FmfcNode):
         self._subscribed: set[str] = set()
         self._message_types: dict[str, type] = {}
         # Each metrics input's handler takes the raw bytes: ground truth, the command and
-        # the trajectory are decoded by fmfc_ros.cdr (the fields used), a pose deserialised.
+        # the trajectory are decoded by fmfc_ros.messages.cdr (the fields used), a pose deserialised.
         self._handlers = {
             self.resolve_topic_name(self.topic('ground_truth')): self._on_truth_cdr,
             self.resolve_topic_name(self.topic('trajectory')): self._on_trajectory_cdr,

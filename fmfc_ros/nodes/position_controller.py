@@ -16,10 +16,10 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from fmfc_ros.control.factory import warm_up_position_controllers
 from fmfc_ros.loops.position import PositionLoop
-from fmfc_ros.nodes.base import run_node
+from fmfc_ros.runtime.node import run_node
 from fmfc_ros.nodes.controller import ControllerNode
-from fmfc_ros import cdr
-from fmfc_ros.wire import MessageError, pose_reference
+from fmfc_ros.messages import cdr
+from fmfc_ros.messages.wire import MessageError, pose_reference
 
 
 class PositionControllerNode(ControllerNode):

@@ -45,13 +45,15 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from fmfc_ros import cdr, stop
-from fmfc_ros.handshake import Report, describe_missing, unmatched_edges
-from fmfc_ros.liveness import AbsenceWatch
+from fmfc_ros.messages import cdr
+
+from fmfc_ros.runtime import stop
+from fmfc_ros.runtime.handshake import Report, describe_missing, unmatched_edges
+from fmfc_ros.runtime.liveness import AbsenceWatch
 from fmfc_ros.loops.plant import PlantLoop
-from fmfc_ros.nodes.base import FmfcNode, NodeFailure, make_executor, run_node
-from fmfc_ros.samples import NS_PER_S, MotorSpeedCommand, seconds
-from fmfc_ros.wire import MessageError, from_time
+from fmfc_ros.runtime.node import FmfcNode, NodeFailure, make_executor, run_node
+from fmfc_ros.model.samples import NS_PER_S, MotorSpeedCommand, seconds
+from fmfc_ros.messages.wire import MessageError, from_time
 from sim_node.config import SimConfig
 from sim_node.pacing import WallClockPacer
 from sim_node.timing import PeriodJitter, StepTimes
@@ -82,7 +84,7 @@ class SimNode(FmfcNode):
         self.wind_publisher = self.latched_publisher(Vector3Stamped, 'wind_speed')
         self._outputs = (self.clock_publisher, self.odometry_publisher, self.truth_publisher,
                             self.wind_publisher)
-        # Outputs as CDR bytes (fmfc_ros.cdr: the bytes publish(msg) sends, without
+        # Outputs as CDR bytes (fmfc_ros.messages.cdr: the bytes publish(msg) sends, without
         # building the message), inputs decoded from raw bytes.
         self._odometry_encoder = cdr.OdometryEncoder(
             f'{self.get_namespace().strip("/") or name}/odometry_sensor1')
@@ -232,7 +234,7 @@ class SimNode(FmfcNode):
         return [n for n in names if not (r := self._report_of(n)) or not r.ready]
 
     def _blocked(self, names) -> list[str]:
-        """Edges of the graph that cannot carry a sample yet (fmfc_ros.handshake)."""
+        """Edges of the graph that cannot carry a sample yet (fmfc_ros.runtime.handshake)."""
         reports = {r.node: r for r in (self._report_of(n) for n in names) if r is not None}
         me = self.handshake_report(True)
         reports[me.node] = me
@@ -261,7 +263,7 @@ class SimNode(FmfcNode):
 
     def _absent_after_a_span(self, names: list[str]) -> set[str]:
         """Those of ``names`` missing from every graph check for ``lockstep.absent_for_s``
-        (fmfc_ros/liveness.py's rule): one check could not tell a node that never came up
+        (fmfc_ros/runtime/liveness.py's rule): one check could not tell a node that never came up
         from one whose discovery was late on a loaded machine (a CI run named a probe that
         had been up all along "not in the graph" after a 3 s start)."""
         absence = AbsenceWatch(self.params['lockstep.absent_for_s'])
@@ -336,7 +338,7 @@ class SimNode(FmfcNode):
         """Wait for the motor command of ``stamp``; send the odometry again every
         ``lockstep.resend_after_s``, and check every ``lockstep.liveness_check_s`` that
         every participant is still in the graph: one missing from every check for
-        ``lockstep.absent_for_s`` is gone (fmfc_ros/liveness.py: a live node starved past
+        ``lockstep.absent_for_s`` is gone (fmfc_ros/runtime/liveness.py: a live node starved past
         its DDS lease is missing for a moment, then back)."""
         def arrived() -> bool:
             return self.command is not None and self.command.stamp_ns == stamp

@@ -11,11 +11,11 @@ from __future__ import annotations
 from rosgraph_msgs.msg import Clock
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from fmfc_ros.loop import control_period_ns
-from fmfc_ros.nodes.base import FmfcNode, run_node
-from fmfc_ros.trajectories import trajectory_from_params
-from fmfc_ros import cdr
-from fmfc_ros.wire import MessageError
+from fmfc_ros.model.control_period import control_period_ns
+from fmfc_ros.runtime.node import FmfcNode, run_node
+from fmfc_ros.model.trajectories import trajectory_from_params
+from fmfc_ros.messages import cdr
+from fmfc_ros.messages.wire import MessageError
 
 
 class TrajectoryGeneratorNode(FmfcNode):
@@ -38,7 +38,7 @@ class TrajectoryGeneratorNode(FmfcNode):
         self.start_handshake(['/clock'])
 
     def _on_clock_cdr(self, data: bytes) -> None:
-        """A /clock tick (raw: decoded by fmfc_ros.cdr; the references go out as CDR
+        """A /clock tick (raw: decoded by fmfc_ros.messages.cdr; the references go out as CDR
         bytes from its encoder, the bytes publish(msg) would send)."""
         try:
             now = cdr.decode_clock(data)

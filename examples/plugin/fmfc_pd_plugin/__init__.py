@@ -9,10 +9,10 @@ PdAttitudeController: torque = J (kp e - kd w) per axis, through fmfc_ros's "+" 
 """
 from fmfc_ros.control.mixer import Mixer
 from fmfc_ros.control.position import PositionController, check_finite
-from fmfc_ros.rotation import euler_zyx, wrap_angle
-from fmfc_ros.samples import MotorSpeedCommand
-from fmfc_ros.spec import Spec, read_params
-from fmfc_ros.vehicle import VehicleParams
+from fmfc_ros.model.rotation import euler_zyx, wrap_angle
+from fmfc_ros.model.samples import MotorSpeedCommand
+from fmfc_ros.params.spec import Spec, read_params
+from fmfc_ros.model.vehicle import VehicleParams
 
 
 def _gains(name, description, unit, default):

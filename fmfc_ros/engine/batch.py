@@ -1,0 +1,70 @@
+"""Many independent in-process runs: on a local process pool, or on a Dask cluster.
+
+``run_specs(specs)`` flies every ``RunSpec`` with the engine and returns their summaries
+in order. By default a ``ProcessPoolExecutor`` with one worker per core does it; with
+``scheduler='tcp://HOST:PORT'`` the same runs go to a Dask distributed scheduler, so a
+study that outgrows one machine is pointed at a cluster unchanged. Each run is
+deterministic, so both give the same numbers.
+"""
+from __future__ import annotations
+
+import os
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any, Callable, Iterable, Sequence
+
+from fmfc_ros.engine.flight import RunSpec, simulate
+
+
+def engine_summary(spec: RunSpec) -> dict[str, Any]:
+    """One engine run's summary (``fmfc simulate --json``'s keys); a picklable task."""
+    return simulate(spec).summary().as_dict()
+
+
+def run_specs(specs: Sequence[RunSpec], scheduler: str | None = None, jobs: int | None = None,
+              on_done: Callable[[int, dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
+    """Summaries of ``specs`` in order; ``on_done(index, summary)`` as each finishes."""
+    specs = list(specs)
+    if scheduler:
+        return _run_on_dask(specs, scheduler, on_done)
+    jobs = jobs or os.cpu_count() or 1
+    results: list[dict[str, Any] | None] = [None] * len(specs)
+    if jobs <= 1:
+        for i, spec in enumerate(specs):
+            results[i] = engine_summary(spec)
+            if on_done:
+                on_done(i, results[i])
+        return results  # type: ignore[return-value]
+    from concurrent.futures import as_completed
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        futures = {pool.submit(engine_summary, spec): i for i, spec in enumerate(specs)}
+        for future in as_completed(futures):
+            i = futures[future]
+            results[i] = future.result()
+            if on_done:
+                on_done(i, results[i])
+    return results  # type: ignore[return-value]
+
+
+def _run_on_dask(specs: list[RunSpec], scheduler: str, on_done) -> list[dict[str, Any]]:
+    try:
+        from distributed import Client, as_completed
+    except ImportError as exc:  # pragma: no cover - distributed is a requirement
+        raise RuntimeError('running on a Dask cluster needs the distributed package') from exc
+    with Client(scheduler, timeout=30) as client:
+        futures = client.map(engine_summary, specs, pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
+        results: list[dict[str, Any] | None] = [None] * len(specs)
+        for future in as_completed(futures):
+            i = index[future.key]
+            results[i] = future.result()
+            if on_done:
+                on_done(i, results[i])
+    return results  # type: ignore[return-value]
+
+
+def mean_and_std(values: Iterable[float]) -> tuple[float, float]:
+    values = list(values)
+    n = len(values)
+    mean = sum(values) / n
+    std = (sum((v - mean) ** 2 for v in values) / (n - 1)) ** 0.5 if n > 1 else 0.0
+    return mean, std

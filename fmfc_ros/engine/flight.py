@@ -1,0 +1,257 @@
+"""The in-process engine: the node graph's loop, closed in one process, fast.
+
+Each control period k (t_k = k T, T from ``loop.control_rate_hz``), exactly as the
+node graph does it over DDS:
+
+1. the plant's true state at t_k gives ground truth and, through the sensor model, the
+   odometry (sim_node publishes both);
+2. the trajectory gives the reference for t_k (trajectory_generator), queued and
+   selected as the position controller does;
+3. the position controller turns odometry + reference into roll, pitch, yaw, thrust;
+4. the attitude controller and the mixer turn that and the odometry into rotor speeds;
+5. the metrics take ground truth, reference and thrust at t_k (metrics_recorder);
+6. the plant holds the rotor speeds for T and integrates to t_{k+1}.
+
+``RunSpec.command_delay_s`` delays step 6: each rotor-speed command takes effect that
+much sim time after the odometry it was computed from, as over a real-time graph, where
+the delay is the graph's latency (sim_node reports it as ``command_delay_ms_*``). It
+measures how much latency the loop tolerates (``benchmarks/delay_margin.py``); at 0, the
+default, the engine is the lockstep graph bit for bit.
+
+The parameters come from the same graph file (``config/graph.yaml``) as ``fmfc launch``,
+node by node, so the two give the same numbers.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from fmfc_ros.graph.file import load_graph
+from fmfc_ros.loops.attitude import AttitudeLoop
+from fmfc_ros.loops.plant import PlantLoop
+from fmfc_ros.loops.position import PositionLoop
+from fmfc_ros.model.metrics import MetricsResult, TrackingMetrics
+from fmfc_ros.model.rotation import euler_zyx
+from fmfc_ros.model.samples import NS_PER_S, seconds
+from fmfc_ros.model.summary import RunSummary
+from fmfc_ros.model.trajectories import trajectory_from_params
+from fmfc_ros.engine.kernels import warm_up
+from sim_node.config import SimConfig
+
+
+class CommandDelayError(ValueError):
+    """``RunSpec.command_delay_s`` is not a delay the engine can fly."""
+
+
+class OutageError(ValueError):
+    """``RunSpec.odometry_outages`` holds a window the engine cannot fly."""
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """What to fly. ``controller``, ``trajectory`` and ``scenario`` left None take the
+    nodes' own defaults (config/); ``overrides`` maps node names to parameter values set
+    last. ``trajectory='external'`` (no generator: the references come from other nodes)
+    can only be flown over the graph."""
+
+    controller: str | None = None
+    trajectory: str | None = None
+    scenario: str | None = None
+    duration_s: float | None = None          # default: the trajectory's duration
+    graph_path: str | Path | None = None
+    overrides: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    record: bool = False                      # keep the time series
+    switches: tuple[tuple[float, str], ...] = ()  # (time_s, controller): bumpless swaps
+    command_delay_s: float = 0.0              # sim time from odometry to rotor command effect
+    #: (start_s, end_s) windows of sim time in which the position controller gets no
+    #: odometry (its failsafe flies, as over a graph whose odometry link fails).
+    odometry_outages: tuple[tuple[float, float], ...] = ()
+
+    @property
+    def external_reference(self) -> bool:
+        return self.trajectory == EXTERNAL_TRAJECTORY
+
+    def graph_args(self) -> dict[str, str]:
+        return {'trajectory_generator': 'false' if self.external_reference else 'true'}
+
+    def node_overrides(self) -> dict[str, dict[str, Any]]:
+        """The run's own values, by node name: the chosen names, then ``overrides``."""
+        out: dict[str, dict[str, Any]] = {}
+        if self.controller is not None:
+            out['position_controller'] = {'controller_type': self.controller}
+        if self.trajectory is not None and not self.external_reference:
+            out['trajectory_generator'] = {'trajectory': self.trajectory}
+        if self.scenario is not None:
+            out['sim_node'] = {'scenario': self.scenario}
+        for name, values in self.overrides.items():
+            out.setdefault(name, {}).update(values)
+        return out
+
+
+#: ``--trajectory external``: fly the references other nodes send (graph only).
+EXTERNAL_TRAJECTORY = 'external'
+
+
+@dataclass
+class RunResult:
+    """One run's outcome. ``wall_s`` is the wall time of the control loop alone: reading
+    the parameter files, building the loop cores and compiling or loading the numba
+    kernels (``fmfc_ros.engine.kernels``, in ``Engine.__init__``) happen before its clock starts."""
+
+    spec: RunSpec
+    names: dict[str, str]           # controller, trajectory, scenario, attitude_controller
+    metrics: MetricsResult
+    wall_s: float
+    sim_s: float
+    rejected_inputs: int
+    series: dict[str, np.ndarray] | None = None
+    internal_names: tuple[str, ...] = ()
+    #: Why the run ended before its duration (sim_node/safety.py), or None.
+    end_reason: str | None = None
+
+    def summary(self) -> RunSummary:
+        """What ``fmfc simulate --json`` prints (``.as_dict()``)."""
+        m = self.metrics
+        return RunSummary(ise=m.ise, isci=m.isci, rms_error_m=m.rms_error_m,
+                          max_abs_error_m=m.max_abs_error_m, samples=m.samples,
+                          sim_s=self.sim_s, wall_s=self.wall_s,
+                          rejected_inputs=self.rejected_inputs, end_reason=self.end_reason,
+                          **self.names)
+
+
+def node_parameters(spec: RunSpec) -> dict[str, dict[str, Any]]:
+    """Parameters of every node of the graph for this run, by executable: each node's own
+    defaults, the graph file's values, then the run's."""
+    graph = load_graph(spec.graph_path, spec.graph_args())
+    extras = spec.node_overrides()
+    return {node.executable: node.run_parameters(extras.get(node.name)) for node in graph.nodes}
+
+
+def run_names(params: Mapping[str, Mapping[str, Any]]) -> dict[str, str]:
+    """The controller, trajectory and scenario a run's parameters select."""
+    trajectory = params.get('trajectory_generator', {}).get('trajectory', EXTERNAL_TRAJECTORY)
+    return {'controller': params['position_controller']['controller_type'],
+            'trajectory': trajectory, 'scenario': params['sim_node']['scenario'],
+            'attitude_controller': params['attitude_controller']['controller_type']}
+
+
+class Engine:
+    """The graph's five nodes as one loop; the per-step behaviour is the loop cores'."""
+
+    def __init__(self, spec: RunSpec) -> None:
+        self.spec = spec
+        if spec.external_reference:
+            raise ValueError('the engine flies a trajectory of config/trajectories.yaml; '
+                             '--trajectory external needs the node graph (fmfc launch)')
+        params = node_parameters(spec)
+        self.names = run_names(params)
+        where = str(spec.graph_path or 'config/graph.yaml')
+        self.sim_config = SimConfig.from_params(params['sim_node'], f'{where} (sim_node)')
+        self.plant = PlantLoop(self.sim_config)
+        traj_params = params['trajectory_generator']
+        self.trajectory = trajectory_from_params(traj_params['trajectory'], traj_params,
+                                                 f'{where} (trajectory_generator)')
+        self._position_params = params['position_controller']
+        self.position = PositionLoop(self._position_params, f'{where} (position_controller)')
+        self.attitude = AttitudeLoop(params['attitude_controller'], f'{where} (attitude_controller)')
+        self._internal_names = self.position.state_names
+        self._switches = {int(round(t * NS_PER_S)): name for t, name in spec.switches}
+        self.period_ns = self.sim_config.control_period_ns
+        duration = spec.duration_s if spec.duration_s is not None else self.trajectory.duration_s
+        self.steps = int(round(duration * NS_PER_S / self.period_ns))
+        self.metrics = TrackingMetrics(seconds(self.period_ns))
+        self.command_delay_ns = self._delay_ns(spec.command_delay_s)
+        self._outages = self._outage_windows(spec.odometry_outages)
+        warm_up(self.sim_config)   # compile or load the kernels now, not inside wall_s
+
+    def _delay_ns(self, delay_s: float) -> int:
+        physics_ns = self.plant.physics_period_ns
+        delay_ns = round(delay_s * NS_PER_S) if np.isfinite(delay_s) else -1
+        if not 0 <= delay_ns <= 10 * NS_PER_S or delay_ns % physics_ns:
+            raise CommandDelayError(f'command_delay_s = {delay_s!r}: must be in [0, 10] s and a '
+                                    f'whole number of physics periods ({physics_ns / 1e6:g} ms)')
+        return delay_ns
+
+    @staticmethod
+    def _outage_windows(windows) -> tuple[tuple[int, int], ...]:
+        out = []
+        for window in windows:
+            start_s, end_s = window
+            if not (np.isfinite(start_s) and np.isfinite(end_s) and 0.0 <= start_s < end_s):
+                raise OutageError(f'odometry outage {start_s!r}:{end_s!r}: needs 0 <= START < END '
+                                  '(seconds of sim time)')
+            out.append((int(round(start_s * NS_PER_S)), int(round(end_s * NS_PER_S))))
+        return tuple(out)
+
+    def _odometry_cut(self, stamp_ns: int) -> bool:
+        """The position controller's odometry is lost at ``stamp_ns`` (``odometry_outages``)."""
+        return bool(self._outages) and any(start <= stamp_ns < end for start, end in self._outages)
+
+    def run(self) -> RunResult:
+        rows: list[list[float]] | None = [] if self.spec.record else None
+        end_reason, steps = None, self.steps
+        thrust_n = 0.0   # the thrust in force: a controller that sent nothing holds it
+        start = time.perf_counter()
+        for k in range(self.steps):
+            stamp = k * self.period_ns
+            truth = self.plant.truth()
+            odom = self.plant.measure()
+            self.position.references([self.trajectory.sample(stamp)])
+            if stamp in self._switches:
+                self.position.swap_to(self._position_params, self._switches[stamp])
+            if self._odometry_cut(stamp):
+                command = self.position.tick(stamp)
+            else:
+                command = self.position.step(odom)
+            if command is not None:
+                self.attitude.take_command(command)
+                thrust_n = command.thrust_n
+            motors = self.attitude.step(odom)
+            ref = self.position.queue.at(stamp)
+            self.metrics.add(stamp, truth.position_m, ref.position_m, thrust_n)
+            if rows is not None:
+                rows.append(self._row(truth, ref, self.attitude.command, motors))
+            if motors is not None:
+                self.plant.command(motors.rotor_speed_rad_s, self.plant.stamp_ns + self.command_delay_ns)
+            self.plant.advance_period(self.plant.measure)
+            # The state after the step, checked against the safety limits as sim_node does.
+            end_reason = self.plant.violation()
+            if end_reason:
+                steps = k + 1
+                break
+        wall = time.perf_counter() - start
+        series = None
+        if rows is not None:
+            series = dict(zip(self.series_columns(), np.array(rows, dtype=np.float64).T))
+        rejected = self.position.events.refused + self.attitude.events.refused
+        return RunResult(self.spec, self.names, self.metrics.result(), wall,
+                         steps * seconds(self.period_ns), rejected, series, self._internal_names,
+                         end_reason)
+
+    def series_columns(self) -> tuple[str, ...]:
+        return (('t_s', 'x_m', 'y_m', 'z_m', 'x_ref_m', 'y_ref_m', 'z_ref_m',
+                 'vx_m_s', 'vy_m_s', 'vz_m_s', 'roll_rad', 'pitch_rad', 'yaw_rad',
+                 'roll_des_rad', 'pitch_des_rad', 'yaw_des_rad', 'thrust_n',
+                 'rotor_0_rad_s', 'rotor_1_rad_s', 'rotor_2_rad_s', 'rotor_3_rad_s',
+                 'wind_x_m_s', 'wind_y_m_s', 'wind_z_m_s')
+                + self._internal_names)
+
+    def _row(self, truth, ref, command, motors) -> list[float]:
+        state = self.plant.plant.state()
+        roll, pitch, yaw = euler_zyx(*truth.orientation_wxyz)
+        air = self.plant.air_velocity_m_s()
+        internals = self.position.state_values()
+        speeds = motors.rotor_speed_rad_s if motors is not None else self.plant.held_speeds
+        return [seconds(state.stamp_ns), *truth.position_m, *ref.position_m,
+                *state.velocity_world_m_s, roll, pitch, yaw,
+                command.roll_rad, command.pitch_rad, command.yaw_rad, command.thrust_n,
+                *speeds, *air,
+                *(internals.get(name, np.nan) for name in self._internal_names)]
+
+
+def simulate(spec: RunSpec) -> RunResult:
+    return Engine(spec).run()

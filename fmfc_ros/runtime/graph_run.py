@@ -1,0 +1,253 @@
+"""One run over the node graph, as a library call: ``fmfc launch``, ``fmfc table``, the
+studies, the benchmarks and the tests all fly the graph through ``GraphRun`` and get one
+``RunSummary``, the type the in-process engine returns too.
+
+A run is a ``RunSpec`` (what to fly, as for the engine) and ``GraphOptions`` (how: mode,
+namespace, DDS domain, bag, priorities). ``GraphRun`` writes each node's run values as its
+last params file (``<out>/params/<node>.params.yaml``), the run's description
+(``<out>/run_config.json``, stored in the bag), starts the five processes
+(``fmfc_ros.runtime.launcher``) and reads the recorder's summary and the simulator's statistics
+when they are done.
+"""
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Mapping, TextIO
+
+from fmfc_ros.engine.flight import RunSpec, run_names
+from fmfc_ros.graph.file import Graph, load_graph
+from fmfc_ros.runtime.launcher import GraphProcesses, LaunchResult, fifo_priority_problem
+from fmfc_ros.params.files import ParameterError
+from fmfc_ros.model.summary import RunSummary
+from fmfc_ros.model.trajectories import trajectory_from_params
+
+MODES = ('lockstep', 'realtime')
+#: Real time: a controller goes on with the partner input it has at the next message
+#: (1 ms) instead of waiting, which would add the wait to its loop's delay
+#: (docs/graph.md, "Time"). Lockstep keeps the nodes' own (long) default.
+REALTIME_INPUT_TIMEOUT_S = 0.001
+
+
+@dataclass(frozen=True)
+class GraphOptions:
+    mode: str = 'lockstep'
+    real_time_factor: float | None = None
+    namespace: str = 'hummingbird'
+    domain_id: int | None = None
+    #: Record a bag (at ``bag_path``, default ``<out>/bag``).
+    record: bool = True
+    bag_path: Path | None = None
+    #: Replace an existing bag.
+    force: bool = False
+    #: Real time: SCHED_FIFO priority of the loop nodes (0: normal scheduling).
+    rt_priority: int = 20
+    #: Serve the flight to Foxglove: ``(host, port)`` of the bridge's WebSocket server
+    #: (None: no bridge).
+    foxglove: tuple[str, int] | None = None
+    #: How node processes start (fmfc_ros.runtime.launcher): ``exec`` each console script, or
+    #: ``fork`` them from this process (``fmfc launch``; only where this process never
+    #: initialises rclpy itself).
+    spawn: str = 'exec'
+    output: TextIO | None = None          # where the nodes' logs go (None: nowhere)
+    keep_lines: bool = False              # keep the logs in LaunchResult.lines
+
+
+class GraphRunError(RuntimeError):
+    """The run failed: a node crashed, refused its configuration, or wrote no summary."""
+
+    def __init__(self, message: str, result: LaunchResult | None = None) -> None:
+        super().__init__(message)
+        self.result = result
+
+
+def scheduling_prefixes(mode: str, priority: int,
+                        warn: Callable[[str], None] | None = None) -> dict[str, str]:
+    """Real time: the graph args that run the loop nodes under SCHED_FIFO at ``priority``
+    and the trajectory generator and recorder 10 below it (at least 1), where the OS
+    permits it; otherwise say once why not and run them at normal priority."""
+    none = {'loop_prefix': '', 'support_prefix': ''}
+    if not 0 <= priority <= 99:
+        raise ParameterError(f'real-time priority {priority}: must be 0 (normal scheduling) or 1-99')
+    if mode != 'realtime' or not priority:
+        return none
+    problem = fifo_priority_problem(priority)
+    if problem:
+        if warn is not None:
+            warn(f'the control loop runs at normal priority: chrt --fifo {priority} is not '
+                 f'permitted here ({problem}); expect a longer and more variable loop delay '
+                 '(docs/graph.md, "Time"); --rt-priority 0 silences this')
+        return none
+    return {'loop_prefix': f'chrt --fifo {priority}',
+            'support_prefix': f'chrt --fifo {max(1, priority - 10)}'}
+
+
+def _stderr(message: str) -> None:
+    print(f'fmfc launch: {message}', file=sys.stderr)
+
+
+class GraphRun:
+    """The processes and files of one graph run (see the module docstring)."""
+
+    def __init__(self, spec: RunSpec, out: Path, options: GraphOptions = GraphOptions(),
+                 warn: Callable[[str], None] = _stderr) -> None:
+        if options.mode not in MODES:
+            raise ParameterError(f'mode {options.mode!r}; accepted: {", ".join(MODES)}')
+        if spec.graph_path is not None and not Path(spec.graph_path).is_file():
+            raise ParameterError(f'graph file {spec.graph_path} not found')
+        self.spec = spec
+        self.options = options
+        self.out = Path(out)
+        self.summary_path = self.out / 'summary.json'
+        self.stats_path = self.out / 'sim_stats.json'
+        self.log_path = self.out / 'launch.log'   # every node's output (launcher.py)
+        self.config_path = self.out / 'run_config.json'
+        self.bag_path = (None if not options.record else
+                         Path(options.bag_path) if options.bag_path else self.out / 'bag')
+        graph_args = {**spec.graph_args(), 'namespace': options.namespace,
+                      **({'foxglove': 'true'} if options.foxglove else {}),
+                      **scheduling_prefixes(options.mode, options.rt_priority, warn)}
+        self.graph: Graph = load_graph(spec.graph_path, graph_args)
+        self.extra = self._run_values()
+        self.parameters = {node.name: node.run_parameters(self.extra.get(node.name))
+                           for node in self.graph.nodes}
+        self.names = run_names({n.executable: self.parameters[n.name] for n in self.graph.nodes})
+        self.duration_s = self.parameters[self._sim().name]['duration_s']
+        self._write_run_config(graph_args)
+        self.processes = GraphProcesses(self.graph, self.out / 'params', self.extra,
+                                        domain_id=options.domain_id, output=options.output,
+                                        keep_lines=options.keep_lines,
+                                        log_path=self.log_path, spawn=options.spawn)
+
+    def _sim(self):
+        return self.graph.node_by_executable('sim_node')
+
+    def _run_values(self) -> dict[str, dict[str, Any]]:
+        """Each node's values for this run, by node name: the run's files and mode, then
+        the spec's choices and overrides (``--set``), which win."""
+        spec, options = self.spec, self.options
+        sim = self._sim()
+        recorder = self.graph.node_by_executable('metrics_recorder')
+        chosen = spec.node_overrides()
+        extra: dict[str, dict[str, Any]] = {node.name: {} for node in self.graph.nodes}
+        from fmfc_ros.graph.node_types import node_type
+        extra[sim.name].update({
+            'mode': options.mode, 'stats_path': str(self.stats_path.resolve()),
+            'lockstep.participants': [n.name for n in self.graph.nodes if n is not sim
+                                      and node_type(n.executable).lockstep_participant]})
+        if options.foxglove is not None:
+            bridge = self.graph.node_by_executable('foxglove_bridge')
+            extra[bridge.name].update({'host': options.foxglove[0], 'port': options.foxglove[1]})
+        if options.real_time_factor is not None:
+            extra[sim.name]['real_time_factor'] = options.real_time_factor
+        extra[recorder.name].update({
+            'summary_path': str(self.summary_path.resolve()),
+            'bag_path': str(self.bag_path.resolve()) if self.bag_path else '',
+            'run_config_path': str(self.config_path.resolve())})
+        if options.force and self.bag_path is not None:
+            extra[recorder.name]['bag_overwrite'] = True
+        if options.mode == 'realtime':
+            for node in self.graph.nodes:
+                if node.executable in ('position_controller', 'attitude_controller'):
+                    extra[node.name]['input_timeout_s'] = REALTIME_INPUT_TIMEOUT_S
+        for name, values in chosen.items():
+            if name not in extra:
+                raise ParameterError(f'--set {name}.*: the graph has no node named {name!r}; '
+                                     f'nodes: {", ".join(extra)}')
+            extra[name].update(values)
+        if 'duration_s' not in extra[sim.name]:
+            extra[sim.name]['duration_s'] = self._default_duration(extra)
+        return extra
+
+    def _default_duration(self, extra) -> float:
+        """The trajectory's duration; with an external reference, until stopped (0)."""
+        if self.spec.duration_s is not None:
+            return float(self.spec.duration_s)
+        if self.spec.external_reference:
+            return 0.0
+        node = self.graph.node_by_executable('trajectory_generator')
+        params = node.run_parameters(extra.get(node.name))
+        return trajectory_from_params(params['trajectory'], params, str(self.graph.path)).duration_s
+
+    def _write_run_config(self, graph_args: Mapping[str, str]) -> None:
+        """What the bag stores about how the run was made: the run, and every node's
+        parameters as the graph gives them (the recorder adds its own live values)."""
+        from fmfc_ros.model.provenance import provenance
+        config: dict[str, Any] = {'run': {**self.names, 'mode': self.options.mode,
+                                          'namespace': self.options.namespace,
+                                          'duration_s': self.duration_s,
+                                          'graph': str(self.graph.path),
+                                          **{k: v for k, v in graph_args.items()},
+                                          **provenance()}}
+        for node in self.graph.nodes:
+            config[f'parameters{node.fqn}'] = self.parameters[node.name]
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.config_path.write_text(json.dumps(config, indent=2, default=str) + '\n')
+
+    # -- running ---------------------------------------------------------------------------
+    def start(self) -> None:
+        self.processes.start()
+
+    def wait(self, timeout_s: float | None = None) -> LaunchResult:
+        return self.processes.wait(timeout_s)
+
+    def _last_lines(self, failed: Mapping[str, int], count: int = 5) -> str:
+        """The last lines each failed node logged (from launch.log), to quote in the error."""
+        if not failed or not self.log_path.is_file():
+            return ''
+        lines = self.log_path.read_text(errors='replace').splitlines()
+        quoted = []
+        for name in failed:
+            mine = [line for line in lines if line.startswith(f'[{name}] ')]
+            quoted += mine[-count:]
+        return ''.join(f'\n  {line}' for line in quoted) + f'\n(all nodes\' logs: {self.log_path})'
+
+    def summary(self, result: LaunchResult) -> RunSummary:
+        """The run's summary from the recorder's and the simulator's files; raises
+        GraphRunError if the run failed or wrote none."""
+        if not result.ok or not self.summary_path.is_file():
+            failed = ', '.join(f'{name} ({describe_exit(code)})'
+                               for name, code in result.failed.items())
+            raise GraphRunError(f'the run failed: {failed or "no summary was written"}; '
+                                f'outputs in {self.out}{self._last_lines(result.failed)}',
+                                result)
+        recorded = json.loads(self.summary_path.read_text())
+        stats = json.loads(self.stats_path.read_text()) if self.stats_path.is_file() else {}
+        return RunSummary(
+            ise=recorded['ise'], isci=recorded['isci'],
+            rms_error_m=tuple(recorded['rms_error_m']),
+            max_abs_error_m=tuple(recorded['max_abs_error_m']), samples=recorded['samples'],
+            sim_s=stats.get('sim_s', recorded['duration_s']), wall_s=result.wall_s,
+            rejected_inputs=stats.get('commands_refused', 0) + sum(recorded.get('refused', {}).values()),
+            end_reason=stats.get('end_reason'), mode=self.options.mode, out=str(self.out),
+            bag=recorded.get('bag'), dropped=dropped_messages(recorded, stats), **self.names)
+
+    def fly(self, timeout_s: float | None = None) -> RunSummary:
+        """Start, wait for the end, and summarise."""
+        self.start()
+        return self.summary(self.wait(timeout_s))
+
+
+def fly(spec: RunSpec, out: Path, options: GraphOptions = GraphOptions(),
+        timeout_s: float | None = None) -> RunSummary:
+    """One graph run to its end (``fmfc launch`` without the printing)."""
+    return GraphRun(spec, out, options).fly(timeout_s)
+
+
+def describe_exit(code: int) -> str:
+    import signal
+    if code < 0:
+        try:
+            return f'killed by {signal.Signals(-code).name}'
+        except ValueError:
+            return f'killed by signal {-code}'
+    return f'exit code {code}'
+
+
+def dropped_messages(summary: Mapping[str, Any], stats: Mapping[str, Any]) -> dict[str, int]:
+    """Per simulator topic, how many published messages the recorder did not receive."""
+    topics = summary.get('topics', {})
+    return {t: n - topics[t]['received'] for t, n in stats.get('published', {}).items()
+            if t in topics and topics[t]['received'] < n}
