@@ -50,8 +50,8 @@ $(VENV)/.installed: $(VENV)/.requirements $(SOURCES)
 	# run is no slower than the next, and this tree's (its cache sits beside the sources;
 	# the tests start their processes from here), so that the first tests do not all
 	# compile them at once.
-	(cd / && exec $(abspath $(BIN))/python -m fmfc_ros.engine.kernels) & installed=$$!; \
-	    $(BIN)/python -m fmfc_ros.engine.kernels && wait $$installed
+	(cd / && exec $(abspath $(BIN))/python -m fmfc_ros.engine.precompile) & installed=$$!; \
+	    $(BIN)/python -m fmfc_ros.engine.precompile && wait $$installed
 	touch $@
 
 clean:

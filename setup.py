@@ -1,5 +1,6 @@
 """Installable ament_python package: `pip install .` in a venv, or `colcon build`."""
 import runpy
+import sys
 from glob import glob
 from pathlib import Path
 
@@ -9,7 +10,9 @@ PACKAGE = 'fmfc_ros'
 HERE = Path(__file__).resolve().parent
 
 # Every executable of the package (fmfc_ros/executables.py, run by fmfc_ros/entry.py);
-# colcon installs them to lib/fmfc_ros for `ros2 run`.
+# colcon installs them to lib/fmfc_ros (the layout `ros2 run` looks in; no ros2 CLI here
+# to run it: test_colcon_build checks the layout). The table is plain data.
+sys.path.insert(0, str(HERE))
 EXECUTABLES = runpy.run_path(str(HERE / 'fmfc_ros' / 'executables.py'))['EXECUTABLES']
 CONSOLE_SCRIPTS = [f'{name} = fmfc_ros.entry:{name}' for name in EXECUTABLES]
 # The built-in controllers, in the groups that plugins add to (fmfc_ros/control/builtins.py).

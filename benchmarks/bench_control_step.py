@@ -20,7 +20,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from fmfc_ros.control.factory import (  # noqa: E402
     make_attitude_controller, make_position_controller)
-from fmfc_ros.engine.flight import Engine, RunSpec, node_parameters  # noqa: E402
+from fmfc_ros.graph.run_spec import RunSpec, node_parameters  # noqa: E402
+from fmfc_ros.engine.flight import Engine  # noqa: E402
 
 from targets import TARGETS  # noqa: E402
 

@@ -35,7 +35,9 @@ from typing import Sequence
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from fmfc_ros.engine.flight import Engine, RunSpec  # noqa: E402
+from fmfc_ros.graph.run_spec import RunSpec  # noqa: E402
+
+from fmfc_ros.engine.flight import Engine  # noqa: E402
 from targets import ISSUE_15_BASELINE, TARGETS  # noqa: E402
 
 
@@ -57,7 +59,7 @@ BASELINE_COMMIT = ISSUE_15_BASELINE
 #: One engine run of the square in a fresh process, kernels loaded first: prints wall s.
 _CHILD = (
     'import json, sys, time\n'
-    'from fmfc_ros.engine.flight import Engine, RunSpec\n'
+    'from fmfc_ros.engine.flight import Engine\nfrom fmfc_ros.graph.run_spec import RunSpec\n'
     'Engine(RunSpec(duration_s=6.0)).run()\n'       # past take-off: every kernel called once
     'walls = []\n'
     'for _ in range(int(sys.argv[1])):\n'

@@ -2,7 +2,7 @@
 
 Set-up is emulated as `make` does it, into an empty numba cache (``NUMBA_CACHE_DIR``, a
 temporary directory, so the machine's own cache is neither used nor touched): ``python -m
-fmfc_ros.engine.kernels``, then the 50 s square twice; ``--rounds`` times (a fresh cache each), and
+fmfc_ros.engine.precompile``, then the 50 s square twice; ``--rounds`` times (a fresh cache each), and
 the medians compared (one ~1 s flight moves by tens of percent with the load here). Reported: each run's ``wall_s`` (the flight
 as `fmfc simulate` reports it; kernels are loaded before its clock starts) and the
 command's wall time from start to exit (imports and cache loads included). Then the same
@@ -61,7 +61,7 @@ def main(argv: Sequence[str] | None = None) -> dict:
         for _ in range(args.rounds):
             with tempfile.TemporaryDirectory(prefix='fmfc-bench-numba-') as cache:
                 env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-                warm_s = _timed(['fmfc_ros.engine.kernels'], env)[0] if set_up else None
+                warm_s = _timed(['fmfc_ros.engine.precompile'], env)[0] if set_up else None
                 rounds.append({'warm_s': warm_s, 'first': _simulate(env), 'second': _simulate(env)})
         med = {k: {m: statistics.median(r[k][m] for r in rounds) for m in ('wall_s', 'command_s')}
                for k in ('first', 'second')}
@@ -73,7 +73,7 @@ def main(argv: Sequence[str] | None = None) -> dict:
     compiled = max(r['first']['kernels_compiled'] for r in figures['after set-up']['rounds'])
     for variant in ('after set-up', 'no set-up'):
         f = figures[variant]
-        warm = f'set-up (python -m fmfc_ros.engine.kernels) {f["warm_s"]:.1f} s; ' if f['warm_s'] else ''
+        warm = f'set-up (python -m fmfc_ros.engine.precompile) {f["warm_s"]:.1f} s; ' if f['warm_s'] else ''
         print(f'{variant}, medians of {args.rounds}: {warm}first run wall_s {f["first"]["wall_s"]:.3f} s, '
               f'command {f["first"]["command_s"]:.1f} s; next run wall_s {f["second"]["wall_s"]:.3f} s, '
               f'command {f["second"]["command_s"]:.1f} s; first / next: wall_s '

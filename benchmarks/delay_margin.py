@@ -21,7 +21,9 @@ from typing import Sequence
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from fmfc_ros.engine.flight import RunSpec, simulate  # noqa: E402
+from fmfc_ros.graph.run_spec import RunSpec  # noqa: E402
+
+from fmfc_ros.engine.flight import simulate  # noqa: E402
 
 CONTROLLERS = ('fipd', 'ipd', 'fuzzy_pid')
 SCENARIOS = ('nominal', 'wind')

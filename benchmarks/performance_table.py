@@ -207,7 +207,7 @@ def _first_run(f: dict) -> list[tuple[str, str, str]]:
     n = len(a['rounds'])
     return [(f'first `fmfc simulate` after set-up (`bench_first_run.py`, empty numba cache, '
              f'medians of {n})',
-             f"after `python -m fmfc_ros.engine.kernels` ({a['warm_s']:.1f} s, as `make` runs it): first "
+             f"after `python -m fmfc_ros.engine.precompile` ({a['warm_s']:.1f} s, as `make` runs it): first "
              f"run wall_s {a['first']['wall_s']:.3f} s, next {a['second']['wall_s']:.3f} s "
              f"(commands {a['first']['command_s']:.1f} / {a['second']['command_s']:.1f} s); "
              f"without it the first command takes {b['first']['command_s']:.1f} s (next "

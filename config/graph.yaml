@@ -4,7 +4,11 @@
 # (fmfc_ros/graph/node_types.py: which files each node reads); this file only says which nodes
 # run, under which names, and what they change. `fmfc launch` adds the run's own values
 # (controller, trajectory, scenario, mode, duration, output files, --set) as each node's
-# last params file. On a full ROS 2 install `ros2 launch fmfc_ros graph.yaml` should work too.
+# last params file. The file keeps to the ROS 2 launch YAML format so that `ros2 launch
+# fmfc_ros graph.yaml` on a full ROS 2 install could read it too, but that is untested
+# here: these machines have no `ros2` CLI and no `launch` package (ROS 2 comes from PyPI
+# wheels), and the tests read this file only with the package's own parser
+# (fmfc_ros/graph/file.py: fmfc launch and the engine).
 launch:
 - arg: {name: namespace, default: hummingbird}
 # The command the control loop's nodes (simulator, position and attitude controllers) run

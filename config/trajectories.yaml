@@ -1,9 +1,23 @@
-# Reference trajectories (trajectory_generator and the engine). READING.md fixes the
-# paper's square and aggressive trajectories; circle and helix are held-out checks.
+# Reference trajectories (trajectory_generator and the engine). docs/paper.md gives the
+# reading of the paper's square and aggressive trajectories; circle and helix are
+# held-out checks.
 /**:
   ros__parameters:
     trajectories:
       names: [square, aggressive, hover, circle, helix, soak]
+      # What a trajectory's block leaves out, by its type (no trajectory may be named
+      # "defaults").
+      defaults:
+        waypoints:
+          start_yaw_rad: 0.0
+          repeat_from_s: 0.0         # with repeat_period_s 0: no repeat
+          repeat_period_s: 0.0
+        aggressive:
+          yaw_rad: 0.0
+        hover:
+          yaw_rad: 0.0
+        circle:
+          climb_rate_m_s: 0.0        # a circle; a helix climbs
       square:
         # 2 m x 2 m at 2 m: z_d = 2 s5(t-5) - 2 s5(t-40), x_d = 2 s5(t-10) - 2 s5(t-25),
         # y_d = 2 s5(t-15) - 2 s5(t-30); each leg a 5 s smooth step.
@@ -76,6 +90,6 @@
     trajectory: square             # a name from trajectories.names
     # Each /clock tick at t publishes the points up to t + lookahead (each once), so the
     # reference is there before the odometry it goes with. In real time the simulator
-    # ticks the clock after the instant's motor command (sim_node/node.py), up to a period
+    # ticks the clock after the instant's motor command (fmfc_ros/nodes/sim.py), up to a period
     # late: five periods ahead leave room for a late tick.
     lookahead_periods: 5

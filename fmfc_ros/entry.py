@@ -1,29 +1,18 @@
-"""The package's executables (console scripts): each takes over SIGINT and SIGTERM before
-anything slow is imported (``fmfc_ros.runtime.stop``), then imports and runs its module's
-``main``. Keep this module's imports to the standard library and ``fmfc_ros.runtime.stop``."""
+"""The package's console scripts (``fmfc`` and ``ros2 run fmfc_ros <node>``): each takes
+over SIGINT and SIGTERM before anything slow is imported, then imports and runs its
+module's ``main`` (``fmfc_ros.runtime.process.run_program``). Keep this module's imports
+to the standard library and the runtime's start-up modules."""
 from __future__ import annotations
 
-import importlib
 import sys
 
-from fmfc_ros.runtime import stop
 from fmfc_ros.executables import EXECUTABLES
+from fmfc_ros.runtime.process import run_program
 
 
 def run(executable: str, argv: list[str] | None = None) -> int:
-    """Import ``executable``'s module and run its ``main``; a stop signal at any point of
-    start-up ends it with exit code 0."""
-    stop.install()
-    try:
-        with stop.raising():
-            # Imported whole, the stop deferred to the end of the import: raised inside it
-            # (numpy loading its C extensions), it came out as an ImportError with a
-            # traceback and exit code 1 (a fresh-clone run, 0.6 s after the start).
-            with stop.deferred():
-                module = importlib.import_module(EXECUTABLES[executable])
-        return int(module.main(argv) or 0)
-    except stop.StopRequested:
-        return 0
+    """Run ``executable``'s ``main``; a stop signal at any point of start-up is exit 0."""
+    return run_program(EXECUTABLES[executable], argv)
 
 
 def _console(executable: str):

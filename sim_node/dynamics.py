@@ -1,7 +1,7 @@
 """Rigid-body quadrotor dynamics and their fixed-step RK4 integration (numba kernel).
 
 Newton-Euler in the world frame for translation and the body frame for rotation
-(paper eqs. 2-5, with the Z-Y-X rotation of READING.md):
+(paper eqs. 2-5, with the Z-Y-X rotation of docs/paper.md):
 
     m dv/dt   = R(q) F_b + F_ext_w - m g e_z
     J dw/dt   = M_b - w x (J w + h_rotors)

@@ -3,8 +3,9 @@
 ``Quadrotor.advance(command, duration_ns)`` holds a rotor-speed command (zero-order hold,
 as a motor controller does between messages) and integrates the dynamics with RK4 at the
 physics rate (default 1 kHz). Time is kept in integer nanoseconds so that runs are exact
-and deterministic. This class has no ROS in it: ``sim_node.node`` and the in-process
-engine both drive it.
+and deterministic. This class has no ROS in it. ``sim_node.config.SimConfig.build_plant``
+builds it for ``fmfc_ros.loops.plant.PlantLoop``, which drives it both in the simulator
+node (``fmfc_ros.nodes.sim``) and in the in-process engine (``fmfc_ros.engine.flight``).
 """
 from __future__ import annotations
 

@@ -2,7 +2,8 @@
 
 A scenario changes the plant only; the controllers and the mixer keep the nominal
 vehicle of ``config/hummingbird.yaml``. Scenarios are named blocks in
-``config/scenarios.yaml`` (``scenarios.<name>.*``), listed in ``scenarios.names``.
+``config/scenarios.yaml`` (``scenarios.<name>.*``), listed in ``scenarios.names``; what a
+block leaves out comes from ``scenarios.defaults`` (no payload, scales 1, still air).
 """
 from __future__ import annotations
 
@@ -10,21 +11,22 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from fmfc_ros.params.files import ParameterError, config_path, params_for_node
+from fmfc_ros.params.blocks import block_names, named_block
+from fmfc_ros.params.files import config_path, params_for_node
 from fmfc_ros.params.spec import Spec, read_params
 from fmfc_ros.model.vehicle import VehicleParams
 from sim_node.wind import Wind, wind_from_params
 
 SCENARIO_SPECS = (
-    Spec('description', 'str', 'one line saying what the scenario tests', default=''),
+    Spec('description', 'str', 'one line saying what the scenario tests'),
     Spec('payload_kg', 'float', 'mass carried in addition to the vehicle, at its centre of gravity',
-         'kg', low=0.0, high=100.0, default=0.0),
+         'kg', low=0.0, high=100.0),
     Spec('thrust_coefficient_scale', 'float', 'true C_f over the nominal C_f', '',
-         low=0.0, low_open=True, high=100.0, default=1.0),
+         low=0.0, low_open=True, high=100.0),
     Spec('moment_constant_scale', 'float', 'true C_m over the nominal C_m', '',
-         low=0.0, low_open=True, high=100.0, default=1.0),
+         low=0.0, low_open=True, high=100.0),
     Spec('inertia_scale', 'float[]', 'true Jx, Jy, Jz over the nominal ones', '',
-         low=0.0, low_open=True, high=100.0, length=3, default=[1.0, 1.0, 1.0]),
+         low=0.0, low_open=True, high=100.0, length=3),
 )
 
 
@@ -56,21 +58,18 @@ class Scenario:
 
 
 def scenario_names(params: Mapping[str, Any], where: str) -> tuple[str, ...]:
-    if 'scenarios.names' not in params:
-        raise ParameterError(f'{where}: missing parameter scenarios.names (the list of scenarios)')
-    return Spec('scenarios.names', 'str[]', 'scenarios defined in this file').check(
-        params['scenarios.names'], where)
+    return block_names(params, 'scenarios', where, 'scenario')
 
 
 def scenario_from_params(name: str, params: Mapping[str, Any], where: str) -> Scenario:
-    """Scenario ``name`` from flat parameters holding ``scenarios.names`` and ``scenarios.<name>.*``."""
-    names = scenario_names(params, where)
-    if name not in names:
-        raise ParameterError(f'{where}: unknown scenario {name!r}; valid: {", ".join(names)}')
+    """Scenario ``name`` from flat parameters holding ``scenarios.names``,
+    ``scenarios.<name>.*`` and ``scenarios.defaults.*``."""
+    block = named_block(params, 'scenarios', name, where, 'scenario')
     prefix = f'scenarios.{name}.'
-    block = {k: v for k, v in params.items() if k.startswith(prefix) and not k.startswith(prefix + 'wind.')}
-    values = read_params(SCENARIO_SPECS, block, where, prefix)
-    wind = wind_from_params(params, where, prefix + 'wind.')
+    wind_prefix = prefix + 'wind.'
+    values = read_params(SCENARIO_SPECS, {k: v for k, v in block.items()
+                                          if not k.startswith(wind_prefix)}, where, prefix)
+    wind = wind_from_params(block, where, wind_prefix)
     return Scenario(name=name, wind=wind, **values)
 
 

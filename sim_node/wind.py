@@ -34,30 +34,29 @@ WIND_SPECS = {
         Spec('mean_m_s', 'float[]', 'mean air velocity (world x, y, z)', 'm/s',
              low=-100.0, high=100.0, length=3),
         Spec('oscillation_amplitude_m_s', 'float[]', 'amplitude of the sinusoidal part per axis',
-             'm/s', low=0.0, high=100.0, length=3, default=[0.0, 0.0, 0.0]),
+             'm/s', low=0.0, high=100.0, length=3),
         Spec('oscillation_period_s', 'float', 'period of the sinusoidal part', 's',
-             low=0.0, low_open=True, high=1.0e6, default=20.0),
+             low=0.0, low_open=True, high=1.0e6),
         Spec('gust_peak_m_s', 'float[]', 'peak air velocity of each 1-cos gust per axis', 'm/s',
-             low=-100.0, high=100.0, length=3, default=[0.0, 0.0, 0.0]),
+             low=-100.0, high=100.0, length=3),
         Spec('gust_duration_s', 'float', 'duration of each gust', 's',
-             low=0.0, low_open=True, high=1.0e6, default=4.0),
-        Spec('gust_count', 'int', 'number of gusts', '', low=0, high=1000, default=0),
+             low=0.0, low_open=True, high=1.0e6),
+        Spec('gust_count', 'int', 'number of gusts', '', low=0, high=1000),
         Spec('gust_window_s', 'float[]', 'interval [start, end] in which gusts start and end', 's',
-             low=0.0, high=1.0e6, length=2, default=[0.0, 50.0]),
-        Spec('seed', 'int', 'seed of the gust onset times', '', low=0, high=2**31 - 1, default=0),
+             low=0.0, high=1.0e6, length=2),
+        Spec('seed', 'int', 'seed of the gust onset times', '', low=0, high=2**31 - 1),
     ),
     'rotors_force': (
         Spec('force_mean_n', 'float', 'constant wind force magnitude', 'N', low=0.0, high=1000.0),
         Spec('direction', 'float[]', 'wind force direction (normalised)', '', low=-1.0, high=1.0,
              length=3),
-        Spec('gust_force_mean_n', 'float', 'gust force magnitude', 'N', low=0.0, high=1000.0,
-             default=0.0),
+        Spec('gust_force_mean_n', 'float', 'gust force magnitude', 'N', low=0.0, high=1000.0),
         Spec('gust_direction', 'float[]', 'gust force direction (normalised)', '', low=-1.0,
-             high=1.0, length=3, default=[1.0, 0.0, 0.0]),
-        Spec('gust_start_s', 'float', 'gust start time', 's', low=0.0, high=1.0e6, default=0.0),
-        Spec('gust_duration_s', 'float', 'gust duration', 's', low=0.0, high=1.0e6, default=0.0),
+             high=1.0, length=3),
+        Spec('gust_start_s', 'float', 'gust start time', 's', low=0.0, high=1.0e6),
+        Spec('gust_duration_s', 'float', 'gust duration', 's', low=0.0, high=1.0e6),
         Spec('wind_speed_m_s', 'float[]', 'air velocity seen by the rotors (world)', 'm/s',
-             low=-100.0, high=100.0, length=3, default=[0.0, 0.0, 0.0]),
+             low=-100.0, high=100.0, length=3),
     ),
 }
 
@@ -156,11 +155,20 @@ class RotorsForceWind(Wind):
                 'gust_duration_s': self.gust_duration_s, 'wind_speed_m_s': list(self.wind_speed_m_s)}
 
 
+MODEL_SPEC = Spec('model', 'str', 'wind model', choices=WIND_MODELS)
+
+
 def wind_from_params(params: Mapping[str, Any], where: str, prefix: str) -> Wind:
-    """Build the wind model described under ``prefix`` (``...wind.model`` and its fields)."""
-    model_spec = Spec('model', 'str', 'wind model', choices=WIND_MODELS, default='none')
-    model = model_spec.check(params.get(prefix + 'model', 'none'), where)
-    values = read_params(WIND_SPECS[model] + (model_spec,), params, where, prefix)
+    """Build the wind model described under ``prefix``: ``<prefix>model`` and its fields,
+    each field it leaves out from ``<prefix><model>.<field>`` (the scenarios' defaults,
+    ``scenarios.defaults.wind.<model>.*``, brought in by the scenario's block)."""
+    model = MODEL_SPEC.check(params.get(prefix + 'model'), where, prefix + 'model')
+    model_prefix = f'{prefix}{model}.'
+    fields = {prefix + k[len(model_prefix):]: v for k, v in params.items()
+              if k.startswith(model_prefix)}
+    fields.update({k: v for k, v in params.items() if k.startswith(prefix)
+                   and not any(k.startswith(f'{prefix}{m}.') for m in WIND_MODELS)})
+    values = read_params(WIND_SPECS[model] + (MODEL_SPEC,), fields, where, prefix)
     if model == 'air_velocity':
         return AirVelocityWind.from_values(values, where)
     if model == 'rotors_force':

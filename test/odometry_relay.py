@@ -20,7 +20,7 @@ from rclpy.executors import ExternalShutdownException
 
 from fmfc_ros.runtime import shm_ports
 from fmfc_ros.runtime.dds_profile import with_package_profile
-from fmfc_ros.runtime.node import make_executor
+from fmfc_ros.runtime.executor import make_executor
 from fmfc_ros.messages.wire import cdr_header_stamp_ns
 
 

@@ -24,7 +24,8 @@ from fmfc_ros.messages import cdr
 from fmfc_ros.runtime import stop
 from fmfc_ros.bag.selection import (Due, TopicPattern, check_rate, name_forms, schedule,
                                select_topics, wall_offset_s)
-from fmfc_ros.bag.reader import BagReader, message_class
+from fmfc_ros.bag.reader import BagReader
+from fmfc_ros.messages.types import message_class
 from fmfc_ros.bag.writer import BagError, BagWriter, TopicInfo, qos_dict
 from fmfc_ros.model.samples import OdometrySample, ReferenceSample
 from graph_helpers import Probe

@@ -17,6 +17,7 @@ from fmfc_ros.offline.replay import ReplayLoop, compare, default_output
 from fmfc_ros.graph.node_types import merged_parameters
 from fmfc_ros.model.samples import OdometrySample, ReferenceSample
 from fmfc_ros.messages.wire import attitude_thrust_command, motor_speed_command
+from fmfc_ros.messages.types import decoded
 from graph_helpers import Probe, launch_command
 
 NS = '/hummingbird'
@@ -59,7 +60,7 @@ def commands_by_stamp(bag):
     must be an exact repeat (a latched publisher's)."""
     out = {COMMANDS: {}, MOTORS: {}}
     with BagReader(bag) as reader:
-        for topic, _, msg in reader.decoded({COMMANDS, MOTORS}):
+        for topic, _, msg in decoded(reader, {COMMANDS, MOTORS}):
             if topic == COMMANDS:
                 c = attitude_thrust_command(msg)
                 stamp, values = c.stamp_ns, (c.roll_rad, c.pitch_rad, c.yaw_rad, c.thrust_n)

@@ -17,6 +17,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from fmfc_ros.bag.reader import BagReader
 from fmfc_ros.bag.writer import BagError, BagWriter, TopicInfo
+from fmfc_ros.messages.types import decoded
 from graph_helpers import Probe, launch_command
 
 REPO = Path(__file__).resolve().parent.parent
@@ -152,7 +153,7 @@ def test_replaying_a_bag_into_a_fresh_recorder_gives_the_same_messages(recorded_
         # fixed time: on a loaded machine it lags the player).
         with BagReader(out / 'bag') as reader:
             last_metrics_s = max(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9 for _, _, msg
-                                 in reader.decoded({'/hummingbird/metrics'}))
+                                 in decoded(reader, {'/hummingbird/metrics'}))
         _wait_for_metrics(last_metrics_s)
         recorder.send_signal(signal.SIGINT)
         recorder.communicate(timeout=60)
@@ -233,7 +234,7 @@ def _wait_for_metrics(seconds: float, timeout: float = 120.0) -> float:
 def _ground_truth_stamps(bag: Path) -> list[float]:
     with BagReader(bag) as reader:
         return sorted(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-                      for _, _, msg in reader.decoded({'/hummingbird/ground_truth/odometry'}))
+                      for _, _, msg in decoded(reader, {'/hummingbird/ground_truth/odometry'}))
 
 
 def _flushed_ground_truth_stamps(bag: Path, copy: Path, until_s: float) -> list[float]:

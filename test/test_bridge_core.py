@@ -6,7 +6,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from fmfc_ros.foxglove.rules import (AddressError, FloodGuard, ParameterValueError,
-                                  SubscriptionPlan, TopicFilter, client_channel_refusal,
+                                  SubscriptionPlan, client_channel_refusal, served_topics,
                                   client_pose_z_m, client_stamp_ns, coerce_parameter,
                                   parse_address,
                                   split_parameter_name, websocket_url)
@@ -35,11 +35,11 @@ def test_websocket_url_brackets_ipv6_hosts():
 
 
 def test_topic_filter_includes_then_excludes_full_names():
-    serves = TopicFilter(['/hummingbird/.*', '/clock'], ['.*/lockstep/.*'])
+    serves = served_topics(['/hummingbird/.*', '/clock'], ['.*/lockstep/.*'])
     assert serves('/clock') and serves('/hummingbird/metrics')
     assert not serves('/hummingbird/lockstep/ready') and not serves('/rosout')
     with pytest.raises(ValueError, match='serve_exclude'):
-        TopicFilter(['.*'], ['('])
+        served_topics(['.*'], ['('])
 
 
 ALLOWED = {'/hummingbird/command/pose': 'geometry_msgs/msg/PoseStamped'}

@@ -158,9 +158,9 @@ if where == 'writing the bag header':
     BagWriter.add_metadata = stopped_add_metadata
 else:
     set_up = metrics_recorder.MetricsRecorderNode._set_up
-    def stopped_set_up(self, params):
+    def stopped_set_up(self):
         stop_now()
-        return set_up(self, params)
+        return set_up(self)
     metrics_recorder.MetricsRecorderNode._set_up = stopped_set_up
 sys.exit(metrics_recorder.main(['metrics_recorder', '--ros-args', '-p', 'bag_path:=' + bag]))
 '''
@@ -235,7 +235,7 @@ def test_a_process_asked_for_its_stacks_prints_every_thread_and_goes_on():
 
 HUNG_TEARDOWN = '''
 import ctypes, sys
-from fmfc_ros.runtime.node import finish_within
+from fmfc_ros.runtime.process import finish_within
 done = []
 finish_within(30.0, [lambda: done.append(1), lambda: done.append(2)])
 print('finished', done, flush=True)

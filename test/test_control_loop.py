@@ -11,7 +11,8 @@ import pytest
 
 from fmfc_ros.control.factory import make_position_controller
 from fmfc_ros.control.position import InvalidInputError
-from fmfc_ros.engine.flight import Engine, RunSpec, node_parameters, simulate
+from fmfc_ros.graph.run_spec import RunSpec, node_parameters
+from fmfc_ros.engine.flight import Engine, simulate
 from fmfc_ros.model.samples import OdometrySample
 from fmfc_ros.model.trajectories import load_trajectory
 
@@ -234,7 +235,7 @@ def test_inputs_inside_the_limits_are_applied_exactly_at_any_heading(controller_
 
 #: glibc picks the FMA builds of sin, cos, exp... on CPUs that have FMA; this hides them.
 NO_FMA_LIBM = 'glibc.cpu.hwcaps=-AVX2_Usable,-FMA_Usable,-FMA4_Usable,-AVX2,-FMA,-FMA4'
-ISE_OF_A_RUN = ('from fmfc_ros.engine.flight import RunSpec, simulate; '
+ISE_OF_A_RUN = ('from fmfc_ros.graph.run_spec import RunSpec; from fmfc_ros.engine.flight import simulate; '
                 "print(repr(simulate(RunSpec(controller='fuzzy_pid')).summary().ise))")
 
 

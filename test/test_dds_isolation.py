@@ -69,7 +69,9 @@ def test_two_graphs_at_once_on_their_own_domains_do_not_hear_each_other(ros_doma
     engine's numbers for its own controller, which crosstalk would make impossible."""
     import json
 
-    from fmfc_ros.engine.flight import RunSpec, simulate
+    from fmfc_ros.graph.run_spec import RunSpec
+
+    from fmfc_ros.engine.flight import simulate
     from graph_helpers import launch_command
     runs = {}
     for controller in ('fipd', 'ipd'):
@@ -185,7 +187,9 @@ def test_a_node_starts_beside_a_port_left_zero_length_by_a_killed_process(ros_do
 
 def test_a_node_heals_stale_ports_before_it_creates_its_participant(monkeypatch):
     """run_node calls shm_ports.heal (with the node's name) before rclpy.init."""
-    from fmfc_ros.runtime import node as base
+    import rclpy
+
+    from fmfc_ros.runtime import process, shm_ports, stop
     calls = []
 
     class Stop(Exception):
@@ -194,13 +198,13 @@ def test_a_node_heals_stale_ports_before_it_creates_its_participant(monkeypatch)
     def init(*args, **kwargs):
         calls.append('rclpy.init')
         raise Stop
-    monkeypatch.setattr(base.shm_ports, 'heal', lambda who: calls.append(f'heal {who}'))
-    monkeypatch.setattr(base.rclpy, 'init', init)
-    monkeypatch.setattr(base.stop, 'install', lambda: None)   # the test process keeps its own
+    monkeypatch.setattr(shm_ports, 'heal', lambda who: calls.append(f'heal {who}'))
+    monkeypatch.setattr(rclpy, 'init', init)
+    monkeypatch.setattr(stop, 'install', lambda: None)   # the test process keeps its own
     factory = lambda: None        # noqa: E731 - never reached
     factory.executable = 'some_node'
     with pytest.raises(Stop):
-        base.run_node(factory, args=[])
+        process.run_node(factory, args=[])
     assert calls == ['heal some_node', 'rclpy.init']
 
 

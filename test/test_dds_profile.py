@@ -107,10 +107,10 @@ def test_launched_nodes_get_the_package_profile(no_profile):
 
 
 def test_a_node_started_on_its_own_names_it_before_rclpy_init(no_profile, monkeypatch):
-    from fmfc_ros.runtime import node as base
-    monkeypatch.setattr(base.rclpy, 'init', _seen_at_init)
+    from fmfc_ros.runtime import process
+    monkeypatch.setattr(rclpy, 'init', _seen_at_init)
     with pytest.raises(InitSeen) as seen:
-        base.run_node(lambda: None, ['trajectory_generator'])
+        process.run_node(lambda: None, ['trajectory_generator'])
     assert seen.value.args == (PACKAGE_PROFILE,)
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from fmfc_ros.engine.flight import RunSpec
+from fmfc_ros.graph.run_spec import RunSpec
 from fmfc_ros.engine.batch import run_specs
 from fmfc_ros.reproduction.paper import CONTROLLER_TITLES, SCENARIO_TITLES
 

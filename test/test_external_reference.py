@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from fmfc_ros.engine.flight import RunSpec, node_parameters
+from fmfc_ros.graph.run_spec import RunSpec, node_parameters
 from graph_helpers import launch_command
 
 pytestmark = pytest.mark.dds

@@ -168,7 +168,8 @@ def test_the_engine_flies_an_odometry_outage_as_the_position_controller_node_doe
     11.5 s: its failsafe takes over 0.5 s (failsafe.stale_after_s) after the last sample,
     level, descending at 0.5 m/s; odometry back, the failsafe commands that instant and the
     controller resumes from the next, back to the hover."""
-    from fmfc_ros.engine.flight import RunSpec, simulate
+    from fmfc_ros.graph.run_spec import RunSpec
+    from fmfc_ros.engine.flight import simulate
     hover_only = {'trajectories.soak.times_s': [2.0, 100.0, 105.0, 110.0, 115.0],
                   'trajectories.soak.repeat_from_s': 100.0}
     result = simulate(RunSpec(trajectory='soak', duration_s=19.0, record=True,

@@ -15,7 +15,8 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 
 from fmfc_ros.cli import build_parser, prepare_graph_run, prepare_run_directory
-from fmfc_ros.engine.flight import RunSpec, node_parameters, simulate
+from fmfc_ros.graph.run_spec import RunSpec, node_parameters
+from fmfc_ros.engine.flight import simulate
 from fmfc_ros.runtime.graph_run import GraphRunError, scheduling_prefixes
 from fmfc_ros.messages.wire import from_time
 from graph_helpers import Probe, launch_command

@@ -17,7 +17,8 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 
 from fmfc_ros.bag.msgdefs import full_text
-from fmfc_ros.engine.flight import RunSpec, simulate
+from fmfc_ros.graph.run_spec import RunSpec
+from fmfc_ros.engine.flight import simulate
 from fmfc_ros.graph.node_types import node_type
 from foxglove_client import (RESUBSCRIBE_AFTER_S, FoxgloveClient, decode, double, free_port,
                              message_fields)

@@ -1,13 +1,27 @@
-"""config/foxglove_layout.json: what fmfc_ros.foxglove.layout builds, pointing at the
-graph's real topics and fields."""
+"""config/foxglove_layout.json: what fmfc_ros.foxglove.layout builds (from what
+``fmfc foxglove-layout`` reads of the node types), pointing at the graph's real topics and
+fields."""
 import json
 import re
 
-from fmfc_ros.foxglove.layout import _position_state_names, layout_text
+from fmfc_ros.cli.params import foxglove_layout_inputs
+from fmfc_ros.control.registry import position_controller_names
+from fmfc_ros.foxglove.layout import layout_text
 from fmfc_ros.loops.attitude import AttitudeLoop
+from fmfc_ros.messages.wire import ATTITUDE_THRUST_NAMES
+from fmfc_ros.loops.position import PositionLoop
 from fmfc_ros.graph.node_types import node_type
 from fmfc_ros.params.files import config_path
-from fmfc_ros.messages.wire import ATTITUDE_THRUST_NAMES
+
+
+def _position_state_names():
+    """The fields of position_controller/state under each position controller."""
+    out = {}
+    for name in position_controller_names():
+        params = node_type('position_controller').defaults('hummingbird')
+        params['controller_type'] = name
+        out[name] = PositionLoop(params, 'test').state_names
+    return out
 
 
 def _values(node):
@@ -36,7 +50,12 @@ LAYOUT = json.loads(config_path('foxglove_layout.json').read_text())
 
 
 def test_the_packaged_layout_is_what_the_builder_makes():
-    assert config_path('foxglove_layout.json').read_text() == layout_text()
+    inputs = foxglove_layout_inputs('hummingbird')
+    assert config_path('foxglove_layout.json').read_text() == layout_text(**inputs)
+    assert config_path('foxglove_layout.json').read_text() == layout_text(
+        node_type('foxglove_bridge').defaults('hummingbird'), _position_state_names(),
+        AttitudeLoop(node_type('attitude_controller').defaults('hummingbird'), 'test').state_names,
+        ATTITUDE_THRUST_NAMES)
 
 
 def test_every_series_reads_a_topic_of_the_graph():

@@ -87,7 +87,7 @@ def test_rule_tables_match_the_paper_cell_by_cell(module_table, text, name):
 
 
 def test_sets_and_universes_are_those_of_the_paper():
-    """Figures 6-7: five input and seven output triangles, evenly spaced on their universes,
+    """Figures 4-5: five input and seven output triangles, evenly spaced on their universes,
     each foot at its neighbour's peak, half triangles at the ends (written out here)."""
     assert INPUT_SETS == LABELS
     assert OUTPUT_SETS == ('PVS', 'PS', 'PMS', 'PM', 'PML', 'PL', 'PVL')

@@ -10,8 +10,9 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from fmfc_ros.bag.reader import message_class
-from fmfc_ros.engine.flight import RunSpec, simulate
+from fmfc_ros.messages.types import message_class
+from fmfc_ros.graph.run_spec import RunSpec
+from fmfc_ros.engine.flight import simulate
 from graph_helpers import ParameterClient, Probe, launch_command, run_graph
 
 pytestmark = pytest.mark.dds
@@ -77,7 +78,10 @@ def test_runtime_swap_fipd_to_ipd_is_bumpless_and_invalid_types_are_refused(ros_
     probe = Probe()
     commands, states = [], []
     try:
-        clock = probe.subscribe(Clock, '/clock')
+        # Keep-last 1: the probe's view of the clock is the newest tick, however far behind
+        # its executor falls (with every tick queued it saw t = 18 s when the flight was at
+        # 35 s, on a loaded machine, and the swap landed too late for the checks).
+        clock = probe.subscribe(Clock, '/clock', depth=1, repeats=True)
         # The swap is asked for once the probe sees t = 18 s. The lockstep flight runs as
         # fast as DDS allows, so the probe stays light until then (its view of /clock lagged
         # by seconds while it also took every command and state: the swap then landed
@@ -89,12 +93,14 @@ def test_runtime_swap_fipd_to_ipd_is_bumpless_and_invalid_types_are_refused(ros_
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         try:
             parameters = ParameterClient(probe)        # found now, not at t = 18 s
-            assert probe.spin_until(lambda: clock and clock[-1].clock.sec >= 18, 120.0)
+            # The refusals first (they change nothing and need no particular time), the
+            # swap alone once t = 18 s.
             refused = parameters.set('controller_type', 'lqr')
             out_of_range = parameters.set('limits.max_tilt_rad', 5.0)
             wrong_type = parameters.set('limits.max_tilt_rad', 'steep')
             bad_failsafe = parameters.set('failsafe.descent_rate_m_s', -1.0)
             kept = parameters.get(['limits.max_tilt_rad', 'failsafe.descent_rate_m_s'])
+            assert probe.spin_until(lambda: clock and clock[-1].clock.sec >= 18, 120.0)
             accepted = parameters.set('controller_type', 'ipd')
             commands = probe.subscribe(JointState, '/hummingbird/command/attitude_thrust',
                                        latched=True)

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from fmfc_ros.engine.flight import RunSpec, node_parameters
+from fmfc_ros.graph.run_spec import RunSpec, node_parameters
 from fmfc_ros.engine.step_response import attitude_step_response, step_metrics
 
 

@@ -125,7 +125,7 @@ def test_an_out_of_range_domain_id_is_refused(tmp_path, domain_id):
 
 
 def test_the_foxglove_bridge_runs_below_the_loop_and_outside_lockstep(tmp_path):
-    from fmfc_ros.engine.flight import RunSpec
+    from fmfc_ros.graph.run_spec import RunSpec
     graph = load_graph(None, {'loop_prefix': 'chrt --fifo 20', 'support_prefix': 'chrt --fifo 10',
                               'foxglove': 'true'})
     assert graph.node('foxglove_bridge').launch_prefix == ('chrt', '--fifo', '10')

@@ -3,8 +3,8 @@
 machine starved past its DDS lease for a moment does not stop the run, and a dead one
 still does.
 
-The watch on its own, then the simulator node built in this process (it never spins:
-its executor wait and its graph query are replaced, so the test decides what each check
+The watch on its own, then the simulator node's lockstep coordinator built in this process
+(it never spins: its executor wait and its graph query are replaced, so the test decides what each check
 sees). The killed-controller graph tests (test_failsafe_graph) cover the real lease.
 """
 from __future__ import annotations
@@ -57,6 +57,7 @@ def sim(ros_domain, monkeypatch):
                      f'lockstep.participants:=[{",".join(PARTICIPANTS)}]'],
                domain_id=ros_domain)
     node = SimNode()
+    node.params = node.parameter_values()
     node.shown = []         # one list of node names per graph query; the last one repeats
     node.queries = 0
 
@@ -74,44 +75,48 @@ def sim(ros_domain, monkeypatch):
         rclpy.shutdown()
 
 
+def _wait_for_command(sim, stamp: int, arrived):
+    return sim.lockstep.wait_for_command(stamp, arrived, sim._resend_odometry)
+
+
 def test_a_live_node_missing_from_one_check_does_not_stop_the_run(sim, monkeypatch):
     """One query misses position_controller (its lease ran out under load, it is back at
     its next announcement); the command then comes: the wait succeeds."""
-    from fmfc_ros.nodes.sim import SimNode
+    from fmfc_ros.runtime.executor import Spinner
     sim.shown = [[n for n in PARTICIPANTS if n != 'position_controller'], PARTICIPANTS]
     waits = []
 
     def executor_wait(self, done, timeout_s):
         waits.append(timeout_s)
         return len(waits) > 3        # the command arrives at the fourth wait
-    monkeypatch.setattr(SimNode, '_spin_until', executor_wait)
-    assert sim._wait_for_command(stamp=0, timeout=10.0)
+    monkeypatch.setattr(Spinner, 'spin_until', executor_wait)
+    assert _wait_for_command(sim, 0, lambda: len(waits) > 3)
     assert sim.queries == 3          # a check after each empty wait
     assert sim.stats['command_timeouts'] == 0
 
 
 def test_a_node_missing_from_every_check_for_the_span_stops_the_run_naming_it(sim, monkeypatch):
-    from fmfc_ros.nodes import sim as sim_module
-    from fmfc_ros.runtime.node import NodeFailure
-    from fmfc_ros.nodes.sim import SimNode
+    from fmfc_ros.runtime import lockstep
+    from fmfc_ros.runtime.executor import Spinner
+    from fmfc_ros.runtime.process import NodeFailure
     sim.shown = [[n for n in PARTICIPANTS if n != 'position_controller']]
     span_s = sim.params['lockstep.absent_for_s']
     assert 0.0 < span_s < sim.params['lockstep.command_timeout_s']
 
-    # The simulator's clock is the test's: each executor wait moves it on by its timeout.
+    # The coordinator's clock is the test's: each executor wait moves it on by its timeout.
     clock = {'s': 1000.0}
     fake_time = types.SimpleNamespace(
         monotonic=lambda: clock['s'], monotonic_ns=lambda: int(clock['s'] * 1e9),
         perf_counter_ns=time.perf_counter_ns)
-    monkeypatch.setattr(sim_module, 'time', fake_time)
+    monkeypatch.setattr(lockstep, 'time', fake_time)
 
     def executor_wait(self, done, timeout_s):
         clock['s'] += timeout_s
         return False                 # the command never comes
-    monkeypatch.setattr(SimNode, '_spin_until', executor_wait)
+    monkeypatch.setattr(Spinner, 'spin_until', executor_wait)
     sim._publish_odometry()          # t = 0's, as the loop sends it before the wait
     with pytest.raises(NodeFailure) as failure:
-        sim._wait_for_command(stamp=1_250_000_000, timeout=sim.params['lockstep.command_timeout_s'])
+        _wait_for_command(sim, 1_250_000_000, lambda: False)
     assert str(failure.value) == (f'no motor command for t = 1.250 s: node(s) gone from the '
                                   f'graph for {span_s:g} s: position_controller')
     # Named at the first check a whole span after the first that missed it (one check

@@ -12,7 +12,8 @@ from fmfc_ros.control.mav_attitude import (ALLOCATION, ALLOCATION_ROTOR_DIRECTIO
                                            MavPidAttitudeController, MavPidGains)
 from fmfc_ros.control.mixer import Mixer
 from fmfc_ros.control.position import InvalidInputError
-from fmfc_ros.engine.flight import RunSpec, node_parameters
+from fmfc_ros.loops.attitude import check_attitude_inputs
+from fmfc_ros.graph.run_spec import RunSpec, node_parameters
 from fmfc_ros.params.files import ParameterError
 from fmfc_ros.model.rotation import euler_zyx, quaternion_from_euler_zyx
 from fmfc_ros.model.samples import AttitudeThrustCommand, OdometrySample
@@ -254,10 +255,13 @@ def test_yaw_rate_above_r_spins_the_clockwise_pair_faster_and_yaws_positive(base
     (odom(0), command(), 'odometry stamp 0 ns is not after the last one'),
 ])
 def test_bad_input_raises_invalid_input_error_and_changes_nothing(base, sample, cmd, message):
+    """The attitude loop's checks of every law's inputs (on the fields mav_pid uses), then
+    the law's own (its integrators count samples: a stamp not after the last)."""
     c = controller(base)
     first = c.update(odom(0, roll=-0.05), command(roll=0.1))
     integral = list(c.integral)
     with pytest.raises(InvalidInputError, match=re.escape(message)):
+        check_attitude_inputs(sample, cmd, c.command_fields)
         c.update(sample, cmd)
     assert c.integral == integral
     assert c.hold_command(2 * MS).rotor_speed_rad_s == first.rotor_speed_rad_s

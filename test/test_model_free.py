@@ -10,7 +10,8 @@ from fmfc_ros.control.estimators import (LowPassFilter, ParabolicWindowFilter, P
 from fmfc_ros.control.model_free import model_free_input
 from fmfc_ros.control.stability import gain_margin, spectral_radius
 from fmfc_ros.control.stability import configured_loops as stability_loops
-from fmfc_ros.engine.flight import RunSpec, node_parameters, simulate
+from fmfc_ros.graph.run_spec import RunSpec, node_parameters
+from fmfc_ros.engine.flight import simulate
 
 
 def double_integrator_run(period_s, duration_s, kp, kd, gain, f_of_t, filter_=None):
@@ -128,7 +129,7 @@ def test_configured_estimator_keeps_a_gain_margin_above_1_5(motor_tau):
     assert gain_margin(v, 'vertical') > 5.0
 
 
-def test_raw_estimate_destabilises_the_horizontal_loop_as_readingmd_warns():
+def test_raw_estimate_destabilises_the_horizontal_loop_as_docs_paper_warns():
     from dataclasses import replace
     horizontal, _, _ = configured_loops()
     raw = replace(horizontal, estimator='raw')

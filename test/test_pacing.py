@@ -4,7 +4,9 @@ import math
 
 import pytest
 
-from fmfc_ros.engine.flight import CommandDelayError, Engine, RunSpec
+from fmfc_ros.graph.run_spec import RunSpec
+
+from fmfc_ros.engine.flight import CommandDelayError, Engine
 from sim_node.pacing import WallClockPacer
 
 MS = 1_000_000

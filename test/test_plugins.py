@@ -14,7 +14,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from fmfc_ros.control import registry
-from fmfc_ros.engine.flight import RunSpec, simulate
+from fmfc_ros.graph.run_spec import RunSpec
+from fmfc_ros.engine.flight import simulate
 from fmfc_ros.graph import node_types
 from graph_helpers import ParameterClient, Probe, launch_command
 

@@ -51,7 +51,7 @@ def test_a_study_on_a_dask_cluster_gives_the_process_pools_numbers():
 
 
 def test_tuning_candidates_are_anchored_to_table_4_and_the_defaults_are_on_the_grid():
-    from fmfc_ros.engine.flight import RunSpec, node_parameters
+    from fmfc_ros.graph.run_spec import RunSpec, node_parameters
     from fmfc_ros.reproduction.tuning import (ERROR_SCALES_M, GAIN_FACTORS, RATE_SCALES_M_S, TUNING_CASES,
                                  Candidate, candidates, tuning_run_count)
     base = node_parameters(RunSpec())['position_controller']

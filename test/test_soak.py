@@ -12,17 +12,20 @@ from pathlib import Path
 
 import pytest
 
-from fmfc_ros.engine.flight import RunSpec, node_parameters
+from fmfc_ros.graph.run_spec import RunSpec, node_parameters
 
 ROOT = Path(__file__).resolve().parents[1]
-DURATION_S = 60.0
+#: Long enough that the memory window (wall time after the 4 s warm-up) is 5 s or more on
+#: an idle machine: the lockstep graph flies 60 s in 8-9 s there (2026-12-24), which left
+#: 4-5 s and failed; 120 s took 13 s of the test's wall time here, beside another test.
+DURATION_S = 120.0
 
 
 @pytest.mark.dds
-@pytest.mark.timeout(900)     # 60 s of sim time (~25 s of wall time idle) plus start-up and checks
+@pytest.mark.timeout(900)     # 120 s of sim time (~13 s of wall time idle) plus start-up and checks
 def test_short_soak_records_everything_in_a_valid_bag_within_the_memory_bound(ros_domain, tmp_path):
     out = tmp_path / 'soak'
-    # 60 s: take-off, hover and two 2 m laps (from 20 s), with the full soak's wind and noise.
+    # 120 s: take-off, hover and five 2 m laps (from 20 s), with the full soak's wind and noise.
     proc = subprocess.run([sys.executable, str(ROOT / 'benchmarks' / 'soak.py'), '--mode', 'lockstep',
                            '--duration', repr(DURATION_S), '--warm-up-s', '4', '--sample-s', '1',
                            '--min-memory-window-s', '5', '--out', str(out)],

@@ -1,4 +1,4 @@
-"""Trajectories against READING.md's formulas, metrics against hand computations, the mixer
+"""Trajectories against the formulas of docs/paper.md, metrics against hand computations, the mixer
 against its allocation, and the reference queue's RotorS semantics."""
 import math
 
@@ -15,7 +15,7 @@ from fmfc_ros.model.vehicle import load_vehicle
 
 
 def s5(s):
-    """READING.md: s^5 / (s^5 + (5 - s)^5) on [0, 5], 0 before, 1 after."""
+    """docs/paper.md: s^5 / (s^5 + (5 - s)^5) on [0, 5], 0 before, 1 after."""
     if s < 0:
         return 0.0
     if s > 5:
@@ -23,7 +23,7 @@ def s5(s):
     return s ** 5 / (s ** 5 + (5 - s) ** 5)
 
 
-def test_square_is_readingmds_formula():
+def test_square_is_the_formula_of_docs_paper():
     square = load_trajectory('square')
     assert square.duration_s == 50.0
     for t in np.linspace(0.0, 50.0, 1001):
@@ -81,7 +81,7 @@ def test_ise_and_isci_integrate_squared_error_and_thrust_over_the_period():
     assert r.samples == 100 and r.duration_s == pytest.approx(1.0)
 
 
-def test_isci_of_40_s_hover_matches_readingmds_sanity_check():
+def test_isci_of_40_s_hover_matches_the_hand_computation():
     weight = 0.716 * 9.81
     r = compute_metrics(0.01, ((k * 10_000_000, (0, 0, 2), (0, 0, 2), weight) for k in range(4000)))
     assert r.isci == pytest.approx(1970.0, rel=2e-3)

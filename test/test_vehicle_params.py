@@ -89,7 +89,7 @@ def test_node_specific_entries_override_wildcards_in_order(tmp_path):
     assert load_param_file(path)['/**'] == {'a': 1, 'b': 1}
 
 
-def test_scenarios_change_the_plant_only_as_readingmd_states():
+def test_scenarios_change_the_plant_only_as_docs_paper_states():
     nominal = load_vehicle()
     unc = load_scenario('parameter_uncertainty').plant_vehicle(nominal)
     assert unc.thrust_coefficient_n_s2 == 2 * nominal.thrust_coefficient_n_s2

@@ -12,7 +12,10 @@ import pytest
 
 CASES = {
     'fresh': '',
-    'after importing what the nodes run': 'zygote.warm(["sim_node", "position_controller"])',
+    'after importing what the nodes run': (
+        'from fmfc_ros.nodes.programs import NODE_EXECUTABLES; '
+        'from fmfc_ros.runtime.programs import Programs; '
+        'zygote.warm(Programs(NODE_EXECUTABLES), ["sim_node", "position_controller"])'),
     'a second thread': 'threading.Thread(target=time.sleep, args=(5,), daemon=True).start()',
     'rclpy initialised and shut down': (
         'ctx = rclpy.Context(); rclpy.init(context=ctx); '

@@ -7,7 +7,6 @@ file, an incomplete file (a recorder that was killed: ``fmfc bag recover``).
 """
 from __future__ import annotations
 
-import importlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,15 +42,6 @@ def find_mcap(path: Path) -> Path:
         raise BagError(f'{path} holds several .mcap files ({", ".join(f.name for f in files)}); '
                        'split bags are not supported')
     return files[0]
-
-
-def message_class(type_name: str):
-    """The Python class of ``pkg/msg/Type`` (for deserialising)."""
-    package, _, name = type_name.split('/')
-    try:
-        return getattr(importlib.import_module(f'{package}.msg'), name)
-    except (ImportError, AttributeError) as exc:
-        raise BagError(f'message type {type_name} is not installed here') from exc
 
 
 class BagReader:
@@ -157,11 +147,3 @@ class BagReader:
         except (McapError, ValueError, EOFError) as exc:
             raise BagError(f'{self.file_path} is damaged ({exc}); run: fmfc bag recover '
                            f'{self.path}') from exc
-
-    def decoded(self, topics: set[str] | None = None) -> Iterator[tuple[str, int, Any]]:
-        """As ``messages``, deserialised into ROS message objects."""
-        from rclpy.serialization import deserialize_message
-        types = {t.name: message_class(t.type) for t in self.topics().values()
-                 if topics is None or t.name in topics}
-        for topic, stamp, data in self.messages(topics):
-            yield topic, stamp, deserialize_message(data, types[topic])

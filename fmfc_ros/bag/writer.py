@@ -1,6 +1,7 @@
 """Writing rosbag2-compatible bags: a directory with ``metadata.yaml`` and one ``.mcap``.
 
-What makes them readable by ``ros2 bag``, Foxglove, PlotJuggler and the rosbags library:
+What makes them readable by the rosbags library (tested) and, untested here, by
+``ros2 bag`` (not on these machines), Foxglove and PlotJuggler:
 
 - the MCAP header profile ``ros2``; per topic a schema of encoding ``ros2msg`` holding the
   complete definition (``fmfc_ros.bag.msgdefs``) and a channel of message encoding

@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 from pathlib import Path
 
 from fmfc_ros.bag.writer import BagError
@@ -130,12 +131,11 @@ def _cmd_recover(args: argparse.Namespace) -> int:
 
 def _cmd_play(args: argparse.Namespace) -> int:
     """Select and check everything first (a bad option is one line, exit 2), then play
-    until the end or SIGINT/SIGTERM (exit 0 either way, rclpy's signal handlers not
-    installed: ``fmfc_ros.runtime.stop``)."""
-    import sys
-
-    from fmfc_ros.runtime import stop
+    until the end or SIGINT/SIGTERM (exit 0 either way), as every DDS process of the
+    package starts and stops (``fmfc_ros.runtime.process.run_ros_process``)."""
     from fmfc_ros.bag.selection import check_rate, parse_patterns, select_topics
+    from fmfc_ros.runtime import stop
+    from fmfc_ros.runtime.process import run_ros_process
     if not args.wait_for_subscribers >= 0:
         raise BagError(f'--wait-for-subscribers {args.wait_for_subscribers:g} must not be negative')
     if args.wait_for and not args.wait_for_subscribers:
@@ -144,56 +144,48 @@ def _cmd_play(args: argparse.Namespace) -> int:
     include = parse_patterns('--topics', args.topics)
     exclude = parse_patterns('--exclude', args.exclude)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    stop.install()
-    reader = player = None
-    rclpy = None
-    try:
-        with stop.raising():
-            reader = _open(args.bag)
-            selection = select_topics(reader.topics(), include, exclude, args.clock)
-            for text in selection.unused_excludes:
-                print(f'fmfc bag play: note: --exclude {text} matches no topic of the bag',
-                      file=sys.stderr, flush=True)
-            with stop.deferred():   # imports are never cut in the middle (fmfc_ros.runtime.stop)
-                import rclpy
-                from rclpy.signals import SignalHandlerOptions
+    opened: dict = {}
 
-                from rclpy.impl.implementation_singleton import rclpy_implementation
+    def prepare() -> None:
+        """The bag and the selection, before any participant exists."""
+        opened['reader'] = reader = _open(args.bag)
+        opened['selection'] = selection = select_topics(reader.topics(), include, exclude,
+                                                        args.clock)
+        for text in selection.unused_excludes:
+            print(f'fmfc bag play: note: --exclude {text} matches no topic of the bag',
+                  file=sys.stderr, flush=True)
+        with stop.deferred():   # imports are never cut in the middle (runtime.stop)
+            from fmfc_ros.nodes import bag_player
+        opened['module'] = bag_player
 
-                from fmfc_ros.runtime import shm_ports
-                from fmfc_ros.runtime.dds_profile import with_package_profile
-                from fmfc_ros.nodes.bag_player import BagPlayer, PlayOptions
-            options = PlayOptions(rate=rate, clock=args.clock, loop=args.loop,
-                                  wait_for_subscribers_s=args.wait_for_subscribers,
-                                  wait_for_nodes=tuple(args.wait_for or ()))
-            shm_ports.heal('fmfc bag play')
-            # Its end waits for every reader's acknowledgement: 0.1 s heartbeats, not 3 s.
-            with_package_profile(os.environ)
-            try:
-                rclpy.init(args=['fmfc', '--ros-args', *(args.ros_args or [])],
-                           signal_handler_options=SignalHandlerOptions.NO)
-            except rclpy_implementation.RCLError as exc:
-                raise BagError(f'--ros-args {" ".join(args.ros_args or [])}: {exc}') from exc
-            with stop.deferred():   # built whole, so that it is destroyed in order
-                player = BagPlayer(reader, selection.topics, options)
+    def build():
+        bag_player = opened['module']
+        options = bag_player.PlayOptions(rate=rate, clock=args.clock, loop=args.loop,
+                                         wait_for_subscribers_s=args.wait_for_subscribers,
+                                         wait_for_nodes=tuple(args.wait_for or ()))
+        return bag_player.BagPlayer(opened['reader'], opened['selection'].topics, options)
+
+    def play(player) -> None:
         finished = player.play()
         what = f'{sum(player.published.values())} messages on {len(player.published)} topics'
         if args.clock:
             what += f' and {player.clock_ticks} /clock ticks'
         if args.loop:
             what += f' ({player.passes} complete passes)'
+        opened['played'] = True
         print(f'played {what}' if finished
               else f'stopped by {stop.signal_name() or "a stop"} after {what}', flush=True)
-    except stop.StopRequested:
-        print(f'stopped by {stop.signal_name() or "a stop"} before playing', flush=True)
+
+    try:
+        code = run_ros_process('fmfc bag play', build, play,
+                               args=['fmfc', '--ros-args', *(args.ros_args or [])],
+                               destroy=lambda player: player.destroy_node(), prepare=prepare)
     finally:
-        if player is not None:
-            player.destroy_node()
-        if reader is not None:
-            reader.close()
-        if rclpy is not None:
-            rclpy.try_shutdown()
-    return 0
+        if 'reader' in opened:
+            opened['reader'].close()
+    if code == 0 and 'played' not in opened and stop.requested():
+        print(f'stopped by {stop.signal_name() or "a stop"} before playing', flush=True)
+    return code
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from fmfc_ros.control.mixer import Mixer
-from fmfc_ros.control.position import InvalidInputError, check_finite, check_unit_quaternion
+from fmfc_ros.control.position import InvalidInputError
 from fmfc_ros.model.rotation import euler_zyx, wrap_angle
 from fmfc_ros.model.samples import AttitudeThrustCommand, MotorSpeedCommand, OdometrySample, seconds
 from fmfc_ros.params.spec import Spec, read_params
@@ -61,6 +61,8 @@ class AttitudeController:
     ``internals`` and ``internal_names``, an ``integral`` list, and ``SPECS``."""
 
     name = 'pid'
+    #: The command's fields this law uses (the attitude loop checks them, finite).
+    command_fields = ('roll_rad', 'pitch_rad', 'yaw_rad', 'thrust_n')
     SPECS = ATTITUDE_SPECS
     internal_names = ('torque_x', 'torque_y', 'torque_z', 'error_roll', 'error_pitch',
                       'error_yaw', 'integral_roll', 'integral_pitch', 'integral_yaw')
@@ -82,12 +84,7 @@ class AttitudeController:
 
     def update(self, odom: OdometrySample, command: AttitudeThrustCommand) -> MotorSpeedCommand:
         """Rotor speeds for ``command`` given the attitude in ``odom``; raises InvalidInputError."""
-        q, rates = odom.orientation_wxyz, odom.angular_velocity_body_rad_s
-        check_finite(q, 'odometry orientation')
-        check_finite(rates, 'odometry angular velocity')
-        check_unit_quaternion(q, 'odometry orientation')
-        check_finite((command.roll_rad, command.pitch_rad, command.yaw_rad, command.thrust_n),
-                     'attitude/thrust command')
+        q, rates = odom.orientation_wxyz, odom.angular_velocity_body_rad_s   # checked by the loop
         if self._last_stamp_ns is not None and odom.stamp_ns <= self._last_stamp_ns:
             raise InvalidInputError(f'odometry stamp {odom.stamp_ns} ns is not after the last '
                                     f'one ({self._last_stamp_ns} ns)')

@@ -17,7 +17,7 @@ here do:
   parts gives F = sum_j W_j F_raw,j / sum_j W_j with W_j the integral of tau (T - tau)
   over interval j: a parabolic-window FIR average of F_raw.
 
-Why filter at all (READING.md): with the raw estimate, the law u_k = -(F_hat - x''_d +
+Why filter at all (docs/paper.md): with the raw estimate, the law u_k = -(F_hat - x''_d +
 kp e + kd e') / lambda makes u an integrator of the acceleration error with gain
 1 / (lambda dt) = 100 s^-1 at 100 Hz, which the attitude loop's lag cannot follow. A
 filter of time constant tau lowers that gain to about 1 / (lambda tau).

@@ -8,29 +8,21 @@ from fmfc_ros.control import registry
 from fmfc_ros.control.position import PositionController, PositionLoopConfig
 from fmfc_ros.model.control_period import control_period_ns
 from fmfc_ros.model.samples import seconds
-from fmfc_ros.params.spec import Spec
 from fmfc_ros.model.vehicle import VehicleParams, World
 
 
-def position_controller_type_spec() -> Spec:
-    return Spec('controller_type', 'str', 'position controller (built-ins and plugins)',
-                choices=registry.position_controller_names())
-
-
-def attitude_controller_type_spec() -> Spec:
-    return Spec('controller_type', 'str', 'attitude controller (built-ins and plugins)',
-                choices=registry.attitude_controller_names())
-
-
 def make_position_controller(params: Mapping[str, Any], where: str,
-                             controller_type: str | None = None) -> PositionController:
-    """The controller named by ``controller_type`` (default: the parameter of that name)."""
+                             controller_type: str | None = None, *,
+                             period_ns: int | None = None) -> PositionController:
+    """The controller named by ``controller_type`` (default: the parameter of that name).
+    ``period_ns``: the control period, when the caller has already read it (a loop)."""
     name = controller_type if controller_type is not None else params.get('controller_type')
     cls = registry.position_controller_class(name, where)
     vehicle = VehicleParams.from_params(params, where)
     world = World.from_params(params, where)
-    loop = PositionLoopConfig.from_params(params, where, vehicle, world,
-                                          seconds(control_period_ns(params, where)))
+    if period_ns is None:
+        period_ns = control_period_ns(params, where)
+    loop = PositionLoopConfig.from_params(params, where, vehicle, world, seconds(period_ns))
     return cls(loop, params, where)
 
 

@@ -22,7 +22,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from fmfc_ros.control.position import InvalidInputError, check_finite, check_unit_quaternion
+from fmfc_ros.control.position import InvalidInputError
 from fmfc_ros.params.files import ParameterError
 from fmfc_ros.model.rotation import euler_zyx
 from fmfc_ros.model.samples import AttitudeThrustCommand, MotorSpeedCommand, OdometrySample
@@ -92,6 +92,8 @@ class MavPidAttitudeController:
     """
 
     name = 'mav_pid'
+    #: The command's fields this law uses (the attitude loop checks them, finite).
+    command_fields = ('roll_rad', 'pitch_rad', 'yaw_rate_rad_s', 'thrust_n')
     SPECS = MAV_PID_SPECS
     internal_names = ('angular_acceleration_x_rad_s2', 'angular_acceleration_y_rad_s2',
                       'angular_acceleration_z_rad_s2', 'error_roll_rad', 'error_pitch_rad',
@@ -127,12 +129,7 @@ class MavPidAttitudeController:
 
     def update(self, odom: OdometrySample, command: AttitudeThrustCommand) -> MotorSpeedCommand:
         """Rotor speeds for ``command`` given the attitude in ``odom``; raises InvalidInputError."""
-        q, rates = odom.orientation_wxyz, odom.angular_velocity_body_rad_s
-        check_finite(q, 'odometry orientation')
-        check_finite(rates, 'odometry angular velocity')
-        check_unit_quaternion(q, 'odometry orientation')
-        check_finite((command.roll_rad, command.pitch_rad, command.yaw_rate_rad_s,
-                      command.thrust_n), 'attitude/thrust command')
+        q, rates = odom.orientation_wxyz, odom.angular_velocity_body_rad_s   # checked by the loop
         # The integrators count calls: a repeated sample would count twice.
         if self._last_stamp_ns is not None and odom.stamp_ns <= self._last_stamp_ns:
             raise InvalidInputError(f'odometry stamp {odom.stamp_ns} ns is not after the last '

@@ -9,7 +9,7 @@ This base class does the rest, identically for every controller:
 - holds the vehicle on the ground, with no thrust, while the reference asks it to stay
   there (below the contact height) and it is there ("ground idle", paper Sec. 5.2);
 - maps ``u_x, u_y`` to desired roll and pitch from model (12) for small angles
-  (READING.md; eq. (30)'s axes do not match (12)), with the measured yaw psi:
+  (docs/paper.md; eq. (30)'s axes do not match (12)), with the measured yaw psi:
   ``theta_des = (u_x cos psi + u_y sin psi) / g``,
   ``phi_des = (u_x sin psi - u_y cos psi) / g``;
 - limits tilt and thrust, and hands the *applied* (saturated) virtual inputs back to the

@@ -18,6 +18,7 @@ from typing import Any
 
 from fmfc_ros.control import builtins
 from fmfc_ros.params.files import ParameterError
+from fmfc_ros.params.spec import Spec
 
 POSITION_GROUP = builtins.POSITION_GROUP
 ATTITUDE_GROUP = builtins.ATTITUDE_GROUP
@@ -94,8 +95,22 @@ def attitude_controller_class(name: Any, where: str) -> type:
     return _class(ATTITUDE_GROUP, name, where)
 
 
+def position_controller_type_spec() -> Spec:
+    return Spec('controller_type', 'str', 'position controller (built-ins and plugins)',
+                choices=position_controller_names())
+
+
+def attitude_controller_type_spec() -> Spec:
+    return Spec('controller_type', 'str', 'attitude controller (built-ins and plugins)',
+                choices=attitude_controller_names())
+
+
+_CONTROLLER_TYPE = Spec('controller_type', 'str', 'a registered controller\'s name')
+
+
 def _class(group: str, name: Any, where: str) -> type:
     entries = _entries(group)
+    _CONTROLLER_TYPE.check(name, where)    # a string; which names exist is checked below
     if name not in entries:
         raise ParameterError(f'{where}: parameter \'controller_type\' = {name!r} is not a known '
                              f'{_KIND[group]}; valid: {", ".join(entries)}')

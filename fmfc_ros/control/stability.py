@@ -1,4 +1,4 @@
-"""Stability margin of the model-free loop with its estimator (READING.md, "Discrete time").
+"""Stability margin of the model-free loop with its estimator (docs/paper.md, "Discrete time").
 
 Linearised about hover, one horizontal axis is a chain: the commanded acceleration u
 becomes a desired pitch u/g; the attitude PID (as ``fmfc_ros.control.attitude`` runs it,
@@ -34,18 +34,19 @@ class AxisLoop:
     kd: float
     gain_lambda: float
     estimator: str                     # 'raw', 'lowpass' or 'algebraic'
-    lowpass_time_constant_s: float = 0.1
-    lowpass_order: int = 1
-    algebraic_window_s: float = 0.3
-    motor_time_constant_s: float = 0.025
-    # Horizontal axes only: the attitude loop and the vehicle.
-    inertia_kg_m2: float = 0.007
-    attitude_kp: float = 2.8
-    attitude_ki: float = 0.5
-    attitude_kd: float = 0.224
-    gravity_m_s2: float = 9.81
-    # Vertical axis only.
-    mass_kg: float = 0.716
+    lowpass_time_constant_s: float
+    lowpass_order: int
+    algebraic_window_s: float
+    #: The motors' lag, the slower (spinning down) of the two (the linear model has one).
+    motor_time_constant_s: float
+    # Horizontal axes: the attitude loop and the vehicle (the roll axis's values).
+    inertia_kg_m2: float
+    attitude_kp: float
+    attitude_ki: float
+    attitude_kd: float
+    gravity_m_s2: float
+    # Vertical axis.
+    mass_kg: float
 
 
 def _discretise(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -184,7 +185,14 @@ def configured_loops(position: dict, attitude: dict) -> tuple[AxisLoop, AxisLoop
     (the flat ``name: value`` dictionaries the nodes are given), with iPD's gains."""
     common = dict(period_s=1.0 / position['loop.control_rate_hz'],
                   estimator=position['model_free.estimator'],
-                  lowpass_order=position['model_free.lowpass_order'])
+                  lowpass_order=position['model_free.lowpass_order'],
+                  motor_time_constant_s=position['vehicle.motor_time_constant_down_s'],
+                  attitude_kp=attitude['attitude.kp'][1],
+                  attitude_ki=attitude['attitude.ki'][1],
+                  attitude_kd=attitude['attitude.kd'][1],
+                  inertia_kg_m2=position['vehicle.inertia_kg_m2'][1],
+                  gravity_m_s2=position['world.gravity_m_s2'],
+                  mass_kg=position['vehicle.mass_kg'])
 
     def axis(i: int) -> dict:
         return dict(kp=position['ipd.kp'][i], kd=position['ipd.kd'][i],
@@ -192,14 +200,7 @@ def configured_loops(position: dict, attitude: dict) -> tuple[AxisLoop, AxisLoop
                     lowpass_time_constant_s=position['model_free.lowpass_time_constant_s'][i],
                     algebraic_window_s=position['model_free.algebraic_window_s'][i])
 
-    horizontal = AxisLoop(**axis(0), **common,
-                          attitude_kp=attitude['attitude.kp'][1],
-                          attitude_ki=attitude['attitude.ki'][1],
-                          attitude_kd=attitude['attitude.kd'][1],
-                          inertia_kg_m2=position['vehicle.inertia_kg_m2'][1],
-                          gravity_m_s2=position['world.gravity_m_s2'])
-    vertical = AxisLoop(**axis(2), **common, mass_kg=position['vehicle.mass_kg'])
-    return horizontal, vertical
+    return AxisLoop(**axis(0), **common), AxisLoop(**axis(2), **common)
 
 
 def scheduled_radii(loop: AxisLoop, axis: str, gains, samples: int = 21

@@ -12,7 +12,9 @@ import os
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any, Callable, Iterable, Sequence
 
-from fmfc_ros.engine.flight import RunSpec, simulate
+from fmfc_ros.graph.run_spec import RunSpec
+
+from fmfc_ros.engine.flight import simulate
 
 
 def engine_summary(spec: RunSpec) -> dict[str, Any]:

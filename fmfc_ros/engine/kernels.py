@@ -3,9 +3,9 @@
 numba compiles a function at its first call, and even a cached one costs a load then. In
 a run that first call comes mid-flight (the fuzzy scheduler's first gains at take-off), so
 the engine calls ``warm_up`` before it starts its clock: ``RunResult.wall_s`` is the
-flying alone. ``make install`` runs ``python -m fmfc_ros.engine.kernels`` once, so that the cache
-sits next to the installed package and the first run after set-up is no slower than the
-next.
+flying alone. ``make install`` runs ``python -m fmfc_ros.engine.precompile`` once, so that
+the cache sits next to the installed package and the first run after set-up is no slower
+than the next.
 """
 from __future__ import annotations
 
@@ -38,33 +38,3 @@ def warm_up(sim_config: SimConfig) -> None:
     dynamics.advance(plant._x.copy(), plant._rotor_speed.copy(), plant.landed, np.zeros(4),
                      zeros, zeros, plant._dt_s, plant._lag, plant._constants)
     _warm = True
-
-
-def jitted_functions() -> dict[str, object]:
-    """Every numba dispatcher of the package, by qualified name (for the check in main)."""
-    import importlib
-    import numba.core.registry
-    found = {}
-    for name in ('fmfc_ros.model.rotation', 'fmfc_ros.control.fuzzy', 'sim_node.dynamics',
-                 'sim_node.aerodynamics', 'sim_node.ground', 'sim_node.motors'):
-        module = importlib.import_module(name)
-        for attr, value in vars(module).items():
-            if isinstance(value, numba.core.registry.CPUDispatcher) and value.__module__ == name:
-                found[f'{name}.{attr}'] = value
-    return found
-
-
-def main() -> None:
-    from fmfc_ros.engine.flight import Engine, RunSpec
-    engine = Engine(RunSpec(duration_s=0.05))   # builds the default graph's config, warms up
-    engine.run()
-    kernels = jitted_functions()
-    # A kernel compiled here has an entry of its own, callees included; one loaded from the
-    # cache may have none, its code being inside its callers' (the count differs so).
-    own = sorted(name for name, f in kernels.items() if f.signatures)
-    print(f'numba kernels ready: {len(kernels)}, {len(own)} with an entry of their own, '
-          f'{len(kernels) - len(own)} only inside their callers')
-
-
-if __name__ == '__main__':
-    main()

@@ -98,4 +98,4 @@ def _interpolate(t0: float, x0: float, t1: float, x1: float, level: float) -> fl
     return float(t0 + (t1 - t0) * (level - x0) / (x1 - x0))
 
 
-__all__ = ['ATTITUDE_CONTROLLERS', 'attitude_step_response', 'step_metrics']
+__all__ = ['attitude_step_response', 'step_metrics']

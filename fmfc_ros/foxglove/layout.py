@@ -8,6 +8,11 @@ the scene channel (``config/foxglove.yaml``), the field order of
 (the controllers' internal names). ``fmfc foxglove-layout --output FILE`` writes it;
 ``test_foxglove_layout.py`` checks that the file in the package is what this builds.
 
+The nodes' facts come in as arguments (this module reads no node's parameters): the
+foxglove bridge's parameters (its ``topics.*`` and ``scene_topic``) and the fields of
+``position_controller/state`` and ``attitude_controller/state``; ``fmfc foxglove-layout``
+(``fmfc_ros.cli.params``) reads them from the node types' defaults.
+
 Panels (tabs): "Tracking": x, y and z of the ground truth against the reference
 (``command/trajectory``, or ``command/pose`` set points), as the paper's Figures 9-10;
 "Commands": desired roll and pitch, thrust (Figure 11); "Fuzzy gains": kp_* and kd_*
@@ -18,25 +23,13 @@ and the parameters panel.
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping, Sequence
+from typing import Any
 
-from fmfc_ros.messages.wire import ATTITUDE_THRUST_NAMES
 
 DEFAULT_NAMESPACE = 'hummingbird'
 #: The controllers whose position_controller/state fields the failsafe track indexes.
 MODEL_FREE = ('fipd', 'ipd')
-
-
-def _position_state_names() -> dict[str, tuple[str, ...]]:
-    """The fields of position_controller/state under each built-in controller."""
-    from fmfc_ros.control.registry import position_controller_names
-    from fmfc_ros.loops.position import PositionLoop
-    from fmfc_ros.graph.node_types import node_type
-    out = {}
-    for name in position_controller_names():
-        params = node_type('position_controller').defaults(DEFAULT_NAMESPACE)
-        params['controller_type'] = name
-        out[name] = PositionLoop(params, 'layout').state_names
-    return out
 
 
 def state_index(name: str, controllers: dict[str, tuple[str, ...]]) -> int:
@@ -49,21 +42,26 @@ def state_index(name: str, controllers: dict[str, tuple[str, ...]]) -> int:
     return next(iter(indices.values()))
 
 
-def layout(namespace: str = DEFAULT_NAMESPACE) -> dict:
-    """The layout as the JSON object the app imports."""
+def layout(bridge: Mapping[str, Any], position_states: Mapping[str, Sequence[str]],
+           attitude_states: Sequence[str], command_names: Sequence[str],
+           namespace: str = DEFAULT_NAMESPACE) -> dict:
+    """The layout as the JSON object the app imports. ``bridge``: the foxglove bridge's
+    parameters under ``namespace`` (``topics.*``, ``scene_topic``); ``position_states``: the
+    fields of position_controller/state under each position controller; ``attitude_states``:
+    those of attitude_controller/state; ``command_names``: the joint names of
+    command/attitude_thrust, in order."""
     import foxglove.layouts as fl
 
-    from fmfc_ros.graph.node_types import node_type
-    topics = node_type('foxglove_bridge').defaults(namespace)
     ns = '/' + namespace.strip('/')
 
     def topic(key: str) -> str:
-        return f'{ns}/{topics[f"topics.{key}"]}'
+        return f'{ns}/{bridge[f"topics.{key}"]}'
 
     truth, trajectory, pose = topic('ground_truth'), topic('trajectory'), topic('pose')
     command, state = topic('attitude_thrust'), topic('controller_state')
     attitude_state, metrics = topic('attitude_state'), topic('metrics')
-    controllers = _position_state_names()
+    controllers = dict(position_states)
+    attitude_failsafe = list(attitude_states).index('failsafe')
 
     def plot(title: str, series: list[tuple[str, str]], unit: str) -> 'fl.PlotPanel':
         return fl.PlotPanel(title=title, config=fl.PlotConfig(
@@ -75,7 +73,7 @@ def layout(namespace: str = DEFAULT_NAMESPACE) -> dict:
         [(f'{truth}.pose.pose.position.{axis}', f'{axis} (ground truth)'),
          (f'{trajectory}.points[0].transforms[0].translation.{axis}', f'{axis} reference'),
          (f'{pose}.pose.position.{axis}', f'{axis} set point')], 'm')) for axis in 'xyz'])
-    roll, pitch, thrust = (ATTITUDE_THRUST_NAMES.index(n) for n in ('roll', 'pitch', 'thrust'))
+    roll, pitch, thrust = (list(command_names).index(n) for n in ('roll', 'pitch', 'thrust'))
     commands = fl.SplitContainer(direction='column', items=[
         fl.SplitItem(content=plot('desired roll and pitch (rad)', [
             (f'{command}.position[{roll}]', 'roll'), (f'{command}.position[{pitch}]', 'pitch')],
@@ -88,7 +86,7 @@ def layout(namespace: str = DEFAULT_NAMESPACE) -> dict:
             for a in 'xyz'], '')) for kind in ('kp', 'kd')])
     three_d_config = fl.ThreeDeeConfig(
         fixed_frame='world', follow_tf='world',
-        topics={topics['scene_topic']: fl.BaseRendererSceneUpdateTopicSettings(visible=True)},
+        topics={bridge['scene_topic']: fl.BaseRendererSceneUpdateTopicSettings(visible=True)},
         publish=fl.ThreeDeePublishSettings(type='pose', pose_topic=pose))
     three_d = fl.ThreeDeePanel(title='3D: vehicle, reference, paths, wind', config=three_d_config)
     # Fuzzy PID's state has other fields before the failsafe's: the model-free pair's index.
@@ -97,7 +95,7 @@ def layout(namespace: str = DEFAULT_NAMESPACE) -> dict:
         fl.StateTransitionsSeries(value=f'{state}.position[{state_index("failsafe", model_free)}]',
                                   label=f'position controller failsafe ({", ".join(MODEL_FREE)})',
                                   timestamp_method='headerStamp'),
-        fl.StateTransitionsSeries(value=f'{attitude_state}.position[{_attitude_failsafe_index()}]',
+        fl.StateTransitionsSeries(value=f'{attitude_state}.position[{attitude_failsafe}]',
                                   label='attitude controller failsafe',
                                   timestamp_method='headerStamp')]))
     flight = fl.SplitContainer(direction='row', items=[
@@ -114,12 +112,9 @@ def layout(namespace: str = DEFAULT_NAMESPACE) -> dict:
     return json.loads(fl.Layout(content=content).to_json())
 
 
-def _attitude_failsafe_index() -> int:
-    from fmfc_ros.loops.attitude import AttitudeLoop
-    from fmfc_ros.graph.node_types import node_type
-    params = node_type('attitude_controller').defaults(DEFAULT_NAMESPACE)
-    return AttitudeLoop(params, 'layout').state_names.index('failsafe')
-
-
-def layout_text(namespace: str = DEFAULT_NAMESPACE) -> str:
-    return json.dumps(layout(namespace), indent=2) + '\n'
+def layout_text(bridge: Mapping[str, Any], position_states: Mapping[str, Sequence[str]],
+                attitude_states: Sequence[str], command_names: Sequence[str],
+                namespace: str = DEFAULT_NAMESPACE) -> str:
+    """``layout(...)`` as the file ``config/foxglove_layout.json``."""
+    return json.dumps(layout(bridge, position_states, attitude_states, command_names, namespace),
+                      indent=2) + '\n'

@@ -6,12 +6,12 @@ flooding client. The node (``fmfc_ros.nodes.foxglove_bridge``) only wires them u
 from __future__ import annotations
 
 import math
-import re
 from collections import deque
 from dataclasses import dataclass
 from typing import Any, Iterable, Mapping
 
-from fmfc_ros.params.spec import Spec
+from fmfc_ros.params.patterns import TopicFilter
+from fmfc_ros.params.spec import Spec, read_params
 
 DEFAULT_PORT_SPEC = Spec('port', 'int', 'TCP port of the Foxglove WebSocket server (0: any free '
                          'port, logged at start)', '', low=0, high=65535)
@@ -38,6 +38,31 @@ BRIDGE_SPECS = (
     Spec('flood_requests_per_s', 'float', 'subscribe/unsubscribe requests per second above '
          'which a client counts as flooding', '1/s', low=0.0, low_open=True, high=1e9),
 )
+
+
+@dataclass(frozen=True)
+class BridgeSettings:
+    """The Foxglove bridge's own parameters (``BRIDGE_SPECS``), checked."""
+
+    host: str
+    port: int
+    serves: TopicFilter
+    scene_topic: str
+    parameter_nodes: tuple[str, ...]
+    client_topics: tuple[str, ...]
+    subscription_linger_s: float
+    discovery_period_s: float
+    service_timeout_s: float
+    client_pose_height_m: float
+    flood_requests_per_s: float
+
+    @classmethod
+    def from_params(cls, params: Mapping[str, Any], where: str) -> 'BridgeSettings':
+        v = read_params(BRIDGE_SPECS, params, where, allow_unknown=True)
+        return cls(v['host'], v['port'], served_topics(v['serve_include'], v['serve_exclude']),
+                   v['scene_topic'], tuple(v['parameter_nodes']), tuple(v['client_topics']),
+                   v['subscription_linger_s'], v['discovery_period_s'], v['service_timeout_s'],
+                   v['client_pose_height_m'], v['flood_requests_per_s'])
 
 
 class AddressError(ValueError):
@@ -80,24 +105,9 @@ def websocket_url(host: str, port: int) -> str:
     return f'ws://{shown}:{port}'
 
 
-class TopicFilter:
+def served_topics(include: Iterable[str], exclude: Iterable[str]) -> TopicFilter:
     """``serve_include`` / ``serve_exclude`` on full topic names."""
-
-    def __init__(self, include: Iterable[str], exclude: Iterable[str]) -> None:
-        self._include = [self._compile(p, 'serve_include') for p in include]
-        self._exclude = [self._compile(p, 'serve_exclude') for p in exclude]
-
-    @staticmethod
-    def _compile(pattern: str, name: str):
-        try:
-            return re.compile(pattern)
-        except re.error as exc:
-            raise ValueError(f'parameter {name!r}: {pattern!r} is not a regular expression '
-                             f'({exc})') from exc
-
-    def __call__(self, topic: str) -> bool:
-        return (any(p.fullmatch(topic) for p in self._include)
-                and not any(p.fullmatch(topic) for p in self._exclude))
+    return TopicFilter(include, exclude, 'serve_include', 'serve_exclude')
 
 
 # -- client publishing ---------------------------------------------------------------------

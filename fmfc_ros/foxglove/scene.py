@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Sequence, Union
 
 from fmfc_ros.model.reference_queue import ReferenceQueue
+from fmfc_ros.model.rotation import quaternion_multiply
 from fmfc_ros.model.samples import NS_PER_S, ReferenceSample
 from fmfc_ros.params.spec import Spec, read_params
 
@@ -153,10 +154,8 @@ WIND_COLOR: Rgba = (0.9, 0.8, 0.1, 1.0)
 
 # -- quaternion helpers (w, x, y, z) -------------------------------------------------------
 def quat_multiply(a: Quat, b: Quat) -> Quat:
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return (aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw)
+    """The Hamilton product ``a * b`` (``fmfc_ros.model.rotation``'s, on tuples)."""
+    return quaternion_multiply(*a, *b)
 
 
 def rotate(q: Quat, v: Vec3) -> Vec3:

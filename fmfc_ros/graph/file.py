@@ -2,8 +2,10 @@
 
 The file uses the ROS 2 launch YAML format (``launch:`` with ``arg`` and ``node``
 entries, ``param`` lists of ``from:`` files and ``name``/``value`` pairs, ``remap``
-lists, ``launch-prefix`` commands the node is started under), restricted to what this project needs, so the same file also works with
-``ros2 launch`` on a full ROS 2 install. Substitutions: ``$(var NAME)``,
+lists, ``launch-prefix`` commands the node is started under), restricted to what this project needs, so that
+``ros2 launch`` on a full ROS 2 install could read the same file; that is untested here
+(no ``ros2`` CLI or ``launch`` package on these machines: only this module reads it in
+the tests). Substitutions: ``$(var NAME)``,
 ``$(find-pkg-share fmfc_ros)`` and ``$(env NAME [DEFAULT])``; node entries may carry
 ``if:`` / ``unless:`` conditions.
 
@@ -85,7 +87,9 @@ class NodeLaunch:
         The inline values must come in a params file keyed by the node's full name
         (``inline_file``, see ``write_inline_parameters``): rcl ranks ``-p`` values like
         ``/**`` entries, below the node-specific entries of the package's files, which is
-        also why ``ros2 launch`` writes such a file.
+        also why ``ros2 launch`` writes such a file for a node's inline parameters
+        (``launch_ros.actions.Node`` does, by its source; untested here, where there is
+        no ``launch`` package).
         """
         args = ['--ros-args', '-r', f'__node:={self.name}']
         if self.namespace.strip('/'):

@@ -1,8 +1,8 @@
 """The package's node types: the parameters each declares and where their defaults live.
 
 A node owns its declarations: ``NodeType.specs()`` is every parameter the node declares
-(name, type, accepted range, unit, description: the ``Spec`` the core validates it with),
-and ``NodeType.defaults()`` their default values, read from the package's own parameter
+(name, type, accepted range, unit, description: the ``Spec`` the core validates it with,
+declared in the module that reads it; this module only gathers them), and ``NodeType.defaults()`` their default values, read from the package's own parameter
 files (``config/*.yaml``, the one home of every gain, vehicle constant and topic name) or,
 for a plugin controller, from its ``Spec.default``. A graph file or ``--ros-args`` only
 overrides them. The nodes, the in-process engine, ``fmfc params`` and the graph runner
@@ -20,61 +20,10 @@ from typing import Any, Callable, Iterable, Mapping
 from fmfc_ros.params.files import ParameterError, config_path, load_param_file, node_pattern_matches
 from fmfc_ros.params.spec import Spec
 
-# -- shared by every node ---------------------------------------------------------------
-QOS_DEPTH_SPEC = Spec('qos.depth', 'int', 'history depth of every publisher and subscription',
-                      '', low=1, high=100_000)
-ODOMETRY_RELIABILITY_SPEC = Spec(
-    'qos.odometry_reliability', 'str', 'reliability the odometry subscriptions request: '
-    'best_effort also accepts sensor-data publishers (a lost sample is skipped: in lockstep the '
-    'simulator sends it again, lockstep.resend_after_s)', choices=('reliable', 'best_effort'))
-
-TOPIC_DESCRIPTIONS = {
-    'odometry': 'noisy odometry (nav_msgs/Odometry)',
-    'ground_truth': 'exact odometry (nav_msgs/Odometry)',
-    'wind_speed': 'air velocity, world frame (geometry_msgs/Vector3Stamped)',
-    'motor_speed': 'rotor speed command (sensor_msgs/JointState)',
-    'trajectory': 'reference trajectory (trajectory_msgs/MultiDOFJointTrajectory)',
-    'pose': 'set point (geometry_msgs/PoseStamped)',
-    'attitude_thrust': 'roll, pitch, yaw, thrust command (sensor_msgs/JointState)',
-    'controller_state': 'position controller internals (sensor_msgs/JointState)',
-    'attitude_state': 'attitude controller internals (sensor_msgs/JointState)',
-    'metrics': 'online ISE / ISCI (diagnostic_msgs/DiagnosticArray)',
-    'lockstep_ready': 'lockstep start handshake (std_msgs/String)',
-}
-TOPIC_SPECS = tuple(Spec(f'topics.{key}', 'str', f'topic name of the {text}, relative to the '
-                         'namespace') for key, text in TOPIC_DESCRIPTIONS.items())
-INPUT_TIMEOUT_SPEC = Spec('input_timeout_s', 'float', 'wall time to wait for a late input '
-                          'before going on with the last one', 's', low=0.0, low_open=True,
-                          high=3600.0)
-
 
 def spec_table(*groups: Iterable[Spec], prefix: str = '') -> dict[str, Spec]:
     """Specs by full parameter name."""
     return {prefix + spec.name: spec for group in groups for spec in group}
-
-
-def inferred_spec(name: str, value: Any) -> Spec:
-    """A spec for a parameter the core validates as part of a larger block."""
-    if isinstance(value, bool):
-        kind = 'bool'
-    elif isinstance(value, int):
-        kind = 'int'
-    elif isinstance(value, float):
-        kind = 'float'
-    elif isinstance(value, str):
-        kind = 'str'
-    elif isinstance(value, (list, tuple)) and value:
-        if all(isinstance(v, str) for v in value):
-            kind = 'str[]'
-        elif all(isinstance(v, bool) for v in value):
-            raise ParameterError(f'parameter {name!r}: boolean lists are not supported')
-        elif all(isinstance(v, int) for v in value):
-            kind = 'int[]'
-        else:
-            kind = 'float[]'
-    else:
-        raise ParameterError(f'parameter {name!r} = {value!r}: cannot tell its type')
-    return Spec(name, kind, 'checked with its block by the core (see config/)')
 
 
 @dataclass(frozen=True)
@@ -147,14 +96,15 @@ def _loop_specs() -> dict[str, Spec]:
 
 
 def _common(odometry: bool = False) -> dict[str, Spec]:
-    return spec_table((QOS_DEPTH_SPEC,) + ((ODOMETRY_RELIABILITY_SPEC,) if odometry else ()),
-                      TOPIC_SPECS)
+    from fmfc_ros.graph.topics import topic_and_qos_specs
+    return spec_table(topic_and_qos_specs(odometry))
 
 
 def _position_controller_specs() -> dict[str, Spec]:
     from fmfc_ros.control import registry
-    from fmfc_ros.control.factory import position_controller_type_spec
+    from fmfc_ros.control.registry import position_controller_type_spec
     from fmfc_ros.control.position import LIMIT_SPECS
+    from fmfc_ros.loops.pairing import INPUT_TIMEOUT_SPEC
     from fmfc_ros.loops.position import POSITION_LOOP_SPECS
     controller_specs: dict[str, Spec] = {}
     for cls in registry.position_controller_classes().values():
@@ -174,8 +124,9 @@ def _position_dynamic() -> frozenset[str]:
 
 def _attitude_controller_specs() -> dict[str, Spec]:
     from fmfc_ros.control import registry
-    from fmfc_ros.control.factory import attitude_controller_type_spec
+    from fmfc_ros.control.registry import attitude_controller_type_spec
     from fmfc_ros.loops.attitude import ATTITUDE_LOOP_SPECS
+    from fmfc_ros.loops.pairing import INPUT_TIMEOUT_SPEC
     controller_specs: dict[str, Spec] = {}
     for cls in registry.attitude_controller_classes().values():
         controller_specs.update(spec_table(cls.SPECS))
@@ -190,82 +141,26 @@ def _attitude_dynamic() -> frozenset[str]:
     return frozenset(name for name in specs if name not in fixed)
 
 
-SIM_NODE_SPECS = (
-    Spec('mode', 'str', 'how time advances', choices=('lockstep', 'realtime')),
-    Spec('real_time_factor', 'float', 'realtime mode: sim seconds per wall second', '',
-         low=0.0, low_open=True, high=1000.0),
-    Spec('duration_s', 'float', 'sim time after which the run ends; 0 runs until stopped', 's',
-         low=0.0, high=1.0e7),
-    Spec('stats_path', 'str', 'JSON file for the run\'s timing statistics (\'\' for none)'),
-    Spec('lockstep.participants', 'str[]', 'nodes that must be ready before t = 0 (both modes)'),
-    Spec('lockstep.start_timeout_s', 'float', 'wall time to wait for the participants', 's',
-         low=0.0, low_open=True, high=3600.0),
-    Spec('lockstep.command_timeout_s', 'float', 'wall time to wait for a step\'s motor command',
-         's', low=0.0, low_open=True, high=3600.0),
-    Spec('lockstep.resend_after_s', 'float', 'wall time after which a step\'s odometry is sent '
-         'again while its motor command is missing (a best-effort link may have lost it)', 's',
-         low=0.0, low_open=True, high=3600.0),
-    Spec('lockstep.liveness_check_s', 'float', 'while a command is late, how often to check '
-         'that the participants are still in the graph', 's', low=0.0, low_open=True, high=3600.0),
-    Spec('lockstep.absent_for_s', 'float', 'a participant missing from every liveness check '
-         'for this long is gone and the run stops (a live one that missed its DDS lease on a '
-         'loaded machine is back at its next announcement)', 's', low=0.0, low_open=True,
-         high=3600.0),
-    Spec('lockstep.on_timeout', 'str', 'what a missing motor command does',
-         choices=('error', 'hold')),
-    Spec('lockstep.recorder', 'str', 'recorder node to keep within the window (\'\' for none)'),
-    Spec('lockstep.recorder_window_s', 'float', 'largest lag of the recorder behind the sim',
-         's', low=0.0, low_open=True, high=3600.0),
-)
-
-
 def _sim_node_specs() -> dict[str, Spec]:
     from fmfc_ros.model.control_period import CONTROL_RATE_SPEC
     from sim_node.config import SIM_SPECS
     from sim_node.sensors import NOISE_SPECS
+    from sim_node.stepping import LOCKSTEP_SPECS, RUN_SPECS
     return {**_common(), **_vehicle_world(),
-            **spec_table(SIM_NODE_SPECS, SIM_SPECS, (CONTROL_RATE_SPEC,)),
+            **spec_table(RUN_SPECS, LOCKSTEP_SPECS, SIM_SPECS, (CONTROL_RATE_SPEC,)),
             **spec_table(NOISE_SPECS, prefix='odometry_noise.')}
 
 
-TRAJECTORY_GENERATOR_SPECS = (
-    Spec('trajectory', 'str', 'trajectory to fly, from trajectories.names'),
-    Spec('lookahead_periods', 'int', 'control periods published ahead of /clock', '',
-         low=0, high=1000),
-)
-
-
 def _trajectory_generator_specs() -> dict[str, Spec]:
+    from fmfc_ros.loops.reference import REFERENCE_LOOP_SPECS
     from fmfc_ros.model.control_period import CONTROL_RATE_SPEC
-    return {**_common(), **spec_table(TRAJECTORY_GENERATOR_SPECS, (CONTROL_RATE_SPEC,))}
+    return {**_common(), **spec_table(REFERENCE_LOOP_SPECS, (CONTROL_RATE_SPEC,))}
 
 
 def _recorder_specs() -> dict[str, Spec]:
-    from fmfc_ros.bag.writer import COMPRESSIONS
+    from fmfc_ros.bag.recording import RECORDER_SPECS
     from fmfc_ros.model.control_period import CONTROL_RATE_SPEC
-    return {**_common(odometry=True), **spec_table((
-        Spec('summary_path', 'str', 'JSON summary written at shutdown (\'\' for none)'),
-        Spec('reference_stream', 'bool', 'a trajectory generator is part of the graph: wait for '
-             'the reference of every stamp'),
-        Spec('publish_period_s', 'float', 'sim time between metrics messages', 's',
-             low=0.0, low_open=True, high=3600.0),
-        Spec('bag_path', 'str', 'bag directory to write (\'\' records none)'),
-        Spec('bag_overwrite', 'bool', 'replace an existing bag at bag_path'),
-        Spec('bag_compression', 'str', 'chunk compression', choices=tuple(COMPRESSIONS)),
-        Spec('bag_chunk_size_bytes', 'int', 'uncompressed size at which a chunk is closed', 'B',
-             low=1024, high=1 << 30),
-        Spec('bag_flush_interval_s', 'float', 'wall time between flushes to the file (what a '
-             'SIGKILL can lose at most)', 's', low=0.0, low_open=True, high=3600.0),
-        Spec('record_include', 'str[]', 'regular expressions: full topic names to record'),
-        Spec('record_exclude', 'str[]', 'regular expressions: full topic names never recorded'),
-        Spec('record_wait_for', 'str[]', 'topics (keys of topics.*, or /clock) that must be '
-             'subscribed before this node reports ready'),
-        Spec('record_depth', 'int', 'history depth of the recording subscriptions', '',
-             low=1, high=1_000_000),
-        Spec('run_config_path', 'str', 'JSON description of the run to store in the bag '
-             '(\'\' for none)'),
-        CONTROL_RATE_SPEC,
-    ))}
+    return {**_common(odometry=True), **spec_table(RECORDER_SPECS, (CONTROL_RATE_SPEC,))}
 
 
 def _foxglove_bridge_specs() -> dict[str, Spec]:

@@ -7,7 +7,8 @@ import json
 from typing import Any
 
 from fmfc_ros.graph.file import load_graph
-from fmfc_ros.graph.node_types import inferred_spec, node_type
+from fmfc_ros.graph.node_types import node_type
+from fmfc_ros.params.spec import inferred_spec
 
 
 def _value(v: Any) -> str:

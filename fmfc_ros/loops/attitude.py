@@ -19,7 +19,8 @@ from typing import Any, Mapping
 
 from fmfc_ros.control.factory import make_attitude_controller
 from fmfc_ros.control.failsafe import FAILSAFE_INTERNALS, FAILSAFE_SPECS, DescentFailsafe, FailsafeConfig
-from fmfc_ros.control.position import InvalidInputError, estimate_from_odometry
+from fmfc_ros.control.position import (InvalidInputError, check_finite, check_unit_quaternion,
+                                       estimate_from_odometry)
 from fmfc_ros.model.control_period import control_period_ns
 from fmfc_ros.loops.events import EventLog
 from fmfc_ros.model.samples import AttitudeThrustCommand, MotorSpeedCommand, OdometrySample
@@ -27,6 +28,19 @@ from fmfc_ros.params.spec import read_params
 from fmfc_ros.model.vehicle import VehicleParams, World
 
 ATTITUDE_LOOP_SPECS = FAILSAFE_SPECS
+#: The command's fields a law that does not say which it uses is checked on.
+ALL_COMMAND_FIELDS = ('roll_rad', 'pitch_rad', 'yaw_rad', 'thrust_n', 'yaw_rate_rad_s')
+
+
+def check_attitude_inputs(odom: OdometrySample, command: AttitudeThrustCommand,
+                          fields: tuple[str, ...]) -> None:
+    """What every attitude law needs of its inputs, checked once for all of them: the
+    odometry's orientation (finite, unit) and body rates (finite), and the command's
+    ``fields`` (finite; the law's ``command_fields``). Raises InvalidInputError."""
+    check_finite(odom.orientation_wxyz, 'odometry orientation')
+    check_finite(odom.angular_velocity_body_rad_s, 'odometry angular velocity')
+    check_unit_quaternion(odom.orientation_wxyz, 'odometry orientation')
+    check_finite(tuple(getattr(command, f) for f in fields), 'attitude/thrust command')
 
 
 class AttitudeLoop:
@@ -99,6 +113,8 @@ class AttitudeLoop:
                                 'the last one', 'command-late')
         command = self._failsafe_command(odom) if stale else self._follow(odom)
         try:
+            check_attitude_inputs(odom, command, getattr(self.controller, 'command_fields',
+                                                         ALL_COMMAND_FIELDS))
             motors = self.controller.update(odom, command)
         except InvalidInputError as exc:
             self.events.refuse(f'input refused: {exc}; holding the last rotor speeds', 'input')

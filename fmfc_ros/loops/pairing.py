@@ -18,9 +18,19 @@ from __future__ import annotations
 
 import time
 from collections import deque
-from typing import Callable, Generic, TypeVar
+from typing import Any, Callable, Generic, Mapping, TypeVar
 
 from fmfc_ros.model.samples import OdometrySample
+from fmfc_ros.params.spec import Spec, read_params
+
+INPUT_TIMEOUT_SPEC = Spec('input_timeout_s', 'float', 'wall time to wait for a late input '
+                          'before going on with the last one', 's', low=0.0, low_open=True,
+                          high=3600.0)
+
+
+def input_timeout_s(params: Mapping[str, Any], where: str) -> float:
+    """``input_timeout_s``: how long a sample waits for its partner input."""
+    return read_params((INPUT_TIMEOUT_SPEC,), params, where, allow_unknown=True)['input_timeout_s']
 
 T = TypeVar('T')
 

@@ -50,7 +50,8 @@ class PositionLoop:
         self.period_ns = control_period_ns(params, where)
         self.reference_stream = values['reference_stream']
         self.wait_for_reference = values['wait_for_reference']
-        self.controller: PositionController = make_position_controller(params, where)
+        self.controller: PositionController = make_position_controller(
+            params, where, period_ns=self.period_ns)
         self.failsafe = DescentFailsafe(self._failsafe_config(params))
         self.queue = ReferenceQueue()
         self.events = EventLog()
@@ -83,7 +84,7 @@ class PositionLoop:
         """Run-time parameters: a new controller from the next step (bumpless), the
         failsafe's new settings at once. Raises ParameterError/ValueError, changing
         nothing, if ``params`` do not make a controller."""
-        controller = make_position_controller(params, self.where)
+        controller = make_position_controller(params, self.where, period_ns=self.period_ns)
         config = FailsafeConfig.from_params(
             params, self.where, controller.loop.gravity_m_s2, controller.loop.max_thrust_n,
             controller.loop.contact_height_m, controller.loop.ground_idle_margin_m)
@@ -92,7 +93,8 @@ class PositionLoop:
 
     def swap_to(self, params: Mapping[str, Any], controller_type: str) -> None:
         """Switch to ``controller_type`` at the next step (the engine's timed swaps)."""
-        self._next_controller = make_position_controller(params, self.where, controller_type)
+        self._next_controller = make_position_controller(params, self.where, controller_type,
+                                                         period_ns=self.period_ns)
 
     # -- the steps -----------------------------------------------------------------------
     def step(self, odom: OdometrySample, overdue: bool = False) -> AttitudeThrustCommand | None:

@@ -2,7 +2,7 @@
 
 Quaternions are Hamilton, scalar first ``(w, x, y, z)``, and map body vectors to the
 world: ``v_world = R(q) v_body``. ``R`` equals the Z-Y-X (yaw, pitch, roll) matrix
-``Rz(psi) Ry(theta) Rx(phi)`` (READING.md; the paper's eq. (1) is garbled). ROS messages
+``Rz(psi) Ry(theta) Rx(phi)`` (docs/paper.md; the paper's eq. (1) is garbled). ROS messages
 order quaternions ``(x, y, z, w)``; conversions at the message boundary live in
 ``fmfc_ros.messages.wire``.
 

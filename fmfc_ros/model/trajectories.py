@@ -1,9 +1,9 @@
 """Reference trajectories with analytic velocity and acceleration (the model-free law
 needs x''_d).
 
-- ``waypoints``: timed waypoints joined by the smooth step of READING.md,
+- ``waypoints``: timed waypoints joined by the smooth step of docs/paper.md,
   ``s5(s) = s^5 / (s^5 + (D - s)^5)`` over ``D`` seconds. The paper's square (its
-  appendix, garbled; READING.md gives the reading) is the waypoint list in
+  appendix, garbled; docs/paper.md gives the reading) is the waypoint list in
   ``config/trajectories.yaml``: z_d = 2 s5(t-5) - 2 s5(t-40), x_d = 2 s5(t-10) -
   2 s5(t-25), y_d = 2 s5(t-15) - 2 s5(t-30).
 - ``aggressive``: the paper's Sec. 5.3 climb then figure eight at 5 m.
@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 
+from fmfc_ros.params.blocks import block_names, named_block
 from fmfc_ros.params.files import ParameterError, config_path, params_for_node
 from fmfc_ros.model.rotation import yaw_quaternion
 from fmfc_ros.model.samples import ReferenceSample, seconds
@@ -65,8 +66,8 @@ def _sample(stamp_ns: int, position, velocity, acceleration, yaw: float,
 class Trajectory:
     """A reference defined for t >= 0 over ``duration_s`` seconds."""
 
-    name: str = ''
-    duration_s: float = 0.0
+    name: str
+    duration_s: float
 
     def sample(self, stamp_ns: int) -> ReferenceSample:
         raise NotImplementedError
@@ -83,11 +84,11 @@ class SmoothWaypoints(Trajectory):
     yaws_rad: tuple[float, ...]
     transition_s: float
     duration_s: float
-    name: str = 'waypoints'
     #: With a period > 0, the legs from ``repeat_from_s`` on repeat every period (a closed
     #: circuit flown lap after lap: the soak run).
-    repeat_from_s: float = 0.0
-    repeat_period_s: float = 0.0
+    repeat_from_s: float
+    repeat_period_s: float
+    name: str = 'waypoints'
 
     def sample(self, stamp_ns: int) -> ReferenceSample:
         t = seconds(stamp_ns)
@@ -165,16 +166,16 @@ class AggressiveTrajectory(Trajectory):
     y = b sin(wy (t - t0)), z = h, until ``duration_s``.
     """
 
-    altitude_m: float = 5.0
-    climb_period_s: float = 60.0
-    hold_start_s: float = 15.0
-    eight_start_s: float = 20.0
-    x_amplitude_m: float = 1.0
-    y_amplitude_m: float = 1.0
-    x_rate_rad_s: float = 0.25
-    y_rate_rad_s: float = 0.5
-    duration_s: float = 20.0 + 8.0 * math.pi
-    yaw_rad: float = 0.0
+    altitude_m: float
+    climb_period_s: float
+    hold_start_s: float
+    eight_start_s: float
+    x_amplitude_m: float
+    y_amplitude_m: float
+    x_rate_rad_s: float
+    y_rate_rad_s: float
+    duration_s: float
+    yaw_rad: float
     name: str = 'aggressive'
 
     def sample(self, stamp_ns: int) -> ReferenceSample:
@@ -264,8 +265,7 @@ _SPECS = {
     'waypoints': (
         Spec('start_position_m', 'float[]', 'reference before the first leg', 'm',
              low=-1e4, high=1e4, length=3),
-        Spec('start_yaw_rad', 'float', 'yaw before the first leg', 'rad', low=-10.0, high=10.0,
-             default=0.0),
+        Spec('start_yaw_rad', 'float', 'yaw before the first leg', 'rad', low=-10.0, high=10.0),
         Spec('times_s', 'float[]', 'start time of each leg', 's', low=0.0, high=1e6),
         Spec('positions_m', 'float[]', 'end point of each leg, flattened x, y, z triples', 'm',
              low=-1e4, high=1e4),
@@ -273,10 +273,9 @@ _SPECS = {
         Spec('transition_s', 'float', 'duration of each smooth step', 's', low=0.0,
              low_open=True, high=1e6),
         Spec('duration_s', 'float', 'length of the run', 's', low=0.0, low_open=True, high=1e6),
-        Spec('repeat_from_s', 'float', 'start of the repeated part', 's', low=0.0, high=1e6,
-             default=0.0),
+        Spec('repeat_from_s', 'float', 'start of the repeated part', 's', low=0.0, high=1e6),
         Spec('repeat_period_s', 'float', 'period of the repeated part (0: no repeat)', 's',
-             low=0.0, high=1e6, default=0.0),
+             low=0.0, high=1e6),
     ),
     'aggressive': (
         Spec('altitude_m', 'float', 'altitude of the figure eight', 'm', low=0.0, high=1e3),
@@ -289,10 +288,11 @@ _SPECS = {
         Spec('x_rate_rad_s', 'float', 'wx', 'rad/s', low=0.0, high=100.0),
         Spec('y_rate_rad_s', 'float', 'wy', 'rad/s', low=0.0, high=100.0),
         Spec('duration_s', 'float', 'length of the run', 's', low=0.0, low_open=True, high=1e6),
+        Spec('yaw_rad', 'float', 'yaw held throughout', 'rad', low=-10.0, high=10.0),
     ),
     'hover': (
         Spec('position_m', 'float[]', 'point to hold', 'm', low=-1e4, high=1e4, length=3),
-        Spec('yaw_rad', 'float', 'yaw to hold', 'rad', low=-10.0, high=10.0, default=0.0),
+        Spec('yaw_rad', 'float', 'yaw to hold', 'rad', low=-10.0, high=10.0),
         Spec('duration_s', 'float', 'length of the run', 's', low=0.0, low_open=True, high=1e6),
     ),
     'circle': (
@@ -302,7 +302,7 @@ _SPECS = {
         Spec('period_s', 'float', 'time of one lap at full rate', 's', low=0.0, low_open=True,
              high=1e6),
         Spec('climb_rate_m_s', 'float', 'vertical speed while circling (helix)', 'm/s',
-             low=-10.0, high=10.0, default=0.0),
+             low=-10.0, high=10.0),
         Spec('takeoff_s', 'float', 'duration of the smooth climb to the centre', 's',
              low=0.0, low_open=True, high=1e6),
         Spec('ramp_s', 'float', 'duration of the smooth spin-up of the rotation', 's',
@@ -314,21 +314,18 @@ _SPECS = {
 
 
 def trajectory_names(params: Mapping[str, Any], where: str) -> tuple[str, ...]:
-    if 'trajectories.names' not in params:
-        raise ParameterError(f'{where}: missing parameter trajectories.names')
-    return Spec('trajectories.names', 'str[]', 'trajectories defined').check(
-        params['trajectories.names'], where)
+    return block_names(params, 'trajectories', where, 'trajectory')
 
 
 def trajectory_from_params(name: str, params: Mapping[str, Any], where: str) -> Trajectory:
-    """Trajectory ``name`` from ``trajectories.<name>.type`` and its fields."""
-    names = trajectory_names(params, where)
-    if name not in names:
-        raise ParameterError(f'{where}: unknown trajectory {name!r}; valid: {", ".join(names)}')
+    """Trajectory ``name`` from ``trajectories.<name>.type`` and its fields; a field the
+    block leaves out comes from ``trajectories.defaults.<type>.*``."""
+    block = named_block(params, 'trajectories', name, where, 'trajectory')
     prefix = f'trajectories.{name}.'
     kind = Spec('type', 'str', 'trajectory type', choices=TRAJECTORY_TYPES).check(
-        params.get(prefix + 'type'), where, prefix + 'type')
-    block = {k: v for k, v in params.items() if k.startswith(prefix) and k != prefix + 'type'}
+        block.get(prefix + 'type'), where, prefix + 'type')
+    block = named_block(params, 'trajectories', name, where, 'trajectory', defaults=f'{kind}.')
+    block.pop(prefix + 'type')
     v = read_params(_SPECS[kind], block, where, prefix)
     if kind == 'waypoints':
         flat = v['positions_m']
@@ -340,9 +337,8 @@ def trajectory_from_params(name: str, params: Mapping[str, Any], where: str) -> 
             raise ParameterError(f'{where}: {prefix}times_s must be increasing')
         legs = tuple(tuple(flat[3 * i:3 * i + 3]) for i in range(len(v['times_s'])))
         return SmoothWaypoints(v['start_position_m'], v['start_yaw_rad'], v['times_s'], legs,
-                               v['yaws_rad'], v['transition_s'], v['duration_s'], name=name,
-                               repeat_from_s=v['repeat_from_s'],
-                               repeat_period_s=v['repeat_period_s'])
+                               v['yaws_rad'], v['transition_s'], v['duration_s'],
+                               v['repeat_from_s'], v['repeat_period_s'], name=name)
     if kind == 'aggressive':
         return AggressiveTrajectory(name=name, **v)
     if kind == 'hover':

@@ -13,7 +13,7 @@ from sensor_msgs.msg import JointState
 
 from fmfc_ros.control.factory import warm_up_attitude_controllers
 from fmfc_ros.loops.attitude import AttitudeLoop
-from fmfc_ros.runtime.node import run_node
+from fmfc_ros.runtime.process import run_node
 from fmfc_ros.nodes.controller import ControllerNode
 from fmfc_ros.messages import cdr
 from fmfc_ros.messages.wire import MessageError

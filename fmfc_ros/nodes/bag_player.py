@@ -21,17 +21,17 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-import yaml
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from fmfc_ros.runtime import stop
 from fmfc_ros.bag.selection import CLOCK_TOPIC, schedule, wall_offset_s
-from fmfc_ros.bag.reader import BagReader, message_class
+from fmfc_ros.bag.reader import BagReader
+from fmfc_ros.messages.types import message_class
 from fmfc_ros.bag.writer import BagError
 from fmfc_ros.messages.cdr import encode_clock
+from fmfc_ros.runtime.qos import default_qos, replay_qos
 
 POLL_S = 0.05
 #: At the end, how long to wait for the readers to acknowledge what was published
@@ -50,18 +50,6 @@ class PlayOptions:
     loop: bool = False
     wait_for_subscribers_s: float = 0.0   # wait up to this for each topic to have a reader
     wait_for_nodes: tuple[str, ...] = ()  # ... and for these nodes (full names) to read
-
-
-def qos_from_bag(text: str, depth: int = 1000) -> QoSProfile:
-    profiles = yaml.safe_load(text or '[]') or []
-    reliable = all(str(p.get('reliability', 'reliable')) in ('reliable', '1') for p in profiles)
-    durable = bool(profiles) and all(str(p.get('durability', '')) in ('transient_local', '1')
-                                     for p in profiles)
-    return QoSProfile(depth=depth,
-                      reliability=ReliabilityPolicy.RELIABLE if reliable
-                      else ReliabilityPolicy.BEST_EFFORT,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL if durable
-                      else DurabilityPolicy.VOLATILE)
 
 
 def sleep_until(deadline: float) -> bool:
@@ -92,13 +80,13 @@ class BagPlayer(Node):
         recorded = reader.topics()
         self.publishers_by_topic = {
             topic: self.create_publisher(message_class(recorded[topic].type), topic,
-                                         qos_from_bag(recorded[topic].offered_qos_profiles))
+                                         replay_qos(recorded[topic].offered_qos_profiles))
             for topic in topics}
         self.clock_publisher = None
         if options.clock:
             # What the recorded /clock offered (the simulator's), else reliable, volatile.
-            clock_qos = (qos_from_bag(recorded[CLOCK_TOPIC].offered_qos_profiles, depth=10)
-                         if CLOCK_TOPIC in recorded else QoSProfile(depth=10))
+            clock_qos = (replay_qos(recorded[CLOCK_TOPIC].offered_qos_profiles, depth=10)
+                         if CLOCK_TOPIC in recorded else default_qos(10))
             self.clock_publisher = self.create_publisher(Clock, CLOCK_TOPIC, clock_qos)
         self.published = {topic: 0 for topic in self.publishers_by_topic}
         self.clock_ticks = 0

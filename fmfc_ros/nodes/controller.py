@@ -24,12 +24,11 @@ from rclpy.clock import Clock, ClockType
 from rosgraph_msgs.msg import Clock as ClockMessage
 from sensor_msgs.msg import JointState
 
+from fmfc_ros.loops.pairing import StampedPairing, input_timeout_s
 from fmfc_ros.messages import cdr
-from fmfc_ros.model.control_period import control_period_ns
-from fmfc_ros.runtime.node import FmfcNode
-from fmfc_ros.loops.pairing import StampedPairing
-from fmfc_ros.params.files import ParameterError
 from fmfc_ros.messages.wire import MessageError, cdr_header_stamp_ns
+from fmfc_ros.params.files import ParameterError
+from fmfc_ros.runtime.node import FmfcNode
 
 
 class ControllerNode(FmfcNode):
@@ -42,10 +41,10 @@ class ControllerNode(FmfcNode):
     def __init__(self) -> None:
         super().__init__()
         params = self.parameter_values()
-        self.period_ns = control_period_ns(params, self.where)
         self.warm_up(params)
         self.loop = self.make_loop(params)
-        self.pairing = StampedPairing(self.partner_ready, params['input_timeout_s'])
+        self.period_ns = self.loop.period_ns
+        self.pairing = StampedPairing(self.partner_ready, input_timeout_s(params, self.where))
         self.command_publisher = self.latched_publisher(self.command_type, self.command_key)
         self.state_publisher = self.latched_publisher(JointState, self.state_key)
         self.create_subscription(Odometry, self.topic('odometry'), self._on_odometry_cdr,
@@ -136,11 +135,12 @@ class ControllerNode(FmfcNode):
         merged = {**self.parameter_values(), **changes}
         try:
             self.make_loop(merged)
+            input_timeout_s(merged, self.where)
         except (ParameterError, ValueError) as exc:
             return str(exc)
         return None
 
     def apply_changes(self, changes: dict[str, Any]) -> None:
         params = self.parameter_values()
-        self.pairing.timeout_s = params['input_timeout_s']
+        self.pairing.timeout_s = input_timeout_s(params, self.where)
         self.loop.reconfigure(params)

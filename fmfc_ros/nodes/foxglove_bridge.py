@@ -45,8 +45,7 @@ from rcl_interfaces.msg import ParameterValue as RosValue
 from rcl_interfaces.msg import Parameter as RosParameter
 from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
 from rclpy.clock import Clock, ClockType
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
-                       qos_profile_parameter_events)
+from rclpy.qos import qos_profile_parameter_events
 from rclpy.serialization import deserialize_message
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
@@ -55,12 +54,15 @@ from fmfc_ros.messages import cdr
 from fmfc_ros.foxglove import scene as core
 from fmfc_ros.bag.msgdefs import MessageDefinitionError, full_text, starts_with_stamp
 from fmfc_ros.foxglove.rules import (PARAMETER_KINDS, FloodGuard, ParameterValueError,
-                                  SubscriptionPlan, TopicFilter, client_channel_refusal,
+                                  SubscriptionPlan, BridgeSettings, client_channel_refusal,
                                   client_pose_z_m, client_stamp_ns, coerce_parameter,
                                   foxglove_parameter_name,
                                   split_parameter_name, websocket_url)
 from fmfc_ros.messages.from_json import message_from_json
-from fmfc_ros.runtime.node import FmfcNode, run_node
+from fmfc_ros.model.control_period import StampLead
+from fmfc_ros.runtime.node import FmfcNode
+from fmfc_ros.runtime.process import run_node
+from fmfc_ros.runtime.qos import viewer_qos
 from fmfc_ros.params.files import ParameterError
 from fmfc_ros.model.trajectories import trajectory_from_params
 from fmfc_ros.messages.wire import MessageError, from_time, pose_reference, reference_samples, to_time
@@ -193,18 +195,16 @@ class FoxgloveBridgeNode(FmfcNode):
         super().__init__()
         params = self.parameter_values()
         self.params = params
-        try:
-            self.serves = TopicFilter(params['serve_include'], params['serve_exclude'])
-        except ValueError as exc:
-            raise ParameterError(str(exc)) from exc
+        self.settings = settings = BridgeSettings.from_params(params, self.where)
+        self.serves = settings.serves
         self.scene = core.FlightScene(core.SceneSettings.from_params(params, self.where))
-        self._lead_ns = int(round(params['loop.max_stamp_lead_s'] * 1e9))
-        self._timeout_s = params['service_timeout_s']
+        self._stamp_lead = StampLead.from_params(params, self.where)
+        self._timeout_s = settings.service_timeout_s
         self._now_ns = 0
         self._inbox: queue.SimpleQueue = queue.SimpleQueue()
         self._scene_full = threading.Event()
-        self._plan = SubscriptionPlan(params['subscription_linger_s'])
-        self._flood = FloodGuard(params['flood_requests_per_s'])
+        self._plan = SubscriptionPlan(settings.subscription_linger_s)
+        self._flood = FloodGuard(settings.flood_requests_per_s)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
 
         self.channels: dict[str, foxglove.Channel] = {}
@@ -219,14 +219,14 @@ class FoxgloveBridgeNode(FmfcNode):
 
         # Client publishing: the publishers exist from the start, so they are matched
         # before a client's first message (a writer's first samples before a match are lost).
-        for key in params['client_topics']:
+        for key in settings.client_topics:
             if key not in CLIENT_TYPES:
                 raise ParameterError(f'parameter \'client_topics\': {key!r}; accepted: '
                                      f'{", ".join(CLIENT_TYPES)}')
         self._client_publishers = {
             self.resolve_topic_name(self.topic(key)): (CLIENT_TYPES[key], self.create_publisher(
                 CLIENT_TYPES[key], self.topic(key), self.output_qos()))
-            for key in params['client_topics']}
+            for key in settings.client_topics}
         self._client_allowed = {t: f'{c.__module__.split(".")[0]}/msg/{c.__name__}'
                                 for t, (c, _) in self._client_publishers.items()}
         self._client_channels: dict[tuple[int, int], tuple[str, str]] = {}
@@ -235,7 +235,7 @@ class FoxgloveBridgeNode(FmfcNode):
         # Parameters of the served nodes, and the trajectory generator's for the path ahead.
         ns = self.get_namespace().rstrip('/')
         self.remote = {f'{ns}/{name}': RemoteParameters(self, f'{ns}/{name}', self._changed)
-                       for name in params['parameter_nodes']}
+                       for name in settings.parameter_nodes}
         self._generator = RemoteParameters(self, f'{ns}/trajectory_generator',
                                            self._generator_changed)
         self.create_subscription(ParameterEvent, '/parameter_events', self._on_parameter_event,
@@ -247,7 +247,7 @@ class FoxgloveBridgeNode(FmfcNode):
         sdk_logger.setLevel(logging.WARNING)
         sdk_logger.propagate = False
         self._fg_context = foxglove.Context()
-        host, port = params['host'], params['port']
+        host, port = settings.host, settings.port
         try:
             self.server = foxglove.start_server(
                 name=f'fmfc_ros {self.get_fully_qualified_name()}', host=host, port=port,
@@ -257,12 +257,12 @@ class FoxgloveBridgeNode(FmfcNode):
             raise ParameterError(f'cannot serve Foxglove on {websocket_url(host, port)}: '
                                  f'{exc}') from exc
         self.url = websocket_url(host, self.server.port)
-        self.scene_channel = SceneUpdateChannel(params['scene_topic'], context=self._fg_context)
+        self.scene_channel = SceneUpdateChannel(settings.scene_topic, context=self._fg_context)
         # rclpy's EventsExecutor takes no guard conditions: the node looks at its inbox on
         # a short timer instead (an idle look costs a few microseconds).
         self.create_timer(INBOX_PERIOD_S, self._drain_inbox, clock=self._steady)
         self._discover()
-        self.create_timer(params['discovery_period_s'], self._discover, clock=self._steady)
+        self.create_timer(settings.discovery_period_s, self._discover, clock=self._steady)
         self.get_logger().info(f'serving Foxglove on {self.url}')
 
     # -- topics ------------------------------------------------------------------------------
@@ -270,7 +270,7 @@ class FoxgloveBridgeNode(FmfcNode):
         for topic, types in self.get_topic_names_and_types():
             if topic in self.channels or topic in self._skipped or len(types) != 1:
                 continue
-            if not self.serves(topic) or topic == self.params['scene_topic']:
+            if not self.serves(topic) or topic == self.settings.scene_topic:
                 self._skipped.add(topic)
                 continue
             try:
@@ -298,16 +298,14 @@ class FoxgloveBridgeNode(FmfcNode):
             msg_type = self._message_class(topic)
             if msg_type is None:
                 continue
-            qos = QoSProfile(depth=self.params['qos.depth'], history=HistoryPolicy.KEEP_LAST,
-                             reliability=ReliabilityPolicy.BEST_EFFORT,
-                             durability=DurabilityPolicy.VOLATILE)
             self._ros_subscriptions[topic] = self.create_subscription(
-                msg_type, topic, lambda data, t=topic: self._on_raw(t, data), qos, raw=True)
+                msg_type, topic, lambda data, t=topic: self._on_raw(t, data),
+                viewer_qos(self._qos), raw=True)
         for topic in drop:
             self.destroy_subscription(self._ros_subscriptions.pop(topic))
 
     def _message_class(self, topic: str):
-        from fmfc_ros.bag.reader import message_class
+        from fmfc_ros.messages.types import message_class
         type_name = self._types.get(topic, 'rosgraph_msgs/msg/Clock' if topic == '/clock' else None)
         return message_class(type_name) if type_name else None
 
@@ -460,7 +458,7 @@ class FoxgloveBridgeNode(FmfcNode):
 
     # -- viewers -----------------------------------------------------------------------------
     def on_subscribe(self, client, channel) -> None:
-        if channel.topic == self.params['scene_topic']:
+        if channel.topic == self.settings.scene_topic:
             self._scene_full.set()
         self._note_request(client)
 
@@ -472,8 +470,8 @@ class FoxgloveBridgeNode(FmfcNode):
             self.get_logger().warning(
                 f'Foxglove client {client.id} floods subscribe/unsubscribe requests (more than '
                 f'{self._flood.limit:g} a second): its subscriptions reach ROS only every '
-                f'{self.params["discovery_period_s"]:g} s and linger '
-                f'{self.params["subscription_linger_s"]:g} s')
+                f'{self.settings.discovery_period_s:g} s and linger '
+                f'{self.settings.subscription_linger_s:g} s')
 
     # -- client publishing -------------------------------------------------------------------
     def on_client_advertise(self, client, channel) -> None:
@@ -517,12 +515,12 @@ class FoxgloveBridgeNode(FmfcNode):
                                        f'client-message:{client_id}')
             return
         stamp = from_time(msg.header.stamp)
-        fixed = client_stamp_ns(stamp, self._now_ns, self._lead_ns)
+        fixed = client_stamp_ns(stamp, self._now_ns, self._stamp_lead.lead_ns)
         if fixed != stamp:
             msg.header.stamp = to_time(fixed)
         if isinstance(msg, PoseStamped):
             msg.pose.position.z = client_pose_z_m(msg.pose.position.z,
-                                                  self.params['client_pose_height_m'])
+                                                  self.settings.client_pose_height_m)
         publisher.publish(msg)
 
     # -- life cycle --------------------------------------------------------------------------

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import json
 import math
-import re
 import time
 from pathlib import Path
 
@@ -30,7 +29,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
@@ -38,11 +37,15 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from fmfc_ros.messages import cdr
 
 from fmfc_ros.runtime import stop
-from fmfc_ros.bag.reader import message_class
+from fmfc_ros.messages.types import message_class
+from fmfc_ros.bag.recording import RecorderSettings
 from fmfc_ros.bag.writer import BagError, BagWriter, TopicInfo, qos_dict
 from fmfc_ros.model.control_period import control_period_ns
 from fmfc_ros.model.metrics import StampedMetrics
-from fmfc_ros.runtime.node import FmfcNode, NodeFailure, make_executor, run_node
+from fmfc_ros.runtime.executor import make_executor
+from fmfc_ros.runtime.node import FmfcNode
+from fmfc_ros.runtime.process import NodeFailure, run_node
+from fmfc_ros.runtime.qos import recording_qos
 from fmfc_ros.params.files import ParameterError
 from fmfc_ros.model.samples import NS_PER_S, seconds
 from fmfc_ros.messages.wire import MessageError, metrics_message, pose_reference
@@ -62,25 +65,23 @@ class MetricsRecorderNode(FmfcNode):
     def __init__(self) -> None:
         super().__init__()
         params = self.parameter_values()
-        self.params = params
+        self.settings = settings = RecorderSettings.from_params(params, self.where)
         self.period_ns = control_period_ns(params, self.where)
-        self.stamped = StampedMetrics(seconds(self.period_ns), params['reference_stream'])
-        self.summary_path = params['summary_path']
-        self.publish_every = max(1, int(round(params['publish_period_s'] * NS_PER_S / self.period_ns)))
+        self.stamped = StampedMetrics(seconds(self.period_ns), settings.reference_stream)
+        self.summary_path = settings.summary_path
+        self.publish_every = max(1, int(round(settings.publish_period_s * NS_PER_S / self.period_ns)))
         self.received: dict[str, int] = {}
         self._consumed = 0
         self.recorded: dict[str, int] = {}
         self.refused = {'trajectory': 0, 'attitude_thrust': 0}
         #: How the drain after a stop ended (spin_and_drain); None without a stop.
         self.drain: dict | None = None
-        self._include = [self._regex(p, 'record_include') for p in params['record_include']]
-        self._exclude = [self._regex(p, 'record_exclude') for p in params['record_exclude']]
         self.bag = None
         try:
-            if params['bag_path']:
+            if settings.bag_path:
                 with stop.deferred():   # a bag is begun whole (header, metadata) or not at all
-                    self.bag = self._open_bag(params)
-            self._set_up(params)
+                    self.bag = self._open_bag()
+            self._set_up()
         except BaseException:
             # Interrupted (a stop during start-up, a bad parameter): the bag is finished,
             # empty but readable, never left without its summary section.
@@ -88,7 +89,7 @@ class MetricsRecorderNode(FmfcNode):
                 self._close_bag()
             raise
 
-    def _set_up(self, params) -> None:
+    def _set_up(self) -> None:
         """Subscriptions, timers and the start handshake, once the bag is open."""
         self._channels: dict[str, int] = {}
         self._subscribed: set[str] = set()
@@ -108,7 +109,8 @@ class MetricsRecorderNode(FmfcNode):
         # them before t = 0. Every other recorded topic is subscribed when its publishers
         # are discovered, with their QoS (rosbag2's rule: transient-local when all offer it,
         # so what they sent before the match is recorded too).
-        depth = params['record_depth']
+        settings = self.settings
+        depth = settings.record_depth
         for key, msg_type in (('ground_truth', Odometry), ('trajectory', MultiDOFJointTrajectory),
                               ('pose', PoseStamped), ('attitude_thrust', JointState)):
             self._subscribe(self.resolve_topic_name(self.topic(key)), msg_type,
@@ -117,13 +119,12 @@ class MetricsRecorderNode(FmfcNode):
         if self.bag is not None:
             self._discover()
             self._discovery_timer = self.create_timer(0.1, self._discover, clock=steady)
-            self.create_timer(params['bag_flush_interval_s'], self._flush, clock=steady)
+            self.create_timer(settings.bag_flush_interval_s, self._flush, clock=steady)
         self._metrics_inputs = ['ground_truth', 'attitude_thrust'] + (
-            ['trajectory'] if params['reference_stream'] else [])
+            ['trajectory'] if settings.reference_stream else [])
         # Without a reference stream (no trajectory generator in the graph) there is no
         # trajectory publisher to wait for: the references come when a user sends them.
-        self._wait_for = [k for k in params['record_wait_for']
-                          if params['reference_stream'] or k != 'trajectory']
+        self._wait_for = settings.wait_for()
         inputs = [self.topic(k) for k in self._metrics_inputs]
         if self.bag is not None:
             inputs += [self._wait_topic(key) for key in self._wait_for]
@@ -131,20 +132,13 @@ class MetricsRecorderNode(FmfcNode):
                              also_name="the bag's channels and subscriptions")
 
     # -- configuration -----------------------------------------------------------------
-    @staticmethod
-    def _regex(pattern: str, name: str):
-        try:
-            return re.compile(pattern)
-        except re.error as exc:
-            raise ParameterError(f'parameter {name!r}: {pattern!r} is not a regular '
-                                 f'expression ({exc})') from exc
-
     def _wait_topic(self, key: str) -> str:
         return key if key.startswith('/') else self.topic(key)
 
-    def _open_bag(self, params) -> BagWriter:
+    def _open_bag(self) -> BagWriter:
+        settings = self.settings
         config = {}
-        config_path = params['run_config_path']
+        config_path = settings.run_config_path
         if config_path:   # read first: a bad file refuses the start before a bag exists
             try:
                 config = json.loads(Path(config_path).read_text())
@@ -152,9 +146,9 @@ class MetricsRecorderNode(FmfcNode):
                 raise ParameterError(f'parameter \'run_config_path\': cannot read {config_path}: '
                                      f'{exc}') from exc
         try:
-            bag = BagWriter(params['bag_path'], overwrite=params['bag_overwrite'],
-                            chunk_size_bytes=params['bag_chunk_size_bytes'],
-                            compression=params['bag_compression'])
+            bag = BagWriter(settings.bag_path, overwrite=settings.bag_overwrite,
+                            chunk_size_bytes=settings.bag_chunk_size_bytes,
+                            compression=settings.bag_compression)
         except BagError as exc:
             raise ParameterError(str(exc)) from exc
         for name, values in config.items():
@@ -165,8 +159,7 @@ class MetricsRecorderNode(FmfcNode):
         return bag
 
     def _wanted(self, topic: str) -> bool:
-        return (any(p.fullmatch(topic) for p in self._include)
-                and not any(p.fullmatch(topic) for p in self._exclude))
+        return self.settings.recorded(topic)
 
     # -- subscriptions ---------------------------------------------------------------------
     def _subscribe(self, topic: str, msg_type, qos: QoSProfile) -> None:
@@ -192,18 +185,7 @@ class MetricsRecorderNode(FmfcNode):
             if topic not in self._channels:
                 self._add_channel(topic, types[0], publishers)
             if topic not in self._subscribed:
-                self._subscribe(topic, message_class(types[0]), self._recording_qos(publishers))
-
-    def _recording_qos(self, publishers) -> QoSProfile:
-        """Like rosbag2: reliable and transient-local only if every publisher offers it."""
-        durable = all(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
-                      for p in publishers)
-        reliable = all(p.qos_profile.reliability == ReliabilityPolicy.RELIABLE for p in publishers)
-        return QoSProfile(depth=self.params['record_depth'],
-                          reliability=ReliabilityPolicy.RELIABLE if reliable
-                          else ReliabilityPolicy.BEST_EFFORT,
-                          durability=DurabilityPolicy.TRANSIENT_LOCAL if durable
-                          else DurabilityPolicy.VOLATILE)
+                self._subscribe(topic, message_class(types[0]), recording_qos(publishers, self.settings.record_depth))
 
     def _add_channel(self, topic: str, type_name: str, publishers) -> None:
         type_hash = str(getattr(publishers[0], 'topic_type_hash', '') or '')
@@ -269,10 +251,13 @@ class MetricsRecorderNode(FmfcNode):
 
     def _added(self, stamps: list[int]) -> None:
         """Every ``publish_every`` stamps taken, the figures so far, stamped with the last
-        stamp taken (how far the recorder has got: sim_node's lockstep window)."""
+        stamp taken (how far the recorder has got: sim_node's lockstep window). Not after
+        a stop: that report is what lets a lockstep simulator fly on, and a recorder
+        stopped alone takes what was sent before the stop, not the rest of the flight (it
+        did, for its whole 10 s drain, when the flight was fast enough)."""
         for stamp in stamps:
             self._consumed += 1
-            if self._consumed % self.publish_every == 0:
+            if self._consumed % self.publish_every == 0 and not stop.requested():
                 self._publish(stamp)
 
     def activity(self) -> int:

@@ -16,7 +16,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from fmfc_ros.control.factory import warm_up_position_controllers
 from fmfc_ros.loops.position import PositionLoop
-from fmfc_ros.runtime.node import run_node
+from fmfc_ros.runtime.process import run_node
 from fmfc_ros.nodes.controller import ControllerNode
 from fmfc_ros.messages import cdr
 from fmfc_ros.messages.wire import MessageError, pose_reference

@@ -5,7 +5,9 @@ Publishes /clock, ``odometry_sensor1/odometry`` (with the sensor's noise),
 frame, as RotorS) and ``wind_speed`` (the air velocity, world frame); subscribes
 ``command/motor_speed`` (JointState rotor_0..rotor_3, ``velocity`` in rad/s). The plant,
 its sensor, when commands take effect and the safety limits are
-``fmfc_ros.loops.plant.PlantLoop`` (the engine flies the same); this node adds time.
+``fmfc_ros.loops.plant.PlantLoop`` (the engine flies the same); this node adds time: its
+mode and duration are ``sim_node.stepping``'s settings, the lockstep protocol is
+``fmfc_ros.runtime.lockstep``'s coordinator.
 
 Modes (``mode``):
 
@@ -36,26 +38,24 @@ import json
 import math
 import time
 
-import rclpy
-from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
 from rclpy.duration import Duration
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import String
 
-from fmfc_ros.messages import cdr
-
-from fmfc_ros.runtime import stop
-from fmfc_ros.runtime.handshake import Report, describe_missing, unmatched_edges
-from fmfc_ros.runtime.liveness import AbsenceWatch
 from fmfc_ros.loops.plant import PlantLoop
-from fmfc_ros.runtime.node import FmfcNode, NodeFailure, make_executor, run_node
-from fmfc_ros.model.samples import NS_PER_S, MotorSpeedCommand, seconds
-from fmfc_ros.messages.wire import MessageError, from_time
+from fmfc_ros.messages import cdr
+from fmfc_ros.messages.wire import MessageError
+from fmfc_ros.model.samples import MotorSpeedCommand, seconds
+from fmfc_ros.runtime import stop
+from fmfc_ros.runtime.executor import Spinner, running
+from fmfc_ros.runtime.lockstep import LockstepCoordinator
+from fmfc_ros.runtime.node import FmfcNode
+from fmfc_ros.runtime.process import run_node
 from sim_node.config import SimConfig
 from sim_node.pacing import WallClockPacer
+from sim_node.stepping import LockstepSettings, RunSettings
 from sim_node.timing import PeriodJitter, StepTimes
 
 
@@ -67,11 +67,11 @@ class SimNode(FmfcNode):
         params = self.parameter_values()
         self.config = SimConfig.from_params(params, self.where)
         self.config.warm_up()
-        self.params = params
+        self.settings = RunSettings.from_params(params, self.where)
+        self.lockstep_settings = LockstepSettings.from_params(params, self.where)
         self.loop = PlantLoop(self.config)
         self.period_ns = self.config.control_period_ns
-        duration = params['duration_s']
-        self.steps = int(round(duration * NS_PER_S / self.period_ns)) if duration > 0 else None
+        self.steps = self.settings.steps(self.period_ns)
         self._max_speed = self.config.plant_vehicle().max_rotor_speed_rad_s
         name = self.get_name()
         # The odometry topics carry odometry_rate_multiplier messages per control period:
@@ -83,7 +83,7 @@ class SimNode(FmfcNode):
         self.truth_publisher = self.latched_publisher(Odometry, 'ground_truth', fast)
         self.wind_publisher = self.latched_publisher(Vector3Stamped, 'wind_speed')
         self._outputs = (self.clock_publisher, self.odometry_publisher, self.truth_publisher,
-                            self.wind_publisher)
+                         self.wind_publisher)
         # Outputs as CDR bytes (fmfc_ros.messages.cdr: the bytes publish(msg) sends, without
         # building the message), inputs decoded from raw bytes.
         self._odometry_encoder = cdr.OdometryEncoder(
@@ -93,20 +93,17 @@ class SimNode(FmfcNode):
         self.command: MotorSpeedCommand | None = None
         self.create_subscription(JointState, self.topic('motor_speed'), self._on_motor_speed_cdr,
                                  self.input_qos(), raw=True)
-        self._reports: dict[str, Report] = {}
-        self.create_subscription(String, self.topic('lockstep_ready'), self._on_report,
-                                 self.input_qos(50))
-        self.recorder_stamp_ns = -1
-        self.create_subscription(DiagnosticArray, self.topic('metrics'), self._on_metrics,
-                                 self.input_qos())
         self.stats = {'steps': 0, 'commands_refused': 0, 'command_timeouts': 0, 'overruns': 0,
                       'odometry_resent': 0, 'end_reason': None, 'stopped_by': None}
+        self.spinner = Spinner(self)
+        self.lockstep = LockstepCoordinator(self, self.lockstep_settings, self.spinner, self.stats)
         self.round_trips = StepTimes()
-        self.realtime = PeriodJitter(round(self.period_ns / params['real_time_factor']))
+        self.realtime = PeriodJitter(round(self.period_ns / self.settings.real_time_factor))
         self._pacer: WallClockPacer | None = None   # real-time mode only
         self._hold_until_ns = 0
+        duration = self.settings.duration_s
         self.get_logger().info(
-            f'scenario {self.config.scenario.name!r}, mode {params["mode"]}, '
+            f'scenario {self.config.scenario.name!r}, mode {self.settings.mode}, '
             f'{"until stopped" if self.steps is None else f"{duration:g} s"}')
 
     @property
@@ -144,13 +141,6 @@ class SimNode(FmfcNode):
         self.stats['commands_refused'] += 1
         self.rejections('motor', message)
 
-    def _on_report(self, msg: String) -> None:
-        report = Report.from_json(msg.data)
-        self._reports[report.node] = report
-
-    def _on_metrics(self, msg: DiagnosticArray) -> None:
-        self.recorder_stamp_ns = max(self.recorder_stamp_ns, from_time(msg.header.stamp))
-
     # -- outputs -------------------------------------------------------------------------
     # The controllers' step is the loop's critical path: each instant's odometry goes out
     # alone, the ground truth and wind follow once the motor command is in. In lockstep
@@ -183,14 +173,9 @@ class SimNode(FmfcNode):
         self._publish_truth()
 
     # -- the loops -----------------------------------------------------------------------
-    def running(self) -> bool:
-        return not stop.requested() and rclpy.ok()
-
     def run(self) -> None:
-        self._executor = make_executor()
-        self._executor.add_node(self)
         try:
-            if self.params['mode'] == 'lockstep':
+            if self.settings.mode == 'lockstep':
                 self._run_lockstep()
             else:
                 self._run_realtime()
@@ -198,127 +183,59 @@ class SimNode(FmfcNode):
             if stop.requested():
                 self.stats['stopped_by'] = stop.signal_name() or 'stop'
             self._write_stats()
-        if not self.running():
+        if not running():
             return
         self._flush()
         self.get_logger().info(f'run complete at t = {seconds(self.loop.stamp_ns):.3f} s: '
                                f'{self.stats}; {self.round_trips.describe()}')
 
     def _write_stats(self) -> None:
-        path = self.params['stats_path']
+        path = self.settings.stats_path
         if path:
-            stats = {**self.stats, 'sim_s': seconds(self.loop.stamp_ns), 'mode': self.params['mode'],
+            stats = {**self.stats, 'sim_s': seconds(self.loop.stamp_ns), 'mode': self.settings.mode,
                      'published': self.published,
                      'lockstep': self.round_trips.summary(), 'realtime': self.realtime.summary()}
             with open(path, 'w') as f:
                 json.dump(stats, f, indent=2)
 
-    def _spin_until(self, done, timeout_s: float) -> bool:
-        deadline = time.monotonic() + timeout_s
-        while not done():
-            remaining = deadline - time.monotonic()
-            if remaining <= 0.0 or not self.running():
-                return done()
-            self._executor.spin_once(timeout_sec=min(remaining, 0.1))
-        return True
-
-    def _participants(self) -> list[str]:
-        return [p for p in self.params['lockstep.participants'] if p]
-
-    def _report_of(self, name: str) -> Report | None:
-        ns = self.get_namespace().rstrip('/')
-        return self._reports.get(f'{ns}/{name}') or self._reports.get(name)
-
-    def _missing(self, names) -> list[str]:
-        """Participants not ready yet."""
-        return [n for n in names if not (r := self._report_of(n)) or not r.ready]
-
-    def _blocked(self, names) -> list[str]:
-        """Edges of the graph that cannot carry a sample yet (fmfc_ros.runtime.handshake)."""
-        reports = {r.node: r for r in (self._report_of(n) for n in names) if r is not None}
-        me = self.handshake_report(True)
-        reports[me.node] = me
-        return unmatched_edges(reports)
-
-    def _wait_for_participants(self) -> None:
-        participants = self._participants()
-        timeout = self.params['lockstep.start_timeout_s']
-        ok = self._spin_until(lambda: not self._missing(participants)
-                              and not self._blocked(participants), timeout)
-        if not self.running():
-            return
-        if not ok:
-            missing = self._missing(participants)
-            if missing:
-                # Whether each is in the graph at all tells a node that never came up
-                # (stuck starting, crashed) from one whose handshake did not complete, and
-                # its last report what it waits for.
-                absent = self._absent_after_a_span(missing)
-                named = [describe_missing(n, self._report_of(n), n not in absent) for n in missing]
-                raise NodeFailure(f'lockstep start: no ready announcement from '
-                                  f'{", ".join(named)} within {timeout:g} s')
-            raise NodeFailure(f'lockstep start: within {timeout:g} s these publishers did not '
-                              f'match their subscribers: {"; ".join(self._blocked(participants))}')
-        self.get_logger().info(f'participants ready: {", ".join(participants) or "(none)"}')
-
-    def _absent_after_a_span(self, names: list[str]) -> set[str]:
-        """Those of ``names`` missing from every graph check for ``lockstep.absent_for_s``
-        (fmfc_ros/runtime/liveness.py's rule): one check could not tell a node that never came up
-        from one whose discovery was late on a loaded machine (a CI run named a probe that
-        had been up all along "not in the graph" after a 3 s start)."""
-        absence = AbsenceWatch(self.params['lockstep.absent_for_s'])
-        gone: list[str] = []
-
-        def settled() -> bool:
-            nonlocal gone
-            missing_now = [n for n in self._absent_nodes() if n in names]
-            gone = absence.gone(missing_now, time.monotonic())
-            return len(gone) == len(missing_now)
-        self._spin_until(settled, absence.absent_for_s + 0.5)
-        return set(gone)
-
-    def _absent_nodes(self) -> list[str]:
-        alive = {name for name, _ in self.get_node_names_and_namespaces()}
-        return [p for p in self._participants() if p not in alive]
-
     def _run_lockstep(self) -> None:
-        self._wait_for_participants()
-        if not self.running():
+        """Each period: the instant's odometry, then wait for its motor command
+        (``runtime.lockstep``), then truth and wind, the recorder's window, the plant."""
+        self.lockstep.wait_for_participants()
+        if not running():
             return
-        timeout = self.params['lockstep.command_timeout_s']
-        recorder = self.params['lockstep.recorder'] if self.params['lockstep.recorder'] in \
-            self._participants() else ''
-        window_ns = int(self.params['lockstep.recorder_window_s'] * NS_PER_S)
         self._publish_clock()
         while self.steps is None or self.stats['steps'] < self.steps:
             stamp = self.loop.stamp_ns
             started = time.perf_counter_ns()
             self._publish_odometry()
             published = time.perf_counter_ns()
-            got = self._wait_for_command(stamp, timeout)
+            got = self.lockstep.wait_for_command(stamp, lambda: self._command_of(stamp),
+                                                 self._resend_odometry)
             self.round_trips.record(started, published - started,
                                     time.perf_counter_ns() - published)
-            if not self.running():
+            if not running():
                 return  # stopped (SIGINT / SIGTERM) while waiting
             if not got:
-                self._command_missing(stamp, timeout)
+                self.lockstep.command_missing(stamp, self.rejections)
             self._publish_truth_and_wind()
-            if recorder and not self._spin_until(
-                    lambda: stamp - self.recorder_stamp_ns <= window_ns, timeout):
-                if not self.running():
-                    return
-                raise NodeFailure(f'{recorder} fell {seconds(stamp - self.recorder_stamp_ns):.2f} s '
-                                  f'behind (window {window_ns / NS_PER_S:g} s) for {timeout:g} s')
+            self.lockstep.keep_recorder_within_window(stamp)
+            if not running():
+                return
             self.loop.advance_period(self._at_sub_instant)
             self.stats['steps'] += 1
             if self._outside_limits():
                 break
             self._publish_clock()
-        last = self.loop.stamp_ns - self.period_ns
-        if recorder and not self._spin_until(lambda: last - self.recorder_stamp_ns <= window_ns,
-                                             timeout) and self.running():
-            raise NodeFailure(f'{recorder} did not catch up with the last sample (t = '
-                              f'{seconds(last):.3f} s) within {timeout:g} s')
+        self.lockstep.wait_for_recorder_to_catch_up(self.loop.stamp_ns - self.period_ns)
+
+    def _command_of(self, stamp_ns: int) -> bool:
+        """The motor command of ``stamp_ns`` has arrived."""
+        return self.command is not None and self.command.stamp_ns == stamp_ns
+
+    def _resend_odometry(self) -> None:
+        """The instant's odometry again (its command is late: a message may be lost)."""
+        self.odometry_publisher.publish(self._odometry)
 
     def _outside_limits(self) -> bool:
         """End the run if the true state left the safety limits (one error line)."""
@@ -334,55 +251,16 @@ class SimNode(FmfcNode):
         for publisher in self._outputs:
             publisher.wait_for_all_acked(Duration(seconds=5.0))
 
-    def _wait_for_command(self, stamp: int, timeout: float) -> bool:
-        """Wait for the motor command of ``stamp``; send the odometry again every
-        ``lockstep.resend_after_s``, and check every ``lockstep.liveness_check_s`` that
-        every participant is still in the graph: one missing from every check for
-        ``lockstep.absent_for_s`` is gone (fmfc_ros/runtime/liveness.py: a live node starved past
-        its DDS lease is missing for a moment, then back)."""
-        def arrived() -> bool:
-            return self.command is not None and self.command.stamp_ns == stamp
-        check = min(self.params['lockstep.liveness_check_s'], self.params['lockstep.resend_after_s'])
-        absence = AbsenceWatch(self.params['lockstep.absent_for_s'])
-        resend_ns = int(self.params['lockstep.resend_after_s'] * NS_PER_S)
-        start = time.monotonic_ns()
-        last_sent = start
-        deadline = time.monotonic() + timeout
-        while not self._spin_until(arrived, min(check, max(0.0, deadline - time.monotonic()))):
-            if not self.running() or time.monotonic() >= deadline:
-                return arrived()
-            gone = absence.gone(self._absent_nodes(), time.monotonic())
-            if gone:
-                self.stats['command_timeouts'] += 1
-                raise NodeFailure(f'no motor command for t = {seconds(stamp):.3f} s: node(s) gone '
-                                  f'from the graph for {absence.absent_for_s:g} s: '
-                                  f'{", ".join(gone)}')
-            if time.monotonic_ns() - last_sent >= resend_ns:
-                self.odometry_publisher.publish(self._odometry)
-                self.stats['odometry_resent'] += 1
-                last_sent = time.monotonic_ns()
-        return True
-
-    def _command_missing(self, stamp: int, timeout: float) -> None:
-        self.stats['command_timeouts'] += 1
-        absent = self._absent_nodes()
-        who = (f'node(s) gone from the graph: {", ".join(absent)}' if absent
-               else 'every participant is still in the graph')
-        message = f'no motor command for t = {seconds(stamp):.3f} s within {timeout:g} s; {who}'
-        if self.params['lockstep.on_timeout'] == 'error':
-            raise NodeFailure(message)
-        self.rejections('timeout', message + '; holding the last command')
-
     def _run_realtime(self) -> None:
         """Paced by the wall clock; commands apply when they arrive (sim_node/pacing.py)."""
-        self._wait_for_participants()
-        if not self.running():
+        self.lockstep.wait_for_participants()
+        if not running():
             return
         odometry_ns = self.config.odometry_period_ns
-        self._pacer = WallClockPacer(time.monotonic(), self.params['real_time_factor'],
+        self._pacer = WallClockPacer(time.monotonic(), self.settings.real_time_factor,
                                      self.loop.physics_period_ns, max_lag_ns=odometry_ns)
         try:
-            while self.running() and (self.steps is None or self.stats['steps'] < self.steps):
+            while running() and (self.steps is None or self.stats['steps'] < self.steps):
                 instant = self.loop.stamp_ns
                 self._hold_until_ns = instant + odometry_ns
                 self._publish_odometry()
@@ -411,7 +289,7 @@ class SimNode(FmfcNode):
         def done() -> bool:
             return ((self.command is not None and self.command.stamp_ns >= stamp_ns)
                     or time.monotonic() >= until_wall_s)
-        self._spin_until(done, max(0.0, until_wall_s - time.monotonic()))
+        self.spinner.spin_until(done, max(0.0, until_wall_s - time.monotonic()))
 
     def _wait_until_due(self, stamp_ns: int) -> None:
         """Spin (taking motor commands as they come) until the wall clock reaches
@@ -422,10 +300,9 @@ class SimNode(FmfcNode):
         if now >= deadline:
             self.stats['overruns'] += 1
             self._pacer.slip_if_late(stamp_ns, now)
-            for _ in range(self.READY_CALLBACKS):
-                self._executor.spin_once(timeout_sec=0.0)
+            self.spinner.spin_ready(self.READY_CALLBACKS)
             return
-        self._spin_until(lambda: time.monotonic() >= deadline, deadline - now)
+        self.spinner.spin_until(lambda: time.monotonic() >= deadline, deadline - now)
 
     #: Real time: the clock, ground truth and wind of an instant go out when its motor
     #: command is in, or this far into the period at the latest (what is left is time to

@@ -19,6 +19,7 @@ from fmfc_ros.model.metrics import MetricsResult, StampedMetrics
 from fmfc_ros.model.reference_queue import ReferenceQueue
 from fmfc_ros.model.rotation import euler_zyx
 from fmfc_ros.model.samples import NS_PER_S, seconds
+from fmfc_ros.messages.types import decoded
 
 DEFAULT_TOPICS = {'ground_truth': 'ground_truth/odometry', 'trajectory': 'command/trajectory',
                   'pose': 'command/pose', 'attitude_thrust': 'command/attitude_thrust',
@@ -76,7 +77,7 @@ def offline_metrics(reader: BagReader) -> tuple[MetricsResult, dict[str, Any]]:
     by_topic = {v: k for k, v in lay.topics.items()}
     wanted = {lay.topics[k] for k in ('ground_truth', 'trajectory', 'pose', 'attitude_thrust')
               if k in lay.topics}
-    for topic, log_time, msg in reader.decoded(wanted):
+    for topic, log_time, msg in decoded(reader, wanted):
         key = by_topic[topic]
         if key == 'ground_truth':
             p = msg.pose.pose.position
@@ -106,7 +107,7 @@ def time_series(reader: BagReader) -> dict[str, np.ndarray]:
     rows: dict[int, dict[str, float]] = {}
     state_names: list[str] = []
     by_topic = {v: k for k, v in lay.topics.items()}
-    for topic, log_time, msg in reader.decoded(set(lay.topics.values())):
+    for topic, log_time, msg in decoded(reader, set(lay.topics.values())):
         key = by_topic[topic]
         if key == 'ground_truth':
             stamp = from_time(msg.header.stamp)

@@ -50,6 +50,7 @@ from fmfc_ros.loops.attitude import AttitudeLoop
 from fmfc_ros.loops.position import PositionLoop
 from fmfc_ros.loops.pairing import StampedPairing
 from fmfc_ros.graph.node_types import node_type
+from fmfc_ros.model.control_period import StampLead
 from fmfc_ros.model.samples import (AttitudeThrustCommand, MotorSpeedCommand, OdometrySample,
                               ReferenceSample)
 from fmfc_ros.messages.wire import MessageError, cdr_header_stamp_ns
@@ -79,7 +80,7 @@ class ReplayLoop:
         self.attitude = AttitudeLoop(attitude_params, f'{where} (attitude_controller)')
         self.period_ns = self.position.period_ns
         self.pairing = StampedPairing(self.position.reference_ready, math.inf)
-        self.stamp_lead_ns = int(position_params.get('loop.max_stamp_lead_s', 1.0) * 1e9)
+        self.stamp_lead = StampLead.from_params(position_params, f'{where} (position_controller)')
         self.now_ns = 0
         self.refused = 0
 
@@ -89,8 +90,7 @@ class ReplayLoop:
     def odometry(self, odom: OdometrySample) -> list[Output]:
         if not self.at_control_instant(odom.stamp_ns):
             return []
-        ahead = self.now_ns > 0 and odom.stamp_ns > self.now_ns + self.stamp_lead_ns
-        if ahead or self.pairing.offer(odom):
+        if self.stamp_lead.refusal(odom.stamp_ns, self.now_ns) or self.pairing.offer(odom):
             self.refused += 1
             return []
         return self._step()

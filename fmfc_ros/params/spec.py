@@ -1,8 +1,10 @@
 """Declared parameters: name, type, accepted range, unit and meaning, in one place.
 
 A ``Spec`` validates a value read from a parameter file (core objects) and describes the
-same parameter to ROS (the nodes turn it into a ``ParameterDescriptor``), so the range a
-user sees in ``ros2 param describe`` is the one the core enforces.
+same parameter to ROS (``fmfc_ros.runtime.parameters`` turns it into a
+``ParameterDescriptor``), so the range a describe-parameters request (what ``ros2 param
+describe`` sends; the CLI itself is not on these machines) returns is the one the core
+enforces.
 """
 from __future__ import annotations
 
@@ -137,3 +139,28 @@ def read_params(specs: Iterable[Spec], params: Mapping[str, Any], where: str,
                                  f'known under {prefix or "(top level)"}: '
                                  f'{", ".join(sorted(known))}')
     return out
+
+
+def inferred_spec(name: str, value: Any) -> Spec:
+    """A spec for a parameter the core validates as part of a larger block (a scenario,
+    a trajectory): its type from the value, its checks left to the block's reader."""
+    if isinstance(value, bool):
+        kind = 'bool'
+    elif isinstance(value, int):
+        kind = 'int'
+    elif isinstance(value, float):
+        kind = 'float'
+    elif isinstance(value, str):
+        kind = 'str'
+    elif isinstance(value, (list, tuple)) and value:
+        if all(isinstance(v, str) for v in value):
+            kind = 'str[]'
+        elif all(isinstance(v, bool) for v in value):
+            raise ParameterError(f'parameter {name!r}: boolean lists are not supported')
+        elif all(isinstance(v, int) for v in value):
+            kind = 'int[]'
+        else:
+            kind = 'float[]'
+    else:
+        raise ParameterError(f'parameter {name!r} = {value!r}: cannot tell its type')
+    return Spec(name, kind, 'checked with its block by the core (see config/)')

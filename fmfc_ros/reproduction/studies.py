@@ -16,7 +16,7 @@ import math
 from pathlib import Path
 from typing import Any, Sequence
 
-from fmfc_ros.engine.flight import RunSpec, node_parameters
+from fmfc_ros.graph.run_spec import RunSpec, node_parameters
 from fmfc_ros.engine.batch import mean_and_std, run_specs
 from fmfc_ros.reproduction.paper import CONTROLLER_TITLES, CONTROLLERS
 

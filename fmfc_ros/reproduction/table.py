@@ -21,7 +21,8 @@ from pathlib import Path
 from typing import Any, Iterable, Sequence
 
 from fmfc_ros.runtime import stop
-from fmfc_ros.engine.flight import RunSpec
+from fmfc_ros.runtime.process import pool_initializer
+from fmfc_ros.graph.run_spec import RunSpec
 from fmfc_ros.reproduction.paper import CONTROLLER_TITLES, CONTROLLERS, SCENARIO_TITLES, SCENARIOS, TABLE_5
 from fmfc_ros.reproduction.progress import Progress
 from fmfc_ros.model.summary import SUMMARY_KEYS
@@ -93,11 +94,14 @@ def _completed(run_dir: Path) -> dict[str, Any] | None:
 
 def _fly(spec: RunSpec, run_dir: Path) -> dict[str, Any]:
     """One graph run, in a pool worker: its report (also written to report.json)."""
+    from fmfc_ros.nodes.programs import NODE_EXECUTABLES
     from fmfc_ros.runtime.domains import reserve_domain
     from fmfc_ros.runtime.graph_run import GraphOptions, GraphRun
+    from fmfc_ros.runtime.programs import Programs
     with reserve_domain() as domain:
         summary = GraphRun(spec, run_dir, GraphOptions(
-            domain_id=domain.domain_id, force=True, spawn='fork')).fly(timeout_s=3600.0)
+            domain_id=domain.domain_id, force=True, spawn='fork',
+            programs=Programs(NODE_EXECUTABLES))).fly(timeout_s=3600.0)
     report = summary.as_dict()
     (run_dir / 'report.json').write_text(json.dumps(report, indent=2) + '\n')
     return report
@@ -116,7 +120,7 @@ def run_graph(runs: Iterable[TableRun], out: Path, jobs: int | None = None,
     # Ctrl-C stops the graphs in flight cleanly, as in `fmfc launch`.
     workers = ProcessPoolExecutor(max_workers=jobs, max_tasks_per_child=1,
                                   mp_context=multiprocessing.get_context('spawn'),
-                                  initializer=stop.install)
+                                  initializer=pool_initializer)
 
     def one(i: int) -> None:
         run = runs[i]

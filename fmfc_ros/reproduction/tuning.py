@@ -30,7 +30,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from fmfc_ros.control.fuzzy import FuzzyGainScheduler, FuzzyScaling
-from fmfc_ros.engine.flight import RunSpec, node_parameters
+from fmfc_ros.graph.run_spec import RunSpec, node_parameters
 from fmfc_ros.engine.batch import run_specs
 
 ERROR_SCALES_M = (0.25, 0.5, 1.0)

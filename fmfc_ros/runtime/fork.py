@@ -18,7 +18,8 @@ told, as its ``liblttng-ust-fork`` wrapper would: every fork goes through
 test run a forked node never came up; a listener holding the library's lock at the fork
 is a candidate cause, not shown.)
 ``fork_safe`` checks that no other Python thread runs and that this process has no DDS
-threads; a node started later (a restart) is exec'd.
+threads; a node started later (a restart) is exec'd. Which modules to warm and what a
+child runs come from the caller (``runtime.programs``): the runtime imports no node.
 """
 from __future__ import annotations
 
@@ -35,7 +36,7 @@ from pathlib import Path
 from typing import Mapping
 
 from fmfc_ros.runtime import stop
-from fmfc_ros.executables import EXECUTABLES
+from fmfc_ros.runtime.programs import Programs
 
 
 def thread_names() -> list[str] | None:
@@ -56,13 +57,13 @@ def fork_safe() -> bool:
             and not any(name.startswith('dds.') for name in names))
 
 
-def warm(executables: list[str]) -> None:
+def warm(programs: Programs, executables: list[str]) -> None:
     """Import what the executables run and set numba's compilation target up, so that the
     children forked afterwards start from there."""
     for name in dict.fromkeys(executables):
         with stop.deferred():
-            importlib.import_module(EXECUTABLES[name])
-    from fmfc_ros.model import rotation
+            importlib.import_module(programs.modules[name])
+    from fmfc_ros.model import rotation   # numba: imported by the warm-up, not before
     rotation.yaw_quaternion(0.0)   # a cached kernel: the target's one-off set-up
 
 
@@ -137,10 +138,10 @@ class ForkedProcess:
         self.send_signal(signal.SIGKILL)
 
 
-def fork_node(executable: str, argv: list[str], env: Mapping[str, str],
+def fork_node(programs: Programs, executable: str, argv: list[str], env: Mapping[str, str],
               close_fds: list[int]) -> ForkedProcess:
-    """Fork a child that runs ``executable``'s entry point with ``argv`` (argv[0] the
-    program) in ``env``, in a new session, its stdout and stderr on a pipe read by the
+    """Fork a child that runs ``executable``'s entry point (``programs.run``) with ``argv``
+    (argv[0] the program) in ``env``, in a new session, its stdout and stderr on a pipe read by the
     returned process's ``stdout``. ``close_fds``: descriptors the child must not keep (the
     other children's pipes)."""
     read_fd, write_fd = os.pipe()
@@ -167,8 +168,7 @@ def fork_node(executable: str, argv: list[str], env: Mapping[str, str],
             os.environ.clear()
             os.environ.update(env)
             sys.argv = list(argv)
-            from fmfc_ros import entry
-            code = entry.run(executable)
+            code = programs.run(executable)
         except SystemExit as exc:
             code = exc.code if isinstance(exc.code, int) else 1
         except BaseException:   # what an exec'd interpreter would print, then exit 1

@@ -17,9 +17,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Mapping, TextIO
 
-from fmfc_ros.engine.flight import RunSpec, run_names
+from fmfc_ros.graph.run_spec import RunSpec, run_names
 from fmfc_ros.graph.file import Graph, load_graph
 from fmfc_ros.runtime.launcher import GraphProcesses, LaunchResult, fifo_priority_problem
+from fmfc_ros.runtime.programs import Programs
 from fmfc_ros.params.files import ParameterError
 from fmfc_ros.model.summary import RunSummary
 from fmfc_ros.model.trajectories import trajectory_from_params
@@ -51,6 +52,8 @@ class GraphOptions:
     #: ``fork`` them from this process (``fmfc launch``; only where this process never
     #: initialises rclpy itself).
     spawn: str = 'exec'
+    #: The programs that may be forked (``Programs(fmfc_ros.nodes.programs.NODE_EXECUTABLES)``).
+    programs: Programs | None = None
     output: TextIO | None = None          # where the nodes' logs go (None: nowhere)
     keep_lines: bool = False              # keep the logs in LaunchResult.lines
 
@@ -119,7 +122,8 @@ class GraphRun:
         self.processes = GraphProcesses(self.graph, self.out / 'params', self.extra,
                                         domain_id=options.domain_id, output=options.output,
                                         keep_lines=options.keep_lines,
-                                        log_path=self.log_path, spawn=options.spawn)
+                                        log_path=self.log_path, spawn=options.spawn,
+                                        programs=options.programs)
 
     def _sim(self):
         return self.graph.node_by_executable('sim_node')

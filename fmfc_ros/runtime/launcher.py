@@ -33,9 +33,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, TextIO
 
-from fmfc_ros.runtime import stop, fork as zygote
-from fmfc_ros.executables import EXECUTABLES
 from fmfc_ros.graph.file import Graph, NodeLaunch
+from fmfc_ros.runtime import fork as zygote
+from fmfc_ros.runtime import stop
+from fmfc_ros.runtime.dds_profile import with_package_profile
+from fmfc_ros.runtime.programs import Programs
 
 REQUIRED_EXECUTABLE = 'sim_node'
 #: Stopped one group after the other, the rest last. The simulator goes first: a recorder
@@ -77,7 +79,6 @@ def fifo_priority_problem(priority: int) -> str | None:
 
 
 def launch_environment(domain_id: int | None = None) -> dict[str, str]:
-    from fmfc_ros.runtime.dds_profile import with_package_profile
     env = with_package_profile(dict(os.environ))
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
@@ -117,7 +118,7 @@ class LaunchResult:
     @property
     def teardown_hung(self) -> list[str]:
         """Nodes that did their work and wrote their files, then hung in their DDS teardown
-        and were ended by their own watch (``fmfc_ros.runtime.node.finish_within``)."""
+        and were ended by their own watch (``fmfc_ros.runtime.process.finish_within``)."""
         return [name for name, code in self.exit_codes.items()
                 if code == -stop.TEARDOWN_HUNG_SIGNAL]
 
@@ -134,11 +135,16 @@ class GraphProcesses:
                  extra_params: Mapping[str, Mapping[str, Any]] | None = None,
                  domain_id: int | None = None, output: TextIO | None = sys.stdout,
                  keep_lines: bool = False, log_path: Path | None = None,
-                 spawn: str = 'exec') -> None:
+                 spawn: str = 'exec', programs: Programs | None = None) -> None:
         if spawn not in SPAWN_MODES:
             raise ValueError(f'spawn {spawn!r}; accepted: {", ".join(SPAWN_MODES)}')
+        if spawn == 'fork' and programs is None:
+            raise ValueError("spawn 'fork' needs the programs to fork (runtime.programs)")
         self.graph = graph
         self.spawn = spawn
+        #: The package's programs: forked (``fork``) and asked for their stacks on a stop
+        #: they ignore (``stop.STACK_SIGNAL``; another program's default action would end it).
+        self.programs = programs
         self.params_dir = Path(params_dir)
         self.extra = extra_params or {}
         self.env = launch_environment(domain_id)
@@ -188,7 +194,7 @@ class GraphProcesses:
     def _fork(self, node: NodeLaunch, others: list[int]) -> zygote.ForkedProcess:
         command = self.command(node)
         with stop.blocked_in_children():
-            return zygote.fork_node(node.executable, command, self.env, others)
+            return zygote.fork_node(self.programs, node.executable, command, self.env, others)
 
     def _watch(self, node: NodeLaunch, process) -> RunningNode:
         pump = threading.Thread(target=self._pump, args=(node.name, process.stdout), daemon=True)
@@ -198,7 +204,7 @@ class GraphProcesses:
         return running
 
     def forkable(self, node: NodeLaunch) -> bool:
-        return self.spawn == 'fork' and not node.launch_prefix and node.executable in EXECUTABLES
+        return self.spawn == 'fork' and not node.launch_prefix and node.executable in self.programs
 
     def start(self) -> None:
         """Start every node: the forkable ones forked (while this process has no thread
@@ -206,7 +212,7 @@ class GraphProcesses:
         ordered = sorted(self.graph.nodes, key=lambda n: n.executable == REQUIRED_EXECUTABLE)
         forked = [n for n in ordered if self.forkable(n)]
         if forked and zygote.fork_safe():
-            zygote.warm([n.executable for n in forked])
+            zygote.warm(self.programs, [n.executable for n in forked])
         fork = bool(forked) and zygote.fork_safe()   # the warm-up started no thread either
         started = []
         for node in ordered:
@@ -306,7 +312,8 @@ class GraphProcesses:
     def _ask_for_stacks(self, nodes, grace_s: float) -> None:
         """The package's nodes that ignored SIGINT print their threads' stacks into their
         log (stop.STACK_SIGNAL), so that launch.log says where each hung."""
-        ours = [n for n in nodes if n.launch.executable in EXECUTABLES]
+        ours = [n for n in nodes if self.programs is not None
+                and n.launch.executable in self.programs]
         for n in ours:
             self._emit(f'[launch] {n.name} did not stop within {grace_s:g} s of SIGINT; '
                        'its Python stacks follow')

@@ -22,7 +22,7 @@ traceback, at any moment of its life (starting, waiting for peers, flying, writi
   thread's stack to stderr and go on (faulthandler): ``fmfc launch`` sends it to a node
   that did not stop after SIGINT, before it escalates, so launch.log shows where it hung.
 - ``TEARDOWN_HUNG_SIGNAL`` (SIGALRM) is how a node ends whose work was done (exit code 0
-  due) but whose DDS teardown hung (``fmfc_ros.runtime.node.finish_within``): ``fmfc
+  due) but whose DDS teardown hung (``fmfc_ros.runtime.process.finish_within``): ``fmfc
   launch`` reports it as a warning, not a failure.
 
 No ROS here.

@@ -1,0 +1,69 @@
+"""What several command groups of ``fmfc`` share: the user error and its exit code, the
+``--set`` overrides, and the options of one run (``simulate`` and ``launch``)."""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+EXIT_USAGE = 2
+
+
+class CliError(Exception):
+    """A user error: printed as one line, exit code 2."""
+
+
+def parse_overrides(items: list[str]) -> dict[str, dict[str, Any]]:
+    """``NODE.PARAM=VALUE`` strings into {node: {param: value}} (VALUE read as YAML)."""
+    out: dict[str, dict[str, Any]] = {}
+    for item in items:
+        key, sep, text = item.partition('=')
+        node, dot, param = key.partition('.')
+        if not sep or not dot or not param:
+            raise CliError(f'--set {item!r}: expected NODE.PARAM=VALUE, e.g. '
+                           'sim_node.odometry_noise.enabled=true')
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise CliError(f'--set {item!r}: the value is not valid YAML ({exc})') from exc
+        out.setdefault(node, {})[param] = value
+    return out
+
+
+def run_spec_from_args(args: argparse.Namespace):
+    from fmfc_ros.graph.run_spec import RunSpec
+
+    overrides = parse_overrides(args.set or [])
+    if args.noise:
+        overrides.setdefault('sim_node', {})['odometry_noise.enabled'] = True
+    if args.seed is not None:
+        overrides.setdefault('sim_node', {})['odometry_noise.seed'] = args.seed
+    if args.graph is not None and not Path(args.graph).is_file():
+        raise CliError(f'graph file {args.graph} not found')
+    return RunSpec(controller=args.controller, trajectory=args.trajectory, scenario=args.scenario,
+                   duration_s=args.duration, graph_path=args.graph, overrides=overrides)
+
+
+def add_run_options(p: argparse.ArgumentParser, engine: bool = True) -> None:
+    """The options of one run (read by ``run_spec_from_args``); ``engine``: for the
+    in-process engine (``simulate``) rather than the node graph (``launch``)."""
+    from fmfc_ros.control.registry import position_controller_names
+    p.add_argument('--controller', default=None, choices=position_controller_names(),
+                   help='position controller, built-in or plugin (default: controller_type in '
+                        'config/controllers.yaml)')
+    p.add_argument('--trajectory', default=None,
+                   help='trajectory from config/trajectories.yaml (default: the trajectory '
+                        "generator's, config/trajectories.yaml)"
+                   + ('' if engine else "; 'external': no generator, fly the references your "
+                      'own nodes send (docs/external_reference.md)'))
+    p.add_argument('--scenario', default=None,
+                   help="scenario from config/scenarios.yaml (default: sim_node's, config/sim.yaml)")
+    p.add_argument('--duration', type=float, default=None,
+                   help='seconds to fly (default: the trajectory duration)')
+    p.add_argument('--noise', action='store_true', help='enable odometry noise')
+    p.add_argument('--seed', type=int, default=None, help='odometry noise seed')
+    p.add_argument('--graph', default=None, help='graph file (default: config/graph.yaml)')
+    p.add_argument('--set', action='append', metavar='NODE.PARAM=VALUE',
+                   help='override one node parameter (repeatable); NODE is the node name')

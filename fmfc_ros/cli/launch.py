@@ -1,0 +1,166 @@
+"""``fmfc launch`` (the node graph as separate processes over DDS) and ``fmfc run`` (one
+node)."""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+from fmfc_ros.cli.common import CliError, add_run_options, run_spec_from_args
+
+
+def default_run_directory(controller: str, trajectory: str, scenario: str) -> Path:
+    from datetime import datetime, timezone
+    stamp = datetime.now(timezone.utc).strftime('%Y%m%dT%H%M%S.%fZ')
+    return Path('runs') / f'{stamp}-{controller}-{trajectory}-{scenario}'
+
+
+def prepare_run_directory(path: Path, force: bool) -> Path:
+    if path.exists():
+        if not force:
+            raise CliError(f'output directory {path} exists; pass --force to reuse it or choose '
+                           'another with --out')
+        if not path.is_dir():
+            raise CliError(f'output path {path} exists and is not a directory')
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CliError(f'cannot create output directory {path}: {exc.strerror}') from exc
+    if not os.access(path, os.W_OK):
+        raise CliError(f'output directory {path} is not writable')
+    return path
+
+
+def foxglove_address(text: str | None) -> tuple[str, int] | None:
+    """``--foxglove [HOST:]PORT`` as (host, port), defaults from config/foxglove.yaml."""
+    if text is None:
+        return None
+    from fmfc_ros.foxglove.rules import AddressError, parse_address
+    from fmfc_ros.graph.node_types import node_type
+    defaults = node_type('foxglove_bridge').defaults()
+    try:
+        return parse_address(text, defaults['host'], defaults['port'])
+    except AddressError as exc:
+        raise CliError(f'--foxglove {exc}') from None
+
+
+def graph_options(args: argparse.Namespace, quiet: bool, keep_lines: bool = False):
+    from fmfc_ros.nodes.programs import NODE_EXECUTABLES
+    from fmfc_ros.runtime.graph_run import GraphOptions
+    from fmfc_ros.runtime.programs import Programs
+    return GraphOptions(mode=args.mode, real_time_factor=args.real_time_factor,
+                        foxglove=foxglove_address(getattr(args, 'foxglove', None)),
+                        namespace=args.namespace, domain_id=args.domain_id,
+                        record=not args.no_bag, bag_path=Path(args.bag) if args.bag else None,
+                        force=args.force, rt_priority=args.rt_priority,
+                        spawn=getattr(args, 'spawn', 'fork'), programs=Programs(NODE_EXECUTABLES),
+                        output=None if quiet else sys.stdout, keep_lines=keep_lines)
+
+
+def prepare_graph_run(args: argparse.Namespace, out: Path, quiet: bool, keep_lines: bool = False):
+    """The graph run for ``args`` (not started)."""
+    from fmfc_ros.runtime.graph_run import GraphRun
+    return GraphRun(run_spec_from_args(args), out, graph_options(args, quiet, keep_lines))
+
+
+def _cmd_launch(args: argparse.Namespace) -> int:
+    from fmfc_ros.graph.run_spec import node_parameters, run_names
+    from fmfc_ros.runtime.graph_run import GraphRunError
+    if not 0 <= args.rt_priority <= 99:
+        raise CliError(f'--rt-priority {args.rt_priority}: must be 0 (normal scheduling) or 1-99')
+    from fmfc_ros.runtime.domains import MAX_DOMAIN_ID
+    if args.domain_id is not None and not 0 <= args.domain_id <= MAX_DOMAIN_ID:
+        raise CliError(f'--domain-id {args.domain_id}: must be 0-{MAX_DOMAIN_ID} (Fast DDS has '
+                       'no ports for a larger one)')
+    foxglove_address(args.foxglove)   # refused before any output directory is made
+    if args.out:
+        out = Path(args.out)
+    else:
+        names = run_names(node_parameters(run_spec_from_args(args)))
+        out = default_run_directory(names['controller'], names['trajectory'], names['scenario'])
+    prepare_run_directory(out, args.force)
+    run = prepare_graph_run(args, out, args.quiet)
+    if run.options.foxglove is not None:
+        from fmfc_ros.foxglove.rules import websocket_url
+        print(f'fmfc launch: Foxglove: open a connection to {websocket_url(*run.options.foxglove)} '
+              '(docs/foxglove.md; layout config/foxglove_layout.json)', file=sys.stderr, flush=True)
+    run.start()
+    result = run.wait()
+    if result.interrupted:
+        print(f'fmfc launch: stopped; outputs in {out}', file=sys.stderr)
+        return 0
+    try:
+        summary = run.summary(result)
+    except GraphRunError as exc:
+        print(f'fmfc launch: {exc}', file=sys.stderr)
+        return 1
+    report = summary.as_dict()
+    if report['dropped']:
+        print(f'fmfc launch: warning: the recorder missed messages the simulator published: '
+              f'{report["dropped"]}', file=sys.stderr)
+    if args.json:
+        print(json.dumps(report))
+    else:
+        print(f"{summary.controller} on {summary.trajectory}, scenario {summary.scenario} "
+              f"(node graph, {summary.mode}): {summary.sim_s:.2f} s in {summary.wall_s:.1f} s wall")
+        print(f"ISE   {summary.ise:.4f} m^2 s")
+        print(f"ISCI  {summary.isci:.1f} N^2 s")
+        print(f'outputs in {out}' + (f'; bag {summary.bag}' if summary.bag else ''))
+    if summary.end_reason:
+        print(f"fmfc launch: the run ended early: {summary.end_reason}; the figures above "
+              'cover the run up to then', file=sys.stderr)
+        return 3
+    return 0
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from fmfc_ros.nodes.programs import NODE_EXECUTABLES
+    from fmfc_ros.runtime.process import run_program
+    if args.name not in NODE_EXECUTABLES:
+        raise CliError(f'unknown node {args.name!r}; nodes: {", ".join(sorted(NODE_EXECUTABLES))}')
+    return run_program(NODE_EXECUTABLES[args.name], [args.name, *args.ros_args])
+
+
+def _add_launch_parser(sub) -> None:
+    launch = sub.add_parser('launch', help='run the node graph as separate processes over DDS')
+    add_run_options(launch, engine=False)
+    launch.add_argument('--mode', default='lockstep', choices=('lockstep', 'realtime'),
+                        help='lockstep (deterministic, as fast as DDS allows) or real time')
+    launch.add_argument('--rt-priority', type=int, default=20, metavar='N',
+                        help='realtime mode: SCHED_FIFO priority (1-99) of the simulator and '
+                             'the controllers, where permitted; 0 for normal scheduling '
+                             '(default 20)')
+    launch.add_argument('--real-time-factor', type=float, default=None,
+                        help='realtime mode: sim seconds per wall second')
+    launch.add_argument('--namespace', default='hummingbird')
+    launch.add_argument('--domain-id', type=int, default=None,
+                        help='ROS_DOMAIN_ID for this graph, 0-232 (default: the '
+                             'environment\'s)')
+    launch.add_argument('--out', default=None, help='output directory (default: runs/<time>-...)')
+    launch.add_argument('--force', action='store_true', help='reuse an existing output directory')
+    launch.add_argument('--bag', default=None, metavar='DIR',
+                        help='where the recorder writes the bag (default: OUT/bag)')
+    launch.add_argument('--no-bag', action='store_true', help='record no bag')
+    launch.add_argument('--foxglove', nargs='?', const='', default=None, metavar='[HOST:]PORT',
+                        help='serve the flight live to Foxglove on ws://HOST:PORT (default '
+                             '127.0.0.1:8765, config/foxglove.yaml; docs/foxglove.md)')
+    launch.add_argument('--json', action='store_true', help='print one JSON object')
+    launch.add_argument('--quiet', action='store_true', help='do not stream the nodes\' logs')
+    launch.add_argument('--spawn', default='fork', choices=('fork', 'exec'),
+                        help='fork: each node a process forked from the launcher once it has '
+                             'imported rclpy and numba (the default: start-up costs a '
+                             'fraction of the CPU); exec: each node started as its own '
+                             'executable')
+    launch.set_defaults(func=_cmd_launch)
+
+
+def add_parsers(sub) -> None:
+    """``launch`` and ``run``."""
+    _add_launch_parser(sub)
+    run = sub.add_parser('run', help='run one node: fmfc run NAME [--ros-args ...]')
+    run.add_argument('name', help='sim_node, trajectory_generator, position_controller, '
+                     'attitude_controller, metrics_recorder or foxglove_bridge')
+    run.add_argument('ros_args', nargs=argparse.REMAINDER, help='arguments for the node')
+    run.set_defaults(func=_cmd_run)
