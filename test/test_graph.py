@@ -71,7 +71,13 @@ def test_two_lockstep_runs_give_identical_numbers_forked_or_exec(ros_domain, tmp
         assert len(started) == 5 and all(line.endswith(f', {how})') for line in started), started
 
 
-SWAP_RUN_S = 40     # the square up to its last leg (landing from 40 s on)
+#: The soak trajectory (take-off to 1 m, hover, from 20 s 2 m laps at 1 m, never landing):
+#: 90 s leave the swap, asked for at t = 25 s (after the first leg, on which FiPD's gains
+#: move), up to 55 s of sim time to land with 10 s of flight after it. On the square (landing at 40 s) a loaded machine's requests took up
+#: to 13 s of sim time to reach the controller (lockstep flies on meanwhile): the swap
+#: landed at 31.6 s, too late for the checks.
+SWAP_RUN_S = 90
+SWAP_ASKED_S = 25
 
 
 def test_runtime_swap_fipd_to_ipd_is_bumpless_and_invalid_types_are_refused(ros_domain, tmp_path):
@@ -82,25 +88,26 @@ def test_runtime_swap_fipd_to_ipd_is_bumpless_and_invalid_types_are_refused(ros_
         # its executor falls (with every tick queued it saw t = 18 s when the flight was at
         # 35 s, on a loaded machine, and the swap landed too late for the checks).
         clock = probe.subscribe(Clock, '/clock', depth=1, repeats=True)
-        # The swap is asked for once the probe sees t = 18 s. The lockstep flight runs as
+        # The swap is asked for once the probe sees t = SWAP_ASKED_S. The lockstep flight runs as
         # fast as DDS allows, so the probe stays light until then (its view of /clock lagged
         # by seconds while it also took every command and state: the swap then landed
         # after the end), and where the swap landed is read from the data. The commands
         # and states are subscribed afterwards: the controller keeps the whole run in its
         # (transient-local) history, which latched subscriptions receive in full.
-        launch = subprocess.Popen(launch_command(tmp_path / 'run', '--duration', str(SWAP_RUN_S),
-                                                 '--set', 'position_controller.qos.depth=5000'),
+        launch = subprocess.Popen(launch_command(tmp_path / 'run', '--trajectory', 'soak',
+                                                 '--duration', str(SWAP_RUN_S), '--set',
+                                                 f'position_controller.qos.depth={SWAP_RUN_S * 100}'),
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         try:
-            parameters = ParameterClient(probe)        # found now, not at t = 18 s
+            parameters = ParameterClient(probe)        # found now, not at the swap's time
             # The refusals first (they change nothing and need no particular time), the
-            # swap alone once t = 18 s.
+            # swap alone once t = SWAP_ASKED_S.
             refused = parameters.set('controller_type', 'lqr')
             out_of_range = parameters.set('limits.max_tilt_rad', 5.0)
             wrong_type = parameters.set('limits.max_tilt_rad', 'steep')
             bad_failsafe = parameters.set('failsafe.descent_rate_m_s', -1.0)
             kept = parameters.get(['limits.max_tilt_rad', 'failsafe.descent_rate_m_s'])
-            assert probe.spin_until(lambda: clock and clock[-1].clock.sec >= 18, 120.0)
+            assert probe.spin_until(lambda: clock and clock[-1].clock.sec >= SWAP_ASKED_S, 120.0)
             accepted = parameters.set('controller_type', 'ipd')
             commands = probe.subscribe(JointState, '/hummingbird/command/attitude_thrust',
                                        latched=True)
@@ -130,20 +137,21 @@ def test_runtime_swap_fipd_to_ipd_is_bumpless_and_invalid_types_are_refused(ros_
     stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in commands]
     assert len(thrust) == steps and stamps == sorted(stamps)
     # The swap happened: iPD's fixed Table 4 gain replaces FiPD's scheduled one, from the
-    # step ``swap`` on (not before the probe saw t = 18 s; early enough for 10 s of flight
-    # after it).
+    # step ``swap`` on (not before the probe saw t = SWAP_ASKED_S; early enough for 10 s of
+    # flight after it).
     kp_x = [dict(zip(m.name, m.position))['kp_x'] for m in states]
     assert len(kp_x) == steps
     swap = steps
     while swap > 0 and kp_x[swap - 1] == 0.65:
         swap -= 1
-    assert 1800 <= swap <= steps - 1000, swap
+    asked = SWAP_ASKED_S * 100
+    assert asked <= swap <= steps - 1000, swap
     assert any(abs(k - 0.65) > 1e-3 for k in kp_x[700:swap])
     jumps = [abs(b - a) for a, b in zip(thrust[1000:-1], thrust[1001:])]
     # docs/control.md: the swap is bumpless to within 0.05 N per step; tracking goes on.
-    assert max(jumps) < 0.3  # includes the square's own legs
-    # From the request (t = 18 s, before the swap) to 6 s after the swap.
-    swap_window = [abs(b - a) for a, b in zip(thrust[1800:swap + 600], thrust[1801:swap + 601])]
+    assert max(jumps) < 0.3  # includes the trajectory's own legs
+    # From the request (before the swap) to 6 s after the swap.
+    swap_window = [abs(b - a) for a, b in zip(thrust[asked:swap + 600], thrust[asked + 1:swap + 601])]
     assert max(swap_window) < 0.05, swap
     assert max(report['max_abs_error_m']) < 0.5
 
