@@ -11,6 +11,11 @@
     scene_topic: /foxglove/scene   # the 3D view, foxglove.SceneUpdate (protobuf)
     parameter_nodes: [position_controller]   # whose parameters clients get and set
     client_topics: [pose, trajectory]        # keys of topics.*: where clients may publish
+    # Whether clients may steer at all (publish to client_topics, set the parameters of
+    # parameter_nodes): auto only when host is a loopback address; allow always
+    # (fmfc launch --foxglove-control; warned at start when host is not loopback); refuse
+    # never. Reads (topics, parameters) are always served. docs/security.md.
+    client_control: auto
     # Foxglove's 3D "Publish pose" tool clicks on the ground plane (z = 0): such a set
     # point is flown at this height (0: as sent, i.e. land there).
     client_pose_height_m: 1.0

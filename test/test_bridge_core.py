@@ -5,11 +5,12 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.serialization import deserialize_message, serialize_message
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from fmfc_ros.foxglove.rules import (AddressError, FloodGuard, ParameterValueError,
-                                  SubscriptionPlan, client_channel_refusal, served_topics,
-                                  client_pose_z_m, client_stamp_ns, coerce_parameter,
-                                  parse_address,
-                                  split_parameter_name, websocket_url)
+from fmfc_ros.foxglove.rules import (CONTROL_OPTION, AddressError, FloodGuard,
+                                     ParameterValueError, SubscriptionPlan,
+                                     client_channel_refusal, client_pose_z_m, client_stamp_ns,
+                                     coerce_parameter, control_policy, is_loopback,
+                                     parse_address, served_topics, split_parameter_name,
+                                     websocket_url)
 from fmfc_ros.messages.from_json import message_from_json
 from fmfc_ros.messages.wire import MessageError
 
@@ -165,3 +166,35 @@ def test_bad_json_names_the_field(text, fragment):
 def test_types_whose_cdr_starts_with_their_stamp(type_name, stamped):
     from fmfc_ros.bag.msgdefs import starts_with_stamp
     assert starts_with_stamp(type_name) is stamped
+
+
+@pytest.mark.parametrize('host', ['127.0.0.1', '127.0.0.2', '127.255.255.254', '::1', '[::1]',
+                                  'localhost', 'LOCALHOST'])
+def test_loopback_is_127_0_0_0_8_and_1_and_localhost(host):
+    assert is_loopback(host)
+
+
+@pytest.mark.parametrize('host', ['0.0.0.0', '::', '128.0.0.1', '126.255.255.255', '10.0.0.5',
+                                  '192.168.1.2', '::2', 'fe80::1', 'example.org', 'my-laptop', ''])
+def test_every_other_address_and_name_is_not_loopback(host):
+    assert not is_loopback(host)
+
+
+@pytest.mark.parametrize('host, setting, allowed, exposed', [
+    ('127.0.0.1', 'auto', True, False), ('::1', 'auto', True, False),
+    ('0.0.0.0', 'auto', False, False), ('192.168.1.2', 'auto', False, False),
+    ('0.0.0.0', 'allow', True, True), ('127.0.0.1', 'allow', True, False),
+    ('127.0.0.1', 'refuse', False, False), ('0.0.0.0', 'refuse', False, False),
+])
+def test_clients_steer_on_loopback_or_when_allowed_and_never_when_refused(host, setting, allowed,
+                                                                          exposed):
+    policy = control_policy(host, setting)
+    assert (policy.allowed, policy.exposed) == (allowed, exposed)
+
+
+def test_a_refusal_names_why_and_the_option_that_allows_steering():
+    elsewhere = control_policy('0.0.0.0', 'auto').refusal('setParameters x')
+    assert elsewhere.startswith('setParameters x refused: this Foxglove bridge is read-only')
+    assert 'it serves 0.0.0.0, not a loopback address' in elsewhere and CONTROL_OPTION in elsewhere
+    assert '--foxglove-control' in CONTROL_OPTION and 'client_control: allow' in CONTROL_OPTION
+    assert 'client_control is refuse' in control_policy('127.0.0.1', 'refuse').refusal('x')

@@ -19,6 +19,7 @@ from sensor_msgs.msg import JointState
 from fmfc_ros.bag.msgdefs import full_text
 from fmfc_ros.graph.run_spec import RunSpec
 from fmfc_ros.engine.flight import simulate
+from fmfc_ros.foxglove.rules import CONTROL_OPTION
 from fmfc_ros.graph.node_types import node_type
 from foxglove_client import (RESUBSCRIBE_AFTER_S, FoxgloveClient, decode, double, free_port,
                              message_fields)
@@ -136,9 +137,11 @@ def _state(received) -> dict[str, float]:
 def test_parameters_swap_the_controller_mid_flight_and_refusals_carry_the_nodes_reason(
         ros_domain, tmp_path):
     table4 = node_type('position_controller').defaults(NS)['ipd.kp']
-    launch = Launch(tmp_path / 'run', '--duration', '30')
+    # Steering with the option that allows it anywhere (on loopback it is allowed anyway).
+    launch = Launch(tmp_path / 'run', '--duration', '30', '--foxglove-control')
     client = launch.client()
     try:
+        assert 'clientPublish' in client.server_info['capabilities']
         state = client.subscribe(STATE)
         # In the air, on the square's first leg (the take-off starts at 5 s), and FiPD's
         # states served: the bridge forwards them once its own subscription has matched the
@@ -209,6 +212,49 @@ def test_poses_published_from_foxglove_fly_an_external_reference_flight_there(
     assert math.dist(summary['final_position_m'], target) < 0.05
     assert len(launch.lines('client channel on \'/hummingbird/command/motor_speed\' refused')) == 1
     assert len(launch.lines('message on refused channel')) == 1
+
+
+def test_a_read_only_bridge_serves_the_flight_refuses_steering_and_leaves_the_numbers(
+        ros_domain, tmp_path):
+    """client_control forced to refuse on a loopback port (no host interface touched):
+    the bridge is what it is on any other address by default. It serves topics and
+    parameter reads; it advertises no ClientPublish, so the SDK refuses a client's
+    channel; it refuses a parameter set naming the option that allows it, and tells each
+    client so when it first subscribes. The flight is the engine's, bit for bit."""
+    launch = Launch(tmp_path / 'run', '--duration', '20',
+                    '--set', 'foxglove_bridge.client_control=refuse')
+    client = launch.client()
+    far = (1.5, -1.5, 0.5)
+    try:
+        assert 'clientPublish' not in client.server_info['capabilities']
+        assert {'time', 'parameters'} <= set(client.server_info['capabilities'])
+        odometry = client.subscribe(ODOMETRY)
+        assert client.pump(lambda: client.messages[odometry] and
+                           (client.time_ns or 0) >= 5_000_000_000, 180.0)
+        notices = [s['message'] for s in client.statuses if 'read-only' in s['message']]
+        assert notices and CONTROL_OPTION in notices[0], client.statuses
+        assert client.get_parameters([CONTROLLER_TYPE]) == {CONTROLLER_TYPE: 'fipd'}
+        assert client.set_parameters({CONTROLLER_TYPE: 'ipd'}) == {CONTROLLER_TYPE: 'fipd'}
+        refusal = [s['message'] for s in client.statuses
+                   if s['message'].startswith(f'setParameters {CONTROLLER_TYPE} refused')]
+        assert refusal and 'read-only (client_control is refuse)' in refusal[0], client.statuses
+        assert CONTROL_OPTION in refusal[0]
+        assert client.get_parameters([CONTROLLER_TYPE]) == {CONTROLLER_TYPE: 'fipd'}
+        pose = client.advertise(f'{NS}/command/pose', 'json', 'geometry_msgs/msg/PoseStamped')
+        assert client.pump(lambda: any('clientPublish' in s['message'] for s in client.statuses),
+                           60.0), client.statuses
+        client.publish(pose, json.dumps({
+            'header': {'stamp': {'sec': 0, 'nsec': 0}, 'frame_id': 'world'},
+            'pose': {'position': dict(zip('xyz', far)),
+                     'orientation': {'x': 0, 'y': 0, 'z': 0, 'w': 1}}}).encode())
+        client.pump(lambda: False, 1.0)
+    finally:
+        client.close()
+    report = launch.finish()
+    engine = simulate(RunSpec(duration_s=20.0)).summary().as_dict()
+    assert (report['ise'], report['isci']) == (engine['ise'], engine['isci'])
+    assert len(launch.lines('read-only: Foxglove clients may watch, not steer')) == 1
+    assert not launch.lines('a Foxglove client set') and not launch.lines('may steer the flight')
 
 
 def _raw_handshake(port: int) -> socket.socket:

@@ -137,6 +137,19 @@ def test_the_foxglove_bridge_runs_below_the_loop_and_outside_lockstep(tmp_path):
         run.extra['sim_node']['lockstep.participants'])
     assert run.parameters['foxglove_bridge']['host'] == '0.0.0.0'
     assert run.parameters['foxglove_bridge']['port'] == 9001
+    # Off loopback it is read-only unless asked (docs/security.md): fmfc launch
+    # --foxglove-control sets client_control to allow.
+    assert run.parameters['foxglove_bridge']['client_control'] == 'auto'
+    steered = graph_run.GraphRun(RunSpec(), tmp_path / 'steered', graph_run.GraphOptions(
+        foxglove=('0.0.0.0', 9001), foxglove_control=True))
+    assert steered.parameters['foxglove_bridge']['client_control'] == 'allow'
+
+
+def test_foxglove_control_needs_a_bridge(capsys, tmp_path):
+    from fmfc_ros.cli import main
+    assert main(['launch', '--foxglove-control', '--out', str(tmp_path / 'run')]) == 2
+    assert not (tmp_path / 'run').exists()
+    assert '--foxglove-control needs --foxglove' in capsys.readouterr().err
 
 
 def test_foxglove_addresses_on_the_command_line(capsys, tmp_path):

@@ -52,6 +52,7 @@ def graph_options(args: argparse.Namespace, quiet: bool, keep_lines: bool = Fals
     from fmfc_ros.runtime.programs import Programs
     return GraphOptions(mode=args.mode, real_time_factor=args.real_time_factor,
                         foxglove=foxglove_address(getattr(args, 'foxglove', None)),
+                        foxglove_control=getattr(args, 'foxglove_control', False),
                         namespace=args.namespace, domain_id=args.domain_id,
                         record=not args.no_bag, bag_path=Path(args.bag) if args.bag else None,
                         force=args.force, rt_priority=args.rt_priority,
@@ -75,6 +76,8 @@ def _cmd_launch(args: argparse.Namespace) -> int:
         raise CliError(f'--domain-id {args.domain_id}: must be 0-{MAX_DOMAIN_ID} (Fast DDS has '
                        'no ports for a larger one)')
     foxglove_address(args.foxglove)   # refused before any output directory is made
+    if args.foxglove_control and args.foxglove is None:
+        raise CliError('--foxglove-control needs --foxglove [HOST:]PORT (the bridge it applies to)')
     if args.out:
         out = Path(args.out)
     else:
@@ -145,7 +148,12 @@ def _add_launch_parser(sub) -> None:
     launch.add_argument('--no-bag', action='store_true', help='record no bag')
     launch.add_argument('--foxglove', nargs='?', const='', default=None, metavar='[HOST:]PORT',
                         help='serve the flight live to Foxglove on ws://HOST:PORT (default '
-                             '127.0.0.1:8765, config/foxglove.yaml; docs/foxglove.md)')
+                             '127.0.0.1:8765, config/foxglove.yaml; docs/foxglove.md); on an '
+                             'address other than loopback, clients may watch only')
+    launch.add_argument('--foxglove-control', action='store_true',
+                        help='let Foxglove clients steer (publish set points, set the position '
+                             'controller\'s parameters) on any address, not only on loopback '
+                             '(docs/security.md)')
     launch.add_argument('--json', action='store_true', help='print one JSON object')
     launch.add_argument('--quiet', action='store_true', help='do not stream the nodes\' logs')
     launch.add_argument('--spawn', default='fork', choices=('fork', 'exec'),

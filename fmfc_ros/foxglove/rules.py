@@ -5,6 +5,7 @@ flooding client. The node (``fmfc_ros.nodes.foxglove_bridge``) only wires them u
 """
 from __future__ import annotations
 
+import ipaddress
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -37,6 +38,10 @@ BRIDGE_SPECS = (
          low=0.0, high=1000.0),
     Spec('flood_requests_per_s', 'float', 'subscribe/unsubscribe requests per second above '
          'which a client counts as flooding', '1/s', low=0.0, low_open=True, high=1e9),
+    Spec('client_control', 'str', 'whether clients may steer (publish to client_topics, set '
+         'the parameters of parameter_nodes): auto only on a loopback address, allow always '
+         '(fmfc launch --foxglove-control), refuse never; reads are always served',
+         choices=('auto', 'allow', 'refuse')),
 )
 
 
@@ -55,6 +60,9 @@ class BridgeSettings:
     service_timeout_s: float
     client_pose_height_m: float
     flood_requests_per_s: float
+    #: What clients may change (``control_policy``), and the parameter that said so.
+    control: 'ControlPolicy'
+    client_control_setting: str
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any], where: str) -> 'BridgeSettings':
@@ -62,7 +70,53 @@ class BridgeSettings:
         return cls(v['host'], v['port'], served_topics(v['serve_include'], v['serve_exclude']),
                    v['scene_topic'], tuple(v['parameter_nodes']), tuple(v['client_topics']),
                    v['subscription_linger_s'], v['discovery_period_s'], v['service_timeout_s'],
-                   v['client_pose_height_m'], v['flood_requests_per_s'])
+                   v['client_pose_height_m'], v['flood_requests_per_s'],
+                   control_policy(v['host'], v['client_control']), v['client_control'])
+
+
+# -- who may steer ---------------------------------------------------------------------------
+#: How a user lets clients steer a bridge that is not on loopback.
+CONTROL_OPTION = 'fmfc launch --foxglove-control (parameter client_control: allow)'
+
+
+def is_loopback(host: str) -> bool:
+    """Whether a server bound to ``host`` is reachable from this machine only: 127.0.0.0/8,
+    ::1 and the name ``localhost``. Every other address (0.0.0.0 and :: included, which bind
+    every interface) and every other name is not."""
+    if host.strip().lower() == 'localhost':
+        return True
+    try:
+        return ipaddress.ip_address(host.strip().strip('[]')).is_loopback
+    except ValueError:
+        return False
+
+
+@dataclass(frozen=True)
+class ControlPolicy:
+    """Whether clients may publish and set parameters, and why."""
+
+    allowed: bool
+    host: str
+    setting: str          # client_control
+
+    def refusal(self, what: str) -> str:
+        """The error status for a client's attempt at ``what`` on a read-only bridge."""
+        why = ('client_control is refuse' if self.setting == 'refuse' else
+               f'it serves {self.host}, not a loopback address')
+        return (f'{what} refused: this Foxglove bridge is read-only ({why}); '
+                f'{CONTROL_OPTION} lets clients steer')
+
+    @property
+    def exposed(self) -> bool:
+        """Steering allowed on an address other machines can reach (warned at start)."""
+        return self.allowed and not is_loopback(self.host)
+
+
+def control_policy(host: str, setting: str) -> ControlPolicy:
+    """``client_control`` on a server bound to ``host``: ``auto`` allows steering on loopback
+    only, ``allow`` always, ``refuse`` never."""
+    allowed = setting == 'allow' or (setting == 'auto' and is_loopback(host))
+    return ControlPolicy(allowed, host, setting)
 
 
 class AddressError(ValueError):

@@ -20,7 +20,12 @@ node of the graph:
   reason (the protocol's parameterValues has no field for one);
 - client publishing (ClientPublish): only to ``client_topics``, in ``cdr`` or ``json``,
   republished into ROS as the message type of the topic; any other channel is refused
-  with one log line and an error status.
+  with one log line and an error status;
+- who may steer (``client_control``, ``fmfc_ros.foxglove.rules.control_policy``): on a
+  loopback address clients may publish and set parameters; on any other address the
+  bridge is read-only (no ClientPublish, parameter sets refused naming
+  ``--foxglove-control``) unless ``client_control`` is ``allow``, which it then says in
+  one warning line at start.
 
 Work the SDK hands over on its own threads (client publishing, setParameters) is done on
 the node's thread, which looks for it every ``INBOX_PERIOD_S``.
@@ -248,10 +253,16 @@ class FoxgloveBridgeNode(FmfcNode):
         sdk_logger.propagate = False
         self._fg_context = foxglove.Context()
         host, port = settings.host, settings.port
+        # Read-only (client_control): no ClientPublish, so the SDK itself refuses a client's
+        # channel (with its own words, calling no listener); parameter reads stay, sets are
+        # refused below. A client is told once, at its first subscription, what it may do.
+        self._told: set[int] = set()
+        capabilities = [Capability.Time, Capability.Parameters] + (
+            [Capability.ClientPublish] if settings.control.allowed else [])
         try:
             self.server = foxglove.start_server(
                 name=f'fmfc_ros {self.get_fully_qualified_name()}', host=host, port=port,
-                capabilities=[Capability.Time, Capability.Parameters, Capability.ClientPublish],
+                capabilities=capabilities,
                 server_listener=self, supported_encodings=['cdr', 'json'], context=self._fg_context)
         except Exception as exc:   # the SDK raises its own error types
             raise ParameterError(f'cannot serve Foxglove on {websocket_url(host, port)}: '
@@ -264,6 +275,15 @@ class FoxgloveBridgeNode(FmfcNode):
         self._discover()
         self.create_timer(settings.discovery_period_s, self._discover, clock=self._steady)
         self.get_logger().info(f'serving Foxglove on {self.url}')
+        if settings.control.exposed:
+            self.get_logger().warning(
+                f'Foxglove clients that reach {self.url} may steer the flight: publish to '
+                f'{", ".join(sorted(self._client_allowed)) or "no topic"} and set the parameters '
+                f'of {", ".join(sorted(self.remote)) or "no node"} (client_control: '
+                f'{settings.client_control_setting}; docs/security.md)')
+        elif not settings.control.allowed:
+            self.get_logger().info(f'read-only: Foxglove clients may watch, not steer '
+                                   f'({settings.control.refusal("steering")})')
 
     # -- topics ------------------------------------------------------------------------------
     def _discover(self) -> None:
@@ -393,6 +413,8 @@ class FoxgloveBridgeNode(FmfcNode):
         return out
 
     def on_set_parameters(self, client, parameters: list, request_id=None) -> list:
+        if not self.settings.control.allowed:
+            return self._refuse_sets(parameters)
         out = []
         for p in parameters:
             where = split_parameter_name(p.name, self.remote)
@@ -425,6 +447,17 @@ class FoxgloveBridgeNode(FmfcNode):
                 current = (kind, value)
                 self.get_logger().info(f'a Foxglove client set {p.name} = {value!r}')
             out.append(foxglove_parameter(p.name, *current))
+        return out
+
+    def _refuse_sets(self, parameters: list) -> list:
+        """Read-only: every set refused with the option that allows it; the values stay."""
+        out = []
+        for p in parameters:
+            self._status(self.settings.control.refusal(f'setParameters {p.name}'), p.name)
+            where = split_parameter_name(p.name, self.remote)
+            current = self.remote[where[0]].get(where[1]) if where is not None else None
+            if current is not None and current[0] is not None:
+                out.append(foxglove_parameter(p.name, *current))
         return out
 
     def _set_remote(self, remote: RemoteParameters, name: str, kind: str, value: Any):
@@ -461,6 +494,10 @@ class FoxgloveBridgeNode(FmfcNode):
         if channel.topic == self.settings.scene_topic:
             self._scene_full.set()
         self._note_request(client)
+        if not self.settings.control.allowed and client.id not in self._told:
+            self._told.add(client.id)
+            self.server.publish_status(self.settings.control.refusal(
+                'client publishing and parameter sets'), StatusLevel.Warning, 'read-only')
 
     def on_unsubscribe(self, client, channel) -> None:
         self._note_request(client)

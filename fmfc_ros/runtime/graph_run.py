@@ -48,6 +48,9 @@ class GraphOptions:
     #: Serve the flight to Foxglove: ``(host, port)`` of the bridge's WebSocket server
     #: (None: no bridge).
     foxglove: tuple[str, int] | None = None
+    #: Let the bridge's clients steer on any address (its client_control: allow), not
+    #: only on loopback.
+    foxglove_control: bool = False
     #: How node processes start (fmfc_ros.runtime.launcher): ``exec`` each console script, or
     #: ``fork`` them from this process (``fmfc launch``; only where this process never
     #: initialises rclpy itself).
@@ -144,6 +147,8 @@ class GraphRun:
         if options.foxglove is not None:
             bridge = self.graph.node_by_executable('foxglove_bridge')
             extra[bridge.name].update({'host': options.foxglove[0], 'port': options.foxglove[1]})
+            if options.foxglove_control:
+                extra[bridge.name]['client_control'] = 'allow'
         if options.real_time_factor is not None:
             extra[sim.name]['real_time_factor'] = options.real_time_factor
         extra[recorder.name].update({
