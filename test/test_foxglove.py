@@ -359,3 +359,58 @@ def test_the_client_subscribes_again_only_when_refused_for_a_channel_it_saw_adve
     frame('unadvertise', channelIds=[15])            # withdrawn before the try was due
     client.send_due_resubscriptions(at + 3600.0)
     assert len(ws.sent) == sent + 1 and ws.sent[-1]['subscriptions'][0]['id'] == other
+
+
+def _ip(*args: str) -> None:
+    subprocess.run(['ip', *args], check=True, capture_output=True, text=True, timeout=30)
+
+
+@pytest.fixture
+def stand_in_host(tmp_path):
+    """A network namespace with loopback and one end of a veth pair, whose other end lives
+    in a second namespace of its own: an address other than loopback that no interface of
+    this machine carries (nothing reaches the host's interfaces)."""
+    suffix = f'{os.getpid()}_{time.monotonic_ns() % 100000}'
+    host, peer = f'fmfc_fx_{suffix}', f'fmfc_fxp_{suffix}'
+    try:
+        _ip('netns', 'add', host)
+        _ip('netns', 'add', peer)
+    except (OSError, subprocess.CalledProcessError) as exc:
+        pytest.fail(f'network namespaces are needed here (run as root): {exc}')
+    try:
+        _ip('link', 'add', 'fxa', 'netns', host, 'type', 'veth', 'peer', 'name', 'fxb',
+            'netns', peer)
+        _ip('-n', host, 'addr', 'add', '10.213.7.1/30', 'dev', 'fxa')
+        _ip('-n', peer, 'addr', 'add', '10.213.7.2/30', 'dev', 'fxb')
+        for ns, dev in ((host, 'fxa'), (peer, 'fxb'), (host, 'lo'), (peer, 'lo')):
+            _ip('-n', ns, 'link', 'set', dev, 'up')
+        yield host, '10.213.7.1'
+    finally:
+        subprocess.run(['ip', 'netns', 'delete', host], capture_output=True, timeout=30)
+        subprocess.run(['ip', 'netns', 'delete', peer], capture_output=True, timeout=30)
+
+
+@pytest.mark.parametrize('control', [False, True])
+def test_off_loopback_the_bridge_is_read_only_unless_asked_and_then_says_so(
+        ros_domain, tmp_path, stand_in_host, control):
+    """The whole graph in a stand-in host, the bridge bound to its veth address (10.213.7.1,
+    not loopback): read-only by default, and with --foxglove-control one warning line that
+    names the address and what any client there may publish and set."""
+    namespace, address = stand_in_host
+    out = tmp_path / 'run'
+    done = subprocess.run(['ip', 'netns', 'exec', namespace, sys.executable, '-m', 'fmfc_ros.cli',
+                           'launch', '--out', str(out), '--json', '--no-bag', '--duration', '2',
+                           '--foxglove', f'{address}:{free_port()}',
+                           *(['--foxglove-control'] if control else [])],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:] + done.stdout[-3000:]
+    log = (out / 'launch.log').read_text()
+    warned = [line for line in log.splitlines() if 'may steer the flight' in line]
+    read_only = [line for line in log.splitlines() if 'read-only: Foxglove clients may watch' in line]
+    if control:
+        assert len(warned) == 1 and not read_only, log[-3000:]
+        assert f'ws://{address}:' in warned[0] and '/hummingbird/command/pose' in warned[0]
+        assert '/hummingbird/position_controller' in warned[0]
+    else:
+        assert len(read_only) == 1 and not warned, log[-3000:]
+        assert f'it serves {address}, not a loopback address' in read_only[0]
