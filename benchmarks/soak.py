@@ -17,7 +17,7 @@ Checks, each reported and turned into the exit code (0 = all hold):
   CI run sampled the simulator at 1.7 MB, still starting, 12 s after the launch).
 
     python benchmarks/soak.py                 # 600 s, writes runs/soak/soak.json
-    python benchmarks/soak.py --mode lockstep --duration 60 --warm-up-s 4   # the suite's variant
+    python benchmarks/soak.py --mode lockstep --duration 120 --warm-up-s 4   # the suite's variant
 
 ``--mode lockstep`` soaks the same graph, wind and noise with the simulator waiting for
 every node: memory and recording then do not depend on the machine's speed (the suite's

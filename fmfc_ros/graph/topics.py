@@ -56,12 +56,16 @@ class QosSettings:
     def from_params(cls, params: Mapping[str, Any], where: str,
                     odometry: bool = False) -> 'QosSettings':
         """``odometry``: the node reads odometry (and so declares its reliability)."""
-        specs = (QOS_DEPTH_SPEC,) + ((ODOMETRY_RELIABILITY_SPEC,) if odometry else ())
-        values = read_params(specs, params, where, allow_unknown=True)
+        values = read_params(qos_specs(odometry), params, where, allow_unknown=True)
         return cls(values['qos.depth'],
                    values.get('qos.odometry_reliability') == 'best_effort')
 
 
+def qos_specs(odometry: bool = False) -> tuple[Spec, ...]:
+    """The QoS settings a node declares (the odometry's reliability if it reads odometry)."""
+    return (QOS_DEPTH_SPEC,) + ((ODOMETRY_RELIABILITY_SPEC,) if odometry else ())
+
+
 def topic_and_qos_specs(odometry: bool = False) -> tuple[Spec, ...]:
     """What every node declares: the QoS settings and the topic names."""
-    return (QOS_DEPTH_SPEC,) + ((ODOMETRY_RELIABILITY_SPEC,) if odometry else ()) + TOPIC_SPECS
+    return qos_specs(odometry) + TOPIC_SPECS

@@ -14,7 +14,7 @@ from typing import Any, Mapping
 
 from fmfc_ros.model.control_period import control_period_ns
 from fmfc_ros.model.samples import ReferenceSample
-from fmfc_ros.model.trajectories import Trajectory, trajectory_from_params
+from fmfc_ros.model.trajectories import trajectory_from_params
 from fmfc_ros.params.spec import Spec, read_params
 
 REFERENCE_LOOP_SPECS = (
@@ -30,15 +30,11 @@ class ReferenceLoop:
     def __init__(self, params: Mapping[str, Any], where: str) -> None:
         self.where = where
         self.period_ns = control_period_ns(params, where)
-        self.trajectory = self._trajectory(params)
-        self.lookahead = read_params(REFERENCE_LOOP_SPECS, params, where,
-                                     allow_unknown=True)['lookahead_periods']
+        values = read_params(REFERENCE_LOOP_SPECS, params, where, allow_unknown=True)
+        self.trajectory = trajectory_from_params(values['trajectory'], params, where)
+        self.lookahead = values['lookahead_periods']
         self._next_tick = 0          # first control instant not given yet
         self._tick = 0               # the control instant of the last clock tick
-
-    def _trajectory(self, params: Mapping[str, Any]) -> Trajectory:
-        name = read_params(REFERENCE_LOOP_SPECS, params, self.where, allow_unknown=True)['trajectory']
-        return trajectory_from_params(name, params, self.where)
 
     def tick(self, now_ns: int) -> list[ReferenceSample]:
         """The points to publish at clock ``now_ns``, oldest first."""
@@ -59,4 +55,5 @@ class ReferenceLoop:
 
     def reconfigure(self, params: Mapping[str, Any]) -> None:
         """Fly the trajectory ``params`` name from the next tick on (checked first)."""
-        self.trajectory = self._trajectory(params)
+        name = read_params(REFERENCE_LOOP_SPECS, params, self.where, allow_unknown=True)['trajectory']
+        self.trajectory = trajectory_from_params(name, params, self.where)

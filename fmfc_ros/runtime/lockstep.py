@@ -204,22 +204,27 @@ class LockstepCoordinator:
             raise NodeFailure(message)
         rejections('timeout', message + '; holding the last command')
 
-    def keep_recorder_within_window(self, stamp_ns: int) -> None:
-        """Wait until the recorder is at most ``recorder_window_s`` behind ``stamp_ns``."""
+    def _recorder_within_window(self, stamp_ns: int) -> bool:
+        """Spin until the recorder is at most ``recorder_window_s`` behind ``stamp_ns``
+        (True; at once without a recorder), or ``command_timeout_s`` or a stop (False)."""
         s = self.settings
-        if not s.recorder or self._spinner.spin_until(
-                lambda: stamp_ns - self.recorder_stamp_ns <= s.recorder_window_ns,
-                s.command_timeout_s) or not running():
+        return not s.recorder or self._spinner.spin_until(
+            lambda: stamp_ns - self.recorder_stamp_ns <= s.recorder_window_ns,
+            s.command_timeout_s)
+
+    def keep_recorder_within_window(self, stamp_ns: int) -> None:
+        """Each step: the recorder within the window (NodeFailure after the timeout)."""
+        if self._recorder_within_window(stamp_ns) or not running():
             return
+        s = self.settings
         raise NodeFailure(f'{s.recorder} fell {seconds(stamp_ns - self.recorder_stamp_ns):.2f} s '
                           f'behind (window {s.recorder_window_ns / NS_PER_S:g} s) for '
                           f'{s.command_timeout_s:g} s')
 
     def wait_for_recorder_to_catch_up(self, last_ns: int) -> None:
         """At the end: the recorder within the window of the last sample."""
+        if self._recorder_within_window(last_ns) or not running():
+            return
         s = self.settings
-        if s.recorder and not self._spinner.spin_until(
-                lambda: last_ns - self.recorder_stamp_ns <= s.recorder_window_ns,
-                s.command_timeout_s) and running():
-            raise NodeFailure(f'{s.recorder} did not catch up with the last sample (t = '
-                              f'{seconds(last_ns):.3f} s) within {s.command_timeout_s:g} s')
+        raise NodeFailure(f'{s.recorder} did not catch up with the last sample (t = '
+                          f'{seconds(last_ns):.3f} s) within {s.command_timeout_s:g} s')

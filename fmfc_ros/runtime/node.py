@@ -38,7 +38,8 @@ class FmfcNode(Node):
         self.latched: list[LatchedPublisher] = []
         self.node_type: NodeType = node_type(self.executable)
         self.where = f'node {self.get_fully_qualified_name()}'
-        self.parameters = NodeParameters(self, self.node_type, self._validate, self.apply_changes)
+        self.parameters = NodeParameters(self, self.node_type, self.validate_changes,
+                                         self.apply_changes)
         values = self.parameters.values()
         self._topics = topic_names(values, self.where)
         self._qos = QosSettings.from_params(values, self.where,
@@ -52,9 +53,6 @@ class FmfcNode(Node):
     def parameter_values(self) -> dict[str, Any]:
         """Every declared parameter as plain Python values (arrays as lists)."""
         return self.parameters.values()
-
-    def _validate(self, changes: dict[str, Any]) -> str | None:
-        return self.validate_changes(changes)
 
     def validate_changes(self, changes: dict[str, Any]) -> str | None:
         """Reason to refuse run-time ``changes``, or None to accept them. Nodes that
