@@ -27,6 +27,7 @@ setup(
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', sorted(glob('config/*.yaml') + glob('config/*.xml')
                                                 + glob('config/*.json'))),
+        (f'share/{PACKAGE}/config/vehicles', sorted(glob('config/vehicles/*.yaml'))),
     ],
     install_requires=['setuptools'],
     zip_safe=False,

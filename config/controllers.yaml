@@ -43,6 +43,10 @@
       max_rad_s: 1.5707963267948966
     model_free:                      # the ultra-local model, shared by ipd and fipd
       lambda: [1.0, 1.0, 5.0]        # Table 4
+      # lambda_z stands for 1/m: on another airframe it is scaled by this over the
+      # airframe's mass (the Hummingbird's, Table 3, for which Table 4 chose it); 0 flies
+      # Table 4's value on every airframe (docs/results.md, "Other airframes").
+      lambda_mass_kg: 0.716
       estimator: lowpass             # lowpass | algebraic | raw
       lowpass_time_constant_s: [0.1, 0.1, 0.02]
       lowpass_order: 1
@@ -88,9 +92,7 @@
       hover_filter_s: 1.0
       landed_margin_s: 2.0
     attitude:
-      kp: [2.8, 2.8, 0.43]
-      ki: [0.5, 0.5, 0.1]
-      kd: [0.224, 0.224, 0.115]
+      # kp, ki, kd (torques per error) are the airframe's: config/vehicles/<name>.yaml.
       integral_limit_rad_s: [0.2, 0.2, 0.5]
     # When a rotor would go below zero the mixer raises the collective to keep the torques,
     # the total thrust by at most this fraction of the rotors' maximum (4.8 N; the torques

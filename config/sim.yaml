@@ -35,7 +35,9 @@
     # Odometry and ground truth messages per control period (RotorS's sensors can run
     # faster than its controllers); the controllers use the one at each control instant.
     odometry_rate_multiplier: 1
-    initial_position_m: [0.0, 0.0, 0.06]   # paper Sec. 5.1: at rest on the ground
+    # Paper Sec. 5.1: at rest on the ground (a height at or below the landing gear's
+    # contact height rests on it, for every airframe).
+    initial_position_m: [0.0, 0.0, 0.0]
     initial_yaw_rad: 0.0
     # RotorS's odometry_sensor1 noise; the levels are RotorS's mav_generic_odometry_sensor
     # ("odometry_noise" variant): off by default, as in the paper's runs.

@@ -1,6 +1,7 @@
 """Rotor and airframe aerodynamics as RotorS models them (gazebo_motor_model.cpp).
 
-Per rotor i with speed omega_i >= 0, spin direction s_i (+1 counter-clockwise) and hub
+Per rotor i (any number of them) with speed omega_i >= 0, spin direction s_i (+1
+counter-clockwise), its own C_f and C_m, and hub
 position r_i in the body frame (FLU), and u_i = v_air_b + w x r_i the air-relative
 velocity of the hub with v_perp,i its part perpendicular to the rotor axis (body z):
 
@@ -10,8 +11,8 @@ velocity of the hub with v_perp,i its part perpendicular to the rotor axis (body
     rolling moment    R_i = -|omega_i| c_roll v_perp,i
     moment of forces  r_i x (F_i + T_i e_z)
 
-so that M_x = l (T_1 - T_3) and M_y = l (T_2 - T_0) for rotors front, left, back, right
-(the paper's M_phi = l (T2 - T4), M_theta = l (T3 - T1)). The airframe adds a linear drag
+so that for the "+" quadrotor (rotors front, left, back, right) M_x = l (T_1 - T_3) and
+M_y = l (T_2 - T_0) (the paper's M_phi = l (T2 - T4), M_theta = l (T3 - T1)). The airframe adds a linear drag
 -c_body * v_air_b per body axis (this project's choice; RotorS has none).
 """
 from __future__ import annotations
@@ -22,14 +23,14 @@ from numba import njit
 
 @njit(cache=True)
 def rotor_wrench(rotor_speed, air_velocity_b, wx, wy, wz, c):
-    """Body-frame force (N), moment (N m) of the four rotors and their spin momentum (N m s)."""
+    """Body-frame force (N), moment (N m) of the rotors and their spin momentum (N m s)."""
     force = np.zeros(3)
     moment = np.zeros(3)
     spin_momentum = 0.0
-    for i in range(4):
+    for i in range(c.rotor_position_m.shape[0]):
         speed = rotor_speed[i]
         abs_speed = abs(speed)
-        thrust = c.thrust_coefficient * speed * abs_speed
+        thrust = c.thrust_coefficient[i] * speed * abs_speed
         rx = c.rotor_position_m[i, 0]
         ry = c.rotor_position_m[i, 1]
         rz = c.rotor_position_m[i, 2]
@@ -42,7 +43,7 @@ def rotor_wrench(rotor_speed, air_velocity_b, wx, wy, wz, c):
         force[2] += thrust
         moment[0] += ry * thrust - rz * fy - abs_speed * c.rolling_moment_coefficient * ux
         moment[1] += rz * fx - rx * thrust - abs_speed * c.rolling_moment_coefficient * uy
-        moment[2] += rx * fy - ry * fx - c.rotor_direction[i] * c.moment_constant * thrust
+        moment[2] += rx * fy - ry * fx - c.rotor_direction[i] * c.moment_constant[i] * thrust
         spin_momentum += c.rotor_direction[i] * speed
     return force, moment, spin_momentum * c.rotor_inertia
 

@@ -18,8 +18,9 @@ from sim_node.sensors import OdometryNoise, OdometrySensor
 
 SIM_SPECS = SAFETY_SPECS + (
     Spec('physics_rate_hz', 'float', 'RK4 step rate of the plant', 'Hz', low=1.0, high=1.0e6),
-    Spec('initial_position_m', 'float[]', 'start position (at rest)', 'm', low=-1.0e4, high=1.0e4,
-         length=3),
+    Spec('initial_position_m', 'float[]', 'start position (at rest); a height at or below the '
+         'contact height (ground + vehicle.landing_gear_height_m) starts resting on the ground',
+         'm', low=-1.0e4, high=1.0e4, length=3),
     Spec('initial_yaw_rad', 'float', 'start heading', 'rad', low=-10.0, high=10.0),
     Spec('scenario', 'str', 'scenario name from scenarios.names'),
     Spec('odometry_rate_multiplier', 'int', 'odometry (and ground truth) messages per control '
@@ -28,6 +29,7 @@ SIM_SPECS = SAFETY_SPECS + (
 
 @dataclass(frozen=True)
 class SimConfig:
+    vehicle_name: str
     nominal_vehicle: VehicleParams
     world: World
     scenario: Scenario
@@ -51,6 +53,7 @@ class SimConfig:
                 f'{v["odometry_rate_multiplier"]} must give whole numbers of physics steps per '
                 f'odometry period and of odometry periods per control period ({period} ns)')
         return cls(
+            vehicle_name=str(params.get('vehicle_name', '')),
             nominal_vehicle=VehicleParams.from_params(params, where),
             world=World.from_params(params, where),
             scenario=scenario_from_params(v['scenario'], params, where),
@@ -80,5 +83,5 @@ class SimConfig:
         from dataclasses import replace
         plant = self.build_plant()
         hover = self.nominal_vehicle.hover_rotor_speed_rad_s(self.world.gravity_m_s2)
-        plant.advance([hover] * 4, self.odometry_period_ns)
+        plant.advance([hover] * plant.rotor_count, self.odometry_period_ns)
         OdometrySensor(replace(self.noise, enabled=True)).measure(plant.state().ground_truth())

@@ -1,4 +1,4 @@
-"""Rigid-body quadrotor dynamics and their fixed-step RK4 integration (numba kernel).
+"""Rigid-body multirotor dynamics and their fixed-step RK4 integration (numba kernel).
 
 Newton-Euler in the world frame for translation and the body frame for rotation
 (paper eqs. 2-5, with the Z-Y-X rotation of docs/paper.md):
@@ -42,10 +42,10 @@ class PlantConstants(NamedTuple):
 
     mass_kg: float
     inertia_kg_m2: np.ndarray           # (3,)
-    rotor_position_m: np.ndarray        # (4, 3) body frame
-    rotor_direction: np.ndarray         # (4,) +1 counter-clockwise
-    thrust_coefficient: float
-    moment_constant: float
+    rotor_position_m: np.ndarray        # (N, 3) body frame
+    rotor_direction: np.ndarray         # (N,) +1 counter-clockwise
+    thrust_coefficient: np.ndarray      # (N,) C_f per rotor, N s^2
+    moment_constant: np.ndarray         # (N,) C_m per rotor, m
     rotor_inertia: float
     rotor_drag_coefficient: float
     rolling_moment_coefficient: float
@@ -61,8 +61,8 @@ def plant_constants(vehicle: VehicleParams, world: World, ground_enabled: bool =
         inertia_kg_m2=np.array(vehicle.inertia_kg_m2, dtype=np.float64),
         rotor_position_m=vehicle.rotor_positions_m(),
         rotor_direction=np.array(vehicle.rotor_directions, dtype=np.float64),
-        thrust_coefficient=float(vehicle.thrust_coefficient_n_s2),
-        moment_constant=float(vehicle.moment_constant_m),
+        thrust_coefficient=np.array(vehicle.rotor_thrust_coefficients_n_s2, dtype=np.float64),
+        moment_constant=np.array(vehicle.rotor_moment_constants_m, dtype=np.float64),
         rotor_inertia=float(vehicle.rotor_inertia_kg_m2),
         rotor_drag_coefficient=float(vehicle.rotor_drag_coefficient_n_s2_m),
         rolling_moment_coefficient=float(vehicle.rolling_moment_coefficient_n_s2),
@@ -136,7 +136,7 @@ def rk4_step(x, speed0, speed_half, speed_full, air, force, dt, c, k1, k2, k3, k
 def advance(x, rotor_speed, landed, command, air, force, dt, lag, c):
     """Integrate ``len(air)`` physics steps of ``dt`` s with a constant rotor command.
 
-    ``x`` (13,) and ``rotor_speed`` (4,) are updated in place; ``air`` and ``force`` are
+    ``x`` (13,) and ``rotor_speed`` (N,) are updated in place; ``air`` and ``force`` are
     (n_steps, 3 stages, 3) air velocity (m/s) and external force (N) in the world frame.
     Returns the new landed flag.
     """
@@ -146,10 +146,11 @@ def advance(x, rotor_speed, landed, command, air, force, dt, lag, c):
     k3 = np.empty(STATE_SIZE)
     k4 = np.empty(STATE_SIZE)
     tmp = np.empty(STATE_SIZE)
-    speed_half = np.empty(4)
-    speed_full = np.empty(4)
+    n_rotors = rotor_speed.shape[0]
+    speed_half = np.empty(n_rotors)
+    speed_full = np.empty(n_rotors)
     for step in range(n_steps):
-        for i in range(4):
+        for i in range(n_rotors):
             speed_half[i] = rotor_speed_at(rotor_speed[i], command[i], 0, lag)
             speed_full[i] = rotor_speed_at(rotor_speed[i], command[i], 1, lag)
         if landed:
@@ -161,7 +162,7 @@ def advance(x, rotor_speed, landed, command, air, force, dt, lag, c):
             if c.ground_enabled and x[2] < c.contact_height_m and x[5] <= 0.0:
                 touch_down(x, c.contact_height_m)
                 landed = True
-        for i in range(4):
+        for i in range(n_rotors):
             rotor_speed[i] = speed_full[i]
     return landed
 

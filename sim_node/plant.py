@@ -1,4 +1,4 @@
-"""The simulated quadrotor: state, motors, wind and ground, advanced in fixed steps.
+"""The simulated multirotor: state, motors, wind and ground, advanced in fixed steps.
 
 ``Quadrotor.advance(command, duration_ns)`` holds a rotor-speed command (zero-order hold,
 as a motor controller does between messages) and integrates the dynamics with RK4 at the
@@ -49,7 +49,8 @@ class PlantState:
 
 
 class Quadrotor:
-    """Rigid-body quadrotor with RotorS motors and aerodynamics."""
+    """Rigid-body multirotor with RotorS motors and aerodynamics; the rotor speed command
+    has one entry per rotor of ``vehicle`` (``vehicle.rotor_count``)."""
 
     def __init__(self, vehicle: VehicleParams, world: World, wind: Wind | None = None,
                  physics_rate_hz: float = 1000.0,
@@ -57,7 +58,7 @@ class Quadrotor:
                  initial_orientation_wxyz=(1.0, 0.0, 0.0, 0.0),
                  initial_velocity_world_m_s=(0.0, 0.0, 0.0),
                  initial_body_rate_rad_s=(0.0, 0.0, 0.0),
-                 initial_rotor_speed_rad_s=(0.0, 0.0, 0.0, 0.0),
+                 initial_rotor_speed_rad_s=None,
                  ground_contact: bool = True) -> None:
         period_ns = NS_PER_S / physics_rate_hz
         if physics_rate_hz <= 0 or period_ns != int(period_ns):
@@ -82,12 +83,20 @@ class Quadrotor:
         self._x[3:6] = initial_velocity_world_m_s
         self._x[6:10] = q
         self._x[10:13] = initial_body_rate_rad_s
+        self.rotor_count = vehicle.rotor_count
+        if initial_rotor_speed_rad_s is None:
+            initial_rotor_speed_rad_s = (0.0,) * self.rotor_count
         self._rotor_speed = np.clip(np.asarray(initial_rotor_speed_rad_s, dtype=np.float64),
                                     0.0, self._max_speed)
+        if self._rotor_speed.shape != (self.rotor_count,):
+            raise ValueError(f'initial_rotor_speed_rad_s has {self._rotor_speed.size} entries; '
+                             f'the vehicle has {self.rotor_count} rotors')
         contact = self._constants.contact_height_m
-        if ground_contact and self._x[2] < contact - 1e-9:
+        # At rest at or below the contact height (ground + landing gear): resting on the
+        # ground, whatever the airframe's landing gear (one start position for all).
+        if ground_contact and self._x[2] < contact - 1e-9 and np.any(self._x[3:6]):
             raise ValueError(f'initial altitude {self._x[2]} m is below the contact height '
-                             f'{contact} m (ground + landing gear)')
+                             f'{contact} m (ground + landing gear) with a velocity')
         self._landed = bool(ground_contact and self._x[2] <= contact + 1e-9
                             and not np.any(self._x[3:6]))
         if self._landed:
@@ -123,16 +132,18 @@ class Quadrotor:
 
     def _clipped_command(self, speeds) -> np.ndarray:
         """The command clipped to 0 .. max speed as np.clip does (NaN stays NaN, -0.0
-        stays -0.0); ValueError unless 4 values, none NaN. A tuple of 4 numbers (what the
-        loops hold) skips numpy's conversion of a sequence."""
+        stays -0.0); ValueError unless one value per rotor, none NaN. A tuple of numbers
+        (what the loops hold) skips numpy's conversion of a sequence."""
         top = self._max_speed
-        if type(speeds) is tuple and len(speeds) == 4:
+        n = self.rotor_count
+        if type(speeds) is tuple and len(speeds) == n:
             clipped = [0.0 if v < 0.0 else top if v > top else v for v in speeds]
-            if clipped[0] + clipped[1] + clipped[2] + clipped[3] <= 4.0 * top:  # False for NaN
+            if sum(clipped) <= n * top:  # False for NaN
                 return np.array(clipped, dtype=np.float64)
         command = np.clip(np.asarray(speeds, dtype=np.float64), 0.0, top)
-        if command.shape != (4,) or not np.all(np.isfinite(command)):
-            raise ValueError(f'rotor speed command must be 4 finite values, got {command!r}')
+        if command.shape != (n,) or not np.all(np.isfinite(command)):
+            raise ValueError(f'rotor speed command must be {n} finite values (one per rotor), '
+                             f'got {command!r}')
         return command
 
     def air_velocity_m_s(self, stamp_ns: int | None = None) -> np.ndarray:

@@ -1,7 +1,7 @@
 """Scenarios of Sec. 5.2: what differs between the real plant and the controllers' model.
 
 A scenario changes the plant only; the controllers and the mixer keep the nominal
-vehicle of ``config/hummingbird.yaml``. Scenarios are named blocks in
+vehicle (``config/vehicles/<name>.yaml``). Scenarios are named blocks in
 ``config/scenarios.yaml`` (``scenarios.<name>.*``), listed in ``scenarios.names``; what a
 block leaves out comes from ``scenarios.defaults`` (no payload, scales 1, still air).
 """
@@ -44,8 +44,10 @@ class Scenario:
         """The true vehicle of this scenario, from the controllers' nominal one."""
         return nominal.scaled(
             mass_kg=nominal.mass_kg + self.payload_kg,
-            thrust_coefficient_n_s2=nominal.thrust_coefficient_n_s2 * self.thrust_coefficient_scale,
-            moment_constant_m=nominal.moment_constant_m * self.moment_constant_scale,
+            rotor_thrust_coefficients_n_s2=tuple(c * self.thrust_coefficient_scale
+                                                 for c in nominal.rotor_thrust_coefficients_n_s2),
+            rotor_moment_constants_m=tuple(c * self.moment_constant_scale
+                                           for c in nominal.rotor_moment_constants_m),
             inertia_kg_m2=tuple(j * s for j, s in zip(nominal.inertia_kg_m2, self.inertia_scale)),
         )
 

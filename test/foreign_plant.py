@@ -1,14 +1,17 @@
 """A plant of someone else's, for the simulator-contract test (docs/simulator_contract.md).
 
 It uses no code of this package and ROS's default QoS everywhere: its own rigid-body
-model (explicit Euler at 1 kHz, rotors without lag, a flat floor), the AscTec
-Hummingbird's published constants, and the contract's topics. In lockstep it publishes
+model (explicit Euler at 1 kHz, rotors without lag, a flat floor), the published
+constants of the AscTec Hummingbird ("+" quadrotor) or, with AIRFRAME hexa, of the
+AscTec Firefly (six rotors, RotorS's firefly.xacro), and the contract's topics. In lockstep it publishes
 /clock and odometry for t_k, waits for the command/motor_speed stamped t_k, applies it
 for one 10 ms period, and repeats; at the end it prints one JSON line with what it flew. With LOSE_AT_S it drops the first
 motor command stamped LOSE_AT_S as if the network had lost it, so that the command must
 come again after the contract's resend.
 
-    python test/foreign_plant.py NAMESPACE DURATION_S [LOSE_AT_S]
+    python test/foreign_plant.py NAMESPACE DURATION_S [LOSE_AT_S [AIRFRAME]]
+
+AIRFRAME is quad (default) or hexa; LOSE_AT_S -1 loses nothing.
 """
 import json
 import math
@@ -21,10 +24,15 @@ from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-MASS_KG, GRAVITY = 0.716, 9.81
-INERTIA = np.array([0.007, 0.007, 0.012])
-ARM_M, CF, CM = 0.17, 8.54858e-06, 0.016
-FLOOR_Z_M = 0.06                      # centre of gravity on the ground
+GRAVITY = 9.81
+# Per airframe: mass (kg), inertia (kg m^2), arm angles from body x (deg), arm (m), spin
+# directions (+1 counter-clockwise), C_f (N s^2), C_m (m), resting height of the CoG (m).
+AIRFRAMES = {
+    'quad': (0.716, [0.007, 0.007, 0.012], [0, 90, 180, 270], 0.17, [-1, 1, -1, 1],
+             8.54858e-06, 0.016, 0.06),
+    'hexa': (1.53, [0.0347563, 0.0458929, 0.0977], [30, 90, 150, 210, 270, 330], 0.215,
+             [1, -1, 1, -1, 1, -1], 8.54858e-06, 0.016, 0.08),
+}
 PERIOD_NS, SUBSTEPS = 10_000_000, 10
 RESEND_AFTER_S = 0.5                  # wall time without the step's command
 
@@ -37,26 +45,33 @@ def quat_to_matrix(q):
 
 
 class Plant:
-    def __init__(self):
-        self.p = np.array([0.0, 0.0, FLOOR_Z_M])
+    def __init__(self, airframe):
+        (self.mass, inertia, angles_deg, arm, directions, self.cf, self.cm,
+         self.floor_z) = AIRFRAMES[airframe]
+        self.inertia = np.array(inertia)
+        angles = np.radians(angles_deg)
+        self.hub_x, self.hub_y = arm * np.cos(angles), arm * np.sin(angles)
+        self.directions = np.array(directions, dtype=float)
+        self.p = np.array([0.0, 0.0, self.floor_z])
         self.v = np.zeros(3)
         self.q = np.array([1.0, 0.0, 0.0, 0.0])
         self.w = np.zeros(3)
-        self.omega = np.zeros(4)
+        self.omega = np.zeros(len(angles))
 
     def step(self, dt):
-        thrusts = CF * self.omega ** 2                  # front, left, back, right
-        torque = np.array([ARM_M * (thrusts[1] - thrusts[3]), ARM_M * (thrusts[2] - thrusts[0]),
-                           CM * (thrusts[0] - thrusts[1] + thrusts[2] - thrusts[3])])
+        thrusts = self.cf * self.omega ** 2
+        # Lever arms of the thrusts, and each rotor's drag torque against its spin.
+        torque = np.array([self.hub_y @ thrusts, -self.hub_x @ thrusts,
+                           -self.cm * (self.directions @ thrusts)])
         r = quat_to_matrix(self.q)
-        accel = r @ np.array([0.0, 0.0, thrusts.sum() / MASS_KG]) - np.array([0.0, 0.0, GRAVITY])
+        accel = r @ np.array([0.0, 0.0, thrusts.sum() / self.mass]) - np.array([0.0, 0.0, GRAVITY])
         self.v += accel * dt
         self.p += self.v * dt
-        if self.p[2] <= FLOOR_Z_M:                      # resting on the floor
-            self.p[2], self.v[:] = FLOOR_Z_M, np.maximum(self.v, 0.0) * [0, 0, 1]
-            if thrusts.sum() < MASS_KG * GRAVITY:
+        if self.p[2] <= self.floor_z:                   # resting on the floor
+            self.p[2], self.v[:] = self.floor_z, np.maximum(self.v, 0.0) * [0, 0, 1]
+            if thrusts.sum() < self.mass * GRAVITY:
                 self.w[:] = 0.0
-        self.w += (torque - np.cross(self.w, INERTIA * self.w)) / INERTIA * dt
+        self.w += (torque - np.cross(self.w, self.inertia * self.w)) / self.inertia * dt
         w, x, y, z = self.q
         p, q_, r_ = self.w
         dq = 0.5 * np.array([-x * p - y * q_ - z * r_, w * p + y * r_ - z * q_,
@@ -88,7 +103,10 @@ def publish_step(plant, stamp, namespace, clock_pub, odom_pub, truth_pub):
 def main():
     namespace, duration_s = sys.argv[1], float(sys.argv[2])
     lose_ns = round(float(sys.argv[3]) * 1e9) if len(sys.argv) > 3 else None
-    lost = []
+    airframe = sys.argv[4] if len(sys.argv) > 4 else 'quad'
+    plant = Plant(airframe)
+    names = [f'rotor_{i}' for i in range(len(plant.omega))]
+    lost, wrong = [], []
     rclpy.init()
     node = rclpy.create_node('my_plant', namespace=namespace)
     clock_pub = node.create_publisher(Clock, '/clock', 10)
@@ -97,7 +115,9 @@ def main():
     commands = {}
 
     def on_command(msg):
-        if list(msg.name) == ['rotor_0', 'rotor_1', 'rotor_2', 'rotor_3']:
+        if list(msg.name) != names:
+            wrong.append(list(msg.name))
+        else:
             stamp_ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
             if stamp_ns == lose_ns and not lost:
                 lost.append(stamp_ns)
@@ -118,7 +138,7 @@ def main():
     # not matched yet missed t = 0 and the loop never started. So, as the contract says,
     # a step's clock, odometry and ground truth go out again until its command comes
     # (the package's nodes ignore exact repeats).
-    plant, heights, stamp, resent = Plant(), [], 0, 0
+    heights, stamp, resent = [], 0, 0
     while stamp <= int(duration_s * 1e9):
         waited = sent = time.monotonic()
         publish_step(plant, stamp, namespace, clock_pub, odom_pub, truth_pub)
@@ -135,7 +155,7 @@ def main():
         heights.append((stamp / 1e9, float(plant.p[2]), float(math.hypot(plant.p[0], plant.p[1]))))
         stamp += PERIOD_NS
     print(json.dumps({'samples': len(heights), 'heights': heights[::10], 'resent': resent,
-                      'lost': lost}), flush=True)
+                      'lost': lost, 'wrong_names': wrong[:3]}), flush=True)
     node.destroy_node()
     rclpy.shutdown()
 

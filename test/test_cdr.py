@@ -363,7 +363,20 @@ def test_encoders_refuse_stamps_outside_int32_seconds():
     with pytest.raises(ValueError, match='at least one'):
         cdr.encode_trajectory([])
     with pytest.raises(ValueError, match='cannot encode'):
-        cdr.encode_motor_speed(MotorSpeedCommand(0, (0.0,) * 3))
+        cdr.encode_motor_speed(MotorSpeedCommand(0, (0.0, 0.0, 'fast', 0.0)))
+
+
+@pytest.mark.parametrize('rotor_count', [4, 6, 8])
+def test_motor_speed_has_one_named_entry_per_rotor_and_a_receiver_refuses_another_count(rotor_count):
+    cmd = MotorSpeedCommand(7, tuple(100.0 + i for i in range(rotor_count)))
+    assert_encodes_like_rclpy(cdr.encode_motor_speed(cmd), wire.motor_speed_message(cmd))
+    assert list(wire.motor_speed_message(cmd).name) == [f'rotor_{i}' for i in range(rotor_count)]
+    assert cdr.decode_motor_speed(cdr.encode_motor_speed(cmd), rotor_count) == cmd
+    for other in (rotor_count - 2, rotor_count + 2):
+        with pytest.raises(MessageError, match=f"rotor_{rotor_count - 1}"):
+            cdr.decode_motor_speed(cdr.encode_motor_speed(cmd), other)
+        with pytest.raises(MessageError):
+            wire.motor_speed_command(wire.motor_speed_message(cmd), other)
 
 
 # -- decoders ----------------------------------------------------------------------------

@@ -13,6 +13,7 @@ from fmfc_ros.control.mav_attitude import (ALLOCATION, ALLOCATION_ROTOR_DIRECTIO
 from fmfc_ros.control.mixer import Mixer
 from fmfc_ros.control.position import InvalidInputError
 from fmfc_ros.loops.attitude import check_attitude_inputs
+from fmfc_ros.graph.node_types import node_type
 from fmfc_ros.graph.run_spec import RunSpec, node_parameters
 from fmfc_ros.params.files import ParameterError
 from fmfc_ros.model.rotation import euler_zyx, quaternion_from_euler_zyx
@@ -66,7 +67,7 @@ def command(roll=0.0, pitch=0.0, thrust=7.0, yaw_rate=0.0, yaw=0.0):
 
 def realised(vehicle, speeds):
     """K A w^2: (torque x, y, z, thrust) the rotors give, in the controller's model."""
-    l, kf, km = vehicle.arm_length_m, vehicle.thrust_coefficient_n_s2, vehicle.moment_constant_m
+    l, kf, km = vehicle.uniform('rotor_arm_lengths_m'), vehicle.uniform('rotor_thrust_coefficients_n_s2'), vehicle.uniform('rotor_moment_constants_m')
     return np.diag([l * kf, l * kf, kf * km, kf]) @ ALLOCATION @ np.square(speeds)
 
 
@@ -152,18 +153,28 @@ def test_allocation_agrees_with_the_project_mixer_for_the_configured_rotor_direc
     # builds its matrix from the rotor positions and the configured spin directions).
     assert tuple(vehicle.rotor_directions) == ALLOCATION_ROTOR_DIRECTIONS
     mixer = Mixer(vehicle)
-    kf = vehicle.thrust_coefficient_n_s2
+    kf = vehicle.uniform('rotor_thrust_coefficients_n_s2')
     rng = np.random.default_rng(3)
     for speeds in rng.uniform(200.0, 800.0, size=(20, 4)):
         thrust, tx, ty, tz = mixer.allocation @ (kf * np.square(speeds))
         np.testing.assert_allclose(realised(vehicle, speeds), [tx, ty, tz, thrust], rtol=1e-12)
     # Row by row: A's yaw row is minus the spin directions, as the Mixer's is.
-    np.testing.assert_allclose(ALLOCATION[2] * vehicle.moment_constant_m, mixer.allocation[3])
+    np.testing.assert_allclose(ALLOCATION[2] * vehicle.uniform('rotor_moment_constants_m'), mixer.allocation[3])
 
 
 def test_refuses_a_vehicle_whose_rotor_directions_do_not_match_the_allocation(base):
-    with pytest.raises(ParameterError, match=r"vehicle\.rotor_directions.*\[1, -1, 1, -1\]"):
-        MavPidAttitudeController({**base, 'vehicle.rotor_directions': [1, -1, 1, -1]}, WHERE)
+    with pytest.raises(ParameterError, match=r"vehicle\.rotors\.\*.*directions \[1, -1, 1, -1\]"
+                                             r".*use the pid attitude controller"):
+        MavPidAttitudeController({**base, 'vehicle.rotors.direction': [1, -1, 1, -1]}, WHERE)
+
+
+def test_refuses_a_hexacopter_and_an_x_layout(base):
+    firefly = node_type('attitude_controller').defaults('firefly', 'firefly')
+    with pytest.raises(ParameterError, match=r'6 rotors .*fixed "\+" allocation'):
+        MavPidAttitudeController({**firefly, 'controller_type': 'mav_pid'}, WHERE)
+    x_layout = [0.785398163397, 2.35619449019, -2.35619449019, -0.785398163397]
+    with pytest.raises(ParameterError, match=r'4 rotors at \[0.7854'):
+        MavPidAttitudeController({**base, 'vehicle.rotors.angle_rad': x_layout}, WHERE)
 
 
 def test_cross_term_is_subtracted_as_published(base, vehicle, world):
@@ -286,7 +297,7 @@ def test_pure_thrust_gives_equal_speeds_as_todays_mixer(base, vehicle):
     mav = MavPidAttitudeController(base, WHERE)
     today = make_attitude_controller(base, WHERE)
     for thrust in (0.0, -1.0, 3.0, 7.0, 20.0, 2.0 * vehicle.max_total_thrust_n()):
-        expected = min(math.sqrt(max(thrust, 0.0) / (4.0 * vehicle.thrust_coefficient_n_s2)),
+        expected = min(math.sqrt(max(thrust, 0.0) / (4.0 * vehicle.uniform('rotor_thrust_coefficients_n_s2'))),
                        vehicle.max_rotor_speed_rad_s)
         assert mav.rotor_speeds_rad_s(thrust) == pytest.approx((expected,) * 4, rel=1e-12)
         assert today.rotor_speeds_rad_s(thrust) == today.mixer.rotor_speeds_rad_s(thrust, (0, 0, 0))

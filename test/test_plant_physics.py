@@ -50,7 +50,7 @@ def test_constant_thrust_above_weight_gives_analytic_acceleration(vehicle, world
     omega = 1.2 * hover_speed(vehicle, world)
     plant = Quadrotor(still_air, world, initial_position_m=(0.0, 0.0, 1.0),
                       initial_rotor_speed_rad_s=[omega] * 4)
-    accel = 4 * vehicle.thrust_coefficient_n_s2 * omega ** 2 / vehicle.mass_kg - world.gravity_m_s2
+    accel = 4 * vehicle.uniform('rotor_thrust_coefficients_n_s2') * omega ** 2 / vehicle.mass_kg - world.gravity_m_s2
     for _ in range(200):
         plant.advance([omega] * 4, 10 * MS)
     t = 2.0
@@ -64,7 +64,7 @@ def test_vertical_climb_with_airframe_drag_follows_exponential_solution(vehicle,
     omega = 1.2 * hover_speed(vehicle, world)
     plant = Quadrotor(vehicle, world, initial_position_m=(0.0, 0.0, 1.0),
                       initial_rotor_speed_rad_s=[omega] * 4)
-    a0 = 4 * vehicle.thrust_coefficient_n_s2 * omega ** 2 / vehicle.mass_kg - world.gravity_m_s2
+    a0 = 4 * vehicle.uniform('rotor_thrust_coefficients_n_s2') * omega ** 2 / vehicle.mass_kg - world.gravity_m_s2
     k = vehicle.body_drag_coefficient_n_s_m[2] / vehicle.mass_kg
     for _ in range(300):
         plant.advance([omega] * 4, 10 * MS)

@@ -30,7 +30,8 @@ def by_id(update):
 
 def test_settings_come_from_the_package_files_and_bad_values_name_the_parameter():
     s = settings()
-    assert s.arm_length_m == 0.17 and s.period_s == 0.05   # hummingbird.yaml, foxglove.yaml
+    assert s.arm_length_m == 0.17 and s.period_s == 0.05   # vehicles/hummingbird.yaml, foxglove.yaml
+    assert s.rotor_hubs_m == ((0.17, 0.0), (0.0, 0.17), (-0.17, 0.0), (0.0, -0.17))
     params = node_type('foxglove_bridge').defaults('hummingbird')
     params['scene.path_spacing_m'] = -1.0
     with pytest.raises(ParameterError, match='scene.path_spacing_m'):

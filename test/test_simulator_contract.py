@@ -56,3 +56,32 @@ def test_an_independent_plant_flies_the_nodes_with_their_defaults(ros_domain, tm
     assert all(abs(z - HOVER_HEIGHT_M) < 0.1 and r < 0.1 for z, r in last_second), last_second
     recorded = json.loads(summary.read_text())
     assert recorded['samples'] > 1000 and recorded['final_reference_m'] == [0.0, 0.0, 1.0]
+
+
+def test_an_independent_hexacopter_flies_the_nodes_told_its_airframe(ros_domain, tmp_path):
+    """Six rotors: the plant's own Firefly model; the controllers are told the airframe
+    (vehicle_name) and nothing else, and send one named entry per rotor."""
+    vehicle = ('-p', 'vehicle_name:=firefly')
+    nodes = {'trajectory_generator': fmfc_run('trajectory_generator', '-p', 'trajectory:=hover'),
+             'position_controller': fmfc_run('position_controller', *vehicle),
+             'attitude_controller': fmfc_run('attitude_controller', *vehicle),
+             'metrics_recorder': fmfc_run('metrics_recorder', '-p',
+                                          f'summary_path:={tmp_path / "summary.json"}')}
+    try:
+        plant = subprocess.run([sys.executable, str(HERE / 'foreign_plant.py'), NS, '12', '-1',
+                                'hexa'], capture_output=True, text=True, timeout=300)
+        assert plant.returncode == 0, plant.stderr[-3000:]
+        flown = json.loads(plant.stdout.strip().splitlines()[-1])
+    finally:
+        for process in nodes.values():
+            if process.poll() is None:
+                process.send_signal(signal.SIGINT)
+        outputs = {name: p.communicate(timeout=60) for name, p in nodes.items()}
+    for name, process in nodes.items():
+        assert process.returncode == 0, (name, outputs[name][1][-2000:])
+        assert 'Traceback' not in outputs[name][1], (name, outputs[name][1][-2000:])
+    heights = flown['heights']
+    assert flown['samples'] == 1201 and flown['wrong_names'] == []
+    assert heights[0][1] == pytest.approx(0.08)                      # resting on the floor
+    last_second = [(z, r) for t, z, r in heights if t >= 11.0]
+    assert all(abs(z - HOVER_HEIGHT_M) < 0.1 and r < 0.1 for z, r in last_second), last_second

@@ -99,7 +99,7 @@ def test_mixer_realises_thrust_and_torques_and_clips_to_motor_limits():
     mixer = Mixer(vehicle)
     u = (7.0, 0.01, -0.02, 0.003)
     speeds = np.array(mixer.rotor_speeds_rad_s(u[0], u[1:]))
-    thrusts = vehicle.thrust_coefficient_n_s2 * speeds ** 2
+    thrusts = vehicle.uniform('rotor_thrust_coefficients_n_s2') * speeds ** 2
     np.testing.assert_allclose(mixer.allocation @ thrusts, u, rtol=1e-12, atol=1e-15)
     # Positive yaw torque comes from the clockwise (front, back) rotors spinning faster.
     yaw_only = np.array(mixer.rotor_speeds_rad_s(7.0, (0.0, 0.0, 0.01)))
@@ -112,12 +112,12 @@ def test_mixer_realises_thrust_and_torques_and_clips_to_motor_limits():
 def test_a_saturated_mixer_keeps_the_torques_and_gives_up_collective_thrust():
     vehicle = load_vehicle()
     mixer = Mixer(vehicle)
-    t_max = vehicle.thrust_coefficient_n_s2 * vehicle.max_rotor_speed_rad_s ** 2
+    t_max = vehicle.uniform('rotor_thrust_coefficients_n_s2') * vehicle.max_rotor_speed_rad_s ** 2
 
     def realised(u1, torque):
         speeds = np.array(mixer.rotor_speeds_rad_s(u1, torque))
         assert np.all((speeds >= 0.0) & (speeds <= vehicle.max_rotor_speed_rad_s))
-        return mixer.allocation @ (vehicle.thrust_coefficient_n_s2 * speeds ** 2)
+        return mixer.allocation @ (vehicle.uniform('rotor_thrust_coefficients_n_s2') * speeds ** 2)
     # Near full thrust a pitch torque would push the back rotor past its maximum: the
     # collective gives way, the torque is realised in full.
     u = realised(4 * t_max - 0.1, (0.0, 0.2, 0.0))
@@ -126,7 +126,7 @@ def test_a_saturated_mixer_keeps_the_torques_and_gives_up_collective_thrust():
     # right rotor at zero and the left at 2 tau / l ... (front and back half of it).
     u = realised(0.0, (0.1, 0.0, 0.0))
     assert u[1] == pytest.approx(0.1, rel=1e-9)
-    assert u[0] == pytest.approx(2 * 0.1 / vehicle.arm_length_m, rel=1e-9)
+    assert u[0] == pytest.approx(2 * 0.1 / vehicle.uniform('rotor_arm_lengths_m'), rel=1e-9)
     # More torque than the rotors' range: all torques scaled down together, none reversed.
     u = realised(7.0, (5.0, -5.0, 0.0))
     assert u[1] > 0.0 and u[2] < 0.0 and u[1] == pytest.approx(-u[2], rel=1e-9)
@@ -137,12 +137,12 @@ def test_a_bounded_boost_raises_the_collective_only_so_far_then_the_torques_give
     vehicle = load_vehicle()
     boost_n = 1.0
     mixer = Mixer(vehicle, max_collective_boost_n=boost_n)
-    arm = vehicle.arm_length_m
+    arm = vehicle.uniform('rotor_arm_lengths_m')
 
     def realised(u1, torque):
         speeds = np.array(mixer.rotor_speeds_rad_s(u1, torque))
         assert np.all((speeds >= 0.0) & (speeds <= vehicle.max_rotor_speed_rad_s))
-        return mixer.allocation @ (vehicle.thrust_coefficient_n_s2 * speeds ** 2)
+        return mixer.allocation @ (vehicle.uniform('rotor_thrust_coefficients_n_s2') * speeds ** 2)
     # Within the boost: the torque in full, the total raised just enough (2 tau / l).
     u = realised(0.0, (0.4 * boost_n * arm, 0.0, 0.0))
     assert u[1] == pytest.approx(0.4 * boost_n * arm, rel=1e-9)

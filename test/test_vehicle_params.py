@@ -1,4 +1,5 @@
 """Vehicle, world and scenario parameter files: valid ones load, invalid ones fail clearly."""
+import math
 from pathlib import Path
 
 import numpy as np
@@ -6,19 +7,24 @@ import pytest
 import yaml
 
 from fmfc_ros.params.files import ParameterError, config_path, load_param_file, params_for_node
-from fmfc_ros.model.vehicle import load_vehicle, load_world
+from fmfc_ros.model.vehicle import load_vehicle, load_world, vehicle_file, vehicle_names
 from sim_node.scenario import load_scenario
 from sim_node.wind import AirVelocityWind
 
 
-def _write_vehicle(tmp_path: Path, **changes) -> Path:
-    doc = yaml.safe_load(config_path('hummingbird.yaml').read_text())
+def _write_vehicle(tmp_path: Path, name: str = 'hummingbird', **changes) -> Path:
+    """The packaged vehicle file with ``changes`` (dotted keys below ``vehicle``)."""
+    doc = yaml.safe_load(config_path(f'vehicles/{name}.yaml').read_text())
     vehicle = doc['/**']['ros__parameters']['vehicle']
     for key, value in changes.items():
+        *parents, leaf = key.split('.')
+        block = vehicle
+        for parent in parents:
+            block = block[parent]
         if value is _DELETE:
-            del vehicle[key]
+            del block[leaf]
         else:
-            vehicle[key] = value
+            block[leaf] = value
     path = tmp_path / 'vehicle.yaml'
     path.write_text(yaml.safe_dump(doc))
     return path
@@ -31,12 +37,34 @@ def test_packaged_vehicle_is_the_papers_hummingbird():
     v = load_vehicle()
     assert v.mass_kg == 0.716
     assert v.inertia_kg_m2 == (0.007, 0.007, 0.012)
-    assert v.arm_length_m == 0.17
-    assert v.thrust_coefficient_n_s2 == 8.54858e-6
-    assert v.moment_constant_m == 0.016
+    assert v.rotor_count == 4
+    assert v.rotor_arm_lengths_m == (0.17,) * 4
+    assert v.rotor_thrust_coefficients_n_s2 == (8.54858e-6,) * 4
+    assert v.rotor_moment_constants_m == (0.016,) * 4
     assert (v.motor_time_constant_up_s, v.motor_time_constant_down_s) == (0.0125, 0.025)
     assert v.max_rotor_speed_rad_s == 838.0
     assert load_world().gravity_m_s2 == 9.81
+    # RotorS's angles are decimals of pi/2; the arms lie exactly on the body axes.
+    np.testing.assert_array_equal(v.rotor_positions_m(), [[0.17, 0.0, 0.01], [0.0, 0.17, 0.01],
+                                                          [-0.17, 0.0, 0.01], [0.0, -0.17, 0.01]])
+
+
+def test_packaged_airframes_are_rotors_layouts():
+    assert vehicle_names() == ('firefly', 'hummingbird', 'pelican')
+    firefly = load_vehicle(vehicle_name='firefly')
+    assert firefly.rotor_count == 6 and firefly.rotor_directions == (1, -1, 1, -1, 1, -1)
+    hubs = firefly.rotor_positions_m()
+    np.testing.assert_allclose(np.hypot(hubs[:, 0], hubs[:, 1]), 0.215, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(hubs[0, :2], [0.215 * math.cos(math.pi / 6), 0.215 * 0.5],
+                               rtol=1e-10)
+    pelican = load_vehicle(vehicle_name='pelican')
+    assert pelican.rotor_count == 4 and pelican.mass_kg == 1.04
+    # The allocation of every airframe reaches each thrust and torque (rank 4), and when
+    # all rotors spin alike the torques cancel (to the 11 decimals of RotorS's angles).
+    for v in (firefly, pelican, load_vehicle()):
+        a = v.allocation_matrix()
+        assert np.linalg.matrix_rank(a) == 4
+        assert abs(a[3].sum()) < 1e-15 and abs(a[1].sum()) < 1e-10 and abs(a[2].sum()) < 1e-10
 
 
 @pytest.mark.parametrize('key, value, fragment', [
@@ -45,10 +73,17 @@ def test_packaged_vehicle_is_the_papers_hummingbird():
     ('inertia_kg_m2', [0.007, 0.0, 0.012], "'vehicle.inertia_kg_m2' = [0.007, 0.0, 0.012] is out of range"),
     ('inertia_kg_m2', [0.007, 0.007], "'vehicle.inertia_kg_m2' = [0.007, 0.007] has 2 entries; accepted: a list of 3 floats"),
     ('mass_kg', float('nan'), "'vehicle.mass_kg' = nan is not finite"),
-    ('arm_length_m', 'long', "'vehicle.arm_length_m' = 'long' is not a number"),
+    ('rotors.arm_length_m', 'long', "'vehicle.rotors.arm_length_m' = 'long' is not a list"),
+    ('rotors.arm_length_m', [0.17, 0.17, 'long', 0.17], "is not a number"),
     ('max_rotor_speed_rad_s', True, 'is not a number'),
-    ('rotor_directions', [1, 1, -1, 1], 'must turn two rotors each way'),
-    ('rotor_directions', [1, 0, -1, -1], 'must hold only -1 and +1'),
+    ('rotors.direction', [1, 1, -1, 1], 'must turn as many rotors each way'),
+    ('rotors.direction', [1, 0, -1, -1], 'must hold only -1 and +1'),
+    ('rotors.direction', [1, -1, 1], 'lists differ in length (angle_rad: 4, arm_length_m: 4, '
+     'thrust_coefficient_n_s2: 4, moment_constant_m: 4, direction: 3)'),
+    ('rotors.angle_rad', [], 'parameter vehicle.rotors.angle_rad is empty: a vehicle needs 4 to 16 rotors'),
+    # All four arms on one line: no torque about the other axis.
+    ('rotors.angle_rad', [0.0, 0.0, 3.14159265359, 3.14159265359],
+     'the rotor configuration vehicle.rotors.* is singular'),
     ('mass_kg', _DELETE, "missing parameter 'vehicle.mass_kg'; expected a float in (0, 100] [kg]"),
     ('mas_kg', 0.7, 'unknown parameter(s) vehicle.mas_kg'),
 ])
@@ -58,7 +93,22 @@ def test_invalid_vehicle_value_fails_at_load_naming_key_value_and_range(tmp_path
         load_vehicle([path])
     message = str(info.value)
     assert fragment in message
-    assert str(path) in message
+    assert str(path) in message and '\n' not in message
+
+
+def test_too_few_rotors_and_an_unknown_vehicle_are_refused_in_one_line(tmp_path):
+    path = _write_vehicle(tmp_path, **{f'rotors.{f}': v for f, v in (
+        ('angle_rad', [0.0, 2.0, 4.0]), ('arm_length_m', [0.2] * 3),
+        ('thrust_coefficient_n_s2', [1e-5] * 3), ('moment_constant_m', [0.016] * 3),
+        ('direction', [1, -1, 1]))})
+    with pytest.raises(ParameterError, match=r'3 rotors in vehicle.rotors.\*: accepted 4 to 16'):
+        load_vehicle([path])
+    with pytest.raises(ParameterError, match="'vehicle_name' = 'blimp' is not a vehicle of .*"
+                       "accepted: firefly, hummingbird, pelican or a path"):
+        vehicle_file('blimp')
+    with pytest.raises(ParameterError, match="no such vehicle file"):
+        vehicle_file(str(tmp_path / 'nope.yaml'))
+    assert vehicle_file(str(path)) == path
 
 
 @pytest.mark.parametrize('text, fragment', [
@@ -92,8 +142,9 @@ def test_node_specific_entries_override_wildcards_in_order(tmp_path):
 def test_scenarios_change_the_plant_only_as_docs_paper_states():
     nominal = load_vehicle()
     unc = load_scenario('parameter_uncertainty').plant_vehicle(nominal)
-    assert unc.thrust_coefficient_n_s2 == 2 * nominal.thrust_coefficient_n_s2
-    assert unc.moment_constant_m == 2 * nominal.moment_constant_m
+    assert unc.rotor_thrust_coefficients_n_s2 == tuple(
+        2 * c for c in nominal.rotor_thrust_coefficients_n_s2)
+    assert unc.rotor_moment_constants_m == tuple(2 * c for c in nominal.rotor_moment_constants_m)
     assert unc.inertia_kg_m2 == tuple(2 * j for j in nominal.inertia_kg_m2)
     assert unc.mass_kg == nominal.mass_kg
     payload = load_scenario('payload').plant_vehicle(nominal)

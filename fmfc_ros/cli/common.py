@@ -43,7 +43,33 @@ def run_spec_from_args(args: argparse.Namespace):
     if args.graph is not None and not Path(args.graph).is_file():
         raise CliError(f'graph file {args.graph} not found')
     return RunSpec(controller=args.controller, trajectory=args.trajectory, scenario=args.scenario,
-                   duration_s=args.duration, graph_path=args.graph, overrides=overrides)
+                   duration_s=args.duration, graph_path=args.graph, overrides=overrides,
+                   vehicle=args.vehicle, nominal_vehicle=args.nominal_vehicle)
+
+
+def vehicle_option(text: str) -> str:
+    """``--vehicle``/``--nominal-vehicle``: a packaged airframe or a vehicle file, checked
+    (and the file's contents validated) before anything runs."""
+    from fmfc_ros.model.vehicle import load_vehicle, vehicle_file
+    from fmfc_ros.params.files import ParameterError
+    try:
+        load_vehicle([vehicle_file(text, 'vehicle')])
+    except ParameterError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
+def add_vehicle_options(p: argparse.ArgumentParser, nominal: bool = True) -> None:
+    """``--vehicle`` (and ``--nominal-vehicle``): the airframe every node models."""
+    from fmfc_ros.model.vehicle import vehicle_names
+    p.add_argument('--vehicle', default=None, type=vehicle_option, metavar='NAME',
+                   help=f'airframe: {", ".join(vehicle_names())} (config/vehicles/) or a vehicle '
+                        'file (default: vehicle_name in config/vehicle.yaml)')
+    if nominal:
+        p.add_argument('--nominal-vehicle', default=None, type=vehicle_option, metavar='NAME',
+                       help="the controllers' model of the vehicle, when it is to differ from "
+                            "--vehicle's (a model mismatch on purpose; the attitude "
+                            'controller needs the same rotor count)')
 
 
 def add_run_options(p: argparse.ArgumentParser, engine: bool = True) -> None:
@@ -65,5 +91,6 @@ def add_run_options(p: argparse.ArgumentParser, engine: bool = True) -> None:
     p.add_argument('--noise', action='store_true', help='enable odometry noise')
     p.add_argument('--seed', type=int, default=None, help='odometry noise seed')
     p.add_argument('--graph', default=None, help='graph file (default: config/graph.yaml)')
+    add_vehicle_options(p)
     p.add_argument('--set', action='append', metavar='NODE.PARAM=VALUE',
                    help='override one node parameter (repeatable); NODE is the node name')

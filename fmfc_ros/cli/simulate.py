@@ -95,7 +95,8 @@ def format_summary(s: dict[str, Any]) -> str:
     rms = ' '.join(f'{v:.4f}' for v in s['rms_error_m'])
     worst = ' '.join(f'{v:.4f}' for v in s['max_abs_error_m'])
     lines = [
-        f"{s['controller']} on {s['trajectory']}, scenario {s['scenario']}: "
+        f"{s['controller']} on {s['trajectory']}, scenario {s['scenario']}, "
+        f"vehicle {s['vehicle']}: "
         f"{s['sim_s']:.2f} s simulated in {s['wall_s']:.2f} s "
         f"({s['real_time_factor']:.0f}x real time)",
         f"ISE                    {s['ise']:.4f} m^2 s",

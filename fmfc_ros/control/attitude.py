@@ -33,7 +33,7 @@ ATTITUDE_SPECS = (
     _axes('attitude.integral_limit_rad_s', 'bound on the integral of the angle error', 'rad s'),
     Spec('mixer.max_collective_boost_fraction', 'float', 'how far the mixer may raise the '
          'collective thrust to keep the torques when a rotor would go below zero, as a '
-         'fraction of 4 C_f omega_max^2 (beyond it the torques give way together)', '',
+         'fraction of sum C_f omega_max^2 (beyond it the torques give way together)', '',
          low=0.0, high=1.0),
 )
 
@@ -76,7 +76,8 @@ class AttitudeController:
         self.error = [0.0, 0.0, 0.0]
         self.torque_n_m = (0.0, 0.0, 0.0)
         self._last_stamp_ns: int | None = None
-        self._last_speeds = (0.0, 0.0, 0.0, 0.0)
+        self._stopped = (0.0,) * self.mixer.rotor_count
+        self._last_speeds = self._stopped
 
     def reset(self) -> None:
         self.integral = [0.0, 0.0, 0.0]
@@ -105,13 +106,13 @@ class AttitudeController:
         if command.thrust_n <= 0.0:
             # No thrust asked (on the ground): rotors stopped, integrators held at zero.
             self.integral = [0.0, 0.0, 0.0]
-            self._last_speeds = (0.0, 0.0, 0.0, 0.0)
+            self._last_speeds = self._stopped
             return MotorSpeedCommand(odom.stamp_ns, self._last_speeds)
         speeds = self.mixer.rotor_speeds_rad_s(command.thrust_n, self.torque_n_m)
         self._last_speeds = speeds
         return MotorSpeedCommand(odom.stamp_ns, speeds)
 
-    def rotor_speeds_rad_s(self, thrust_n: float) -> tuple[float, float, float, float]:
+    def rotor_speeds_rad_s(self, thrust_n: float) -> tuple[float, ...]:
         """Equal rotor speeds for a pure collective thrust (the failsafe's open-loop descent)."""
         return self.mixer.rotor_speeds_rad_s(thrust_n, (0.0, 0.0, 0.0))
 

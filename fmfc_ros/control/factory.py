@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any, Mapping
 
 from fmfc_ros.control import registry
+from fmfc_ros.params.files import ParameterError
 from fmfc_ros.control.position import PositionController, PositionLoopConfig
 from fmfc_ros.model.control_period import control_period_ns
 from fmfc_ros.model.samples import seconds
@@ -58,4 +59,11 @@ def warm_up_attitude_controllers(params: Mapping[str, Any], where: str) -> None:
     """As ``warm_up_position_controllers``, for every attitude controller."""
     odometry, _, command = _synthetic_inputs()
     for name in registry.attitude_controller_names():
-        make_attitude_controller(params, where, controller_type=name).update(odometry[0], command)
+        if name != params.get('controller_type'):
+            try:
+                controller = make_attitude_controller(params, where, controller_type=name)
+            except ParameterError:
+                continue   # a law for other airframes (mav_pid: "+" only): a swap to it is refused
+        else:
+            controller = make_attitude_controller(params, where, controller_type=name)
+        controller.update(odometry[0], command)

@@ -102,15 +102,26 @@ class MavPidAttitudeController:
     def __init__(self, params: Mapping[str, Any], where: str) -> None:
         self.gains = MavPidGains.from_params(params, where)
         vehicle = VehicleParams.from_params(params, where)
-        if tuple(vehicle.rotor_directions) != ALLOCATION_ROTOR_DIRECTIONS:
+        plus = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
+        positions = vehicle.rotor_positions_m()[:, :2] if vehicle.rotor_count == 4 else None
+        if (positions is None or tuple(vehicle.rotor_directions) != ALLOCATION_ROTOR_DIRECTIONS
+                or not np.allclose(positions / np.linalg.norm(positions, axis=1)[:, None], plus,
+                                   atol=1e-9)
+                or len(set(vehicle.rotor_arm_lengths_m)) != 1
+                or len(set(vehicle.rotor_thrust_coefficients_n_s2)) != 1
+                or len(set(vehicle.rotor_moment_constants_m)) != 1):
             raise ParameterError(
-                f'{where}: parameter \'vehicle.rotor_directions\' = '
-                f'{list(vehicle.rotor_directions)} does not match mav_pid\'s fixed "+" '
-                f'allocation, which needs {list(ALLOCATION_ROTOR_DIRECTIONS)} (front and back '
-                'clockwise, left and right counter-clockwise)')
+                f'{where}: the rotor configuration vehicle.rotors.* ({vehicle.rotor_count} rotors '
+                f'at {[round(a, 4) for a in vehicle.rotor_angles_rad]} rad, directions '
+                f'{list(vehicle.rotor_directions)}) does not match mav_pid\'s fixed "+" '
+                'allocation, which needs four identical rotors front, left, back, right with '
+                f'directions {list(ALLOCATION_ROTOR_DIRECTIONS)} (front and back clockwise); '
+                'use the pid attitude controller for other airframes')
         self.vehicle = vehicle
         self.inertia_kg_m2 = tuple(vehicle.inertia_kg_m2)
-        l, kf, km = vehicle.arm_length_m, vehicle.thrust_coefficient_n_s2, vehicle.moment_constant_m
+        l = vehicle.uniform('rotor_arm_lengths_m')
+        kf = vehicle.uniform('rotor_thrust_coefficients_n_s2')
+        km = vehicle.uniform('rotor_moment_constants_m')
         self.k = np.diag([l * kf, l * kf, kf * km, kf])
         a = ALLOCATION
         to_speed_squared = (a.T @ np.linalg.inv(a @ a.T) @ np.linalg.inv(self.k)

@@ -32,6 +32,10 @@ def _axes(name: str, description: str, unit: str, low: float = 0.0, low_open: bo
 MODEL_FREE_SPECS = (
     _axes('model_free.lambda', 'non-physical input gain lambda of x\'\' = F + lambda u',
           'x, y: 1; z: 1/(N s^2)'),
+    Spec('model_free.lambda_mass_kg', 'float', 'the vehicle mass the z value of '
+         'model_free.lambda is chosen for: lambda_z flown = lambda_z * this / the nominal '
+         "vehicle's mass (lambda_z stands for 1/m, the one physical constant of the model); "
+         '0: never rescaled', 'kg', low=0.0, high=100.0),
     Spec('model_free.estimator', 'str', 'how F_hat is filtered', choices=ESTIMATORS),
     _axes('model_free.lowpass_time_constant_s', 'time constant of each low-pass section', 's',
           high=10.0),
@@ -51,6 +55,15 @@ def model_free_input(f_hat: float, reference_acceleration: float, error: float,
                      error_rate: float, kp: float, kd: float, gain_lambda: float) -> float:
     """The model-free law (eq. 20): u = -(F_hat - x''_d + kp e + kd e') / lambda."""
     return -(f_hat - reference_acceleration + kp * error + kd * error_rate) / gain_lambda
+
+
+def scaled_lambda(gain_lambda, lambda_mass_kg: float, nominal_mass_kg: float):
+    """lambda with its z value rescaled from the mass it was chosen for to the nominal
+    vehicle's (x and y are accelerations per acceleration: no mass in them). The ratio is
+    formed first, so the vehicle lambda was chosen for keeps it bit for bit."""
+    if lambda_mass_kg <= 0.0:
+        return tuple(gain_lambda)
+    return (gain_lambda[0], gain_lambda[1], gain_lambda[2] * (lambda_mass_kg / nominal_mass_kg))
 
 
 def fuzzy_specs(prefix: str) -> tuple[Spec, ...]:
@@ -85,7 +98,8 @@ class ModelFreeController(PositionController):
 
     def __init__(self, loop: PositionLoopConfig, values: Mapping[str, Any], ground_idle: bool) -> None:
         super().__init__(loop, ground_idle)
-        self.gain_lambda = values['model_free.lambda']
+        self.gain_lambda = scaled_lambda(values['model_free.lambda'],
+                                         values['model_free.lambda_mass_kg'], loop.nominal_mass_kg)
         self._estimators = tuple(
             UltraLocalEstimator(self.gain_lambda[k], make_filter(
                 values['model_free.estimator'],

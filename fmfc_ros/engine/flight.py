@@ -173,7 +173,7 @@ class Engine:
         return (('t_s', 'x_m', 'y_m', 'z_m', 'x_ref_m', 'y_ref_m', 'z_ref_m',
                  'vx_m_s', 'vy_m_s', 'vz_m_s', 'roll_rad', 'pitch_rad', 'yaw_rad',
                  'roll_des_rad', 'pitch_des_rad', 'yaw_des_rad', 'thrust_n',
-                 'rotor_0_rad_s', 'rotor_1_rad_s', 'rotor_2_rad_s', 'rotor_3_rad_s',
+                 *(f'rotor_{i}_rad_s' for i in range(self.plant.plant.rotor_count)),
                  'wind_x_m_s', 'wind_y_m_s', 'wind_z_m_s')
                 + self._internal_names)
 

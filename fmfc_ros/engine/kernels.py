@@ -35,6 +35,7 @@ def warm_up(sim_config: SimConfig) -> None:
     rotation.yaw_of_quaternion(1.0, 0.0, 0.0, 0.0)
     plant = sim_config.build_plant()   # the NamedTuple entry point, for other callers
     zeros = np.zeros((1, 3, 3))
-    dynamics.advance(plant._x.copy(), plant._rotor_speed.copy(), plant.landed, np.zeros(4),
+    dynamics.advance(plant._x.copy(), plant._rotor_speed.copy(), plant.landed,
+                     np.zeros(plant.vehicle.rotor_count),
                      zeros, zeros, plant._dt_s, plant._lag, plant._constants)
     _warm = True

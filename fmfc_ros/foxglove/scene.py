@@ -3,9 +3,9 @@ no Foxglove here (the foxglove_bridge node turns them into ``foxglove.SceneUpdat
 
 Everything is in the ``world`` frame (z up, m), so a viewer needs no tf:
 
-- ``vehicle``: the ground-truth pose: a body box, four arms out to the rotor axes
-  (``vehicle.arm_length_m``) with a rotor disc at each, and an arrow along the body x
-  axis (the heading);
+- ``vehicle``: the ground-truth pose: a body box, one arm out to each rotor axis (the
+  vehicle's rotor configuration, ``vehicle.rotors.*``) with a rotor disc at each, and an
+  arrow along the body x axis (the heading);
 - ``reference``: a sphere at the reference in force, and ``path_ahead``: a line through
   the reference for the next ``scene.path_ahead_s`` (from the trajectory the generator
   flies, or, without one, from the queued points a user sent);
@@ -27,6 +27,7 @@ from typing import Any, Callable, Mapping, Sequence, Union
 from fmfc_ros.model.reference_queue import ReferenceQueue
 from fmfc_ros.model.rotation import quaternion_multiply
 from fmfc_ros.model.samples import NS_PER_S, ReferenceSample
+from fmfc_ros.model.vehicle import VehicleParams
 from fmfc_ros.params.spec import Spec, read_params
 
 WORLD_FRAME = 'world'
@@ -65,15 +66,20 @@ class SceneSettings:
     path_ahead_points: int
     wind_arrow_s: float
     rotor_diameter_m: float
-    arm_length_m: float
+    #: Rotor hub positions (x, y) in the body frame, m: where the arms end.
+    rotor_hubs_m: tuple[tuple[float, float], ...]
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any], where: str) -> 'SceneSettings':
-        """From ``scene.*`` and ``vehicle.arm_length_m`` (checked by their specs)."""
+        """From ``scene.*`` and the vehicle's rotor configuration (checked by their specs)."""
         values = read_params(SCENE_SPECS, params, where, prefix='scene.', allow_unknown=True)
-        arm = Spec('arm_length_m', 'float', 'arm length', 'm', low=0.0, low_open=True).check(
-            params.get('vehicle.arm_length_m'), where, 'vehicle.arm_length_m')
-        return cls(arm_length_m=arm, **values)
+        hubs = VehicleParams.from_params(params, where).rotor_positions_m()
+        return cls(rotor_hubs_m=tuple((float(x), float(y)) for x, y, _ in hubs), **values)
+
+    @property
+    def arm_length_m(self) -> float:
+        """The longest arm (m): the scale of the body box and the heading arrow."""
+        return max(math.hypot(x, y) for x, y in self.rotor_hubs_m)
 
 
 # -- entity descriptions -------------------------------------------------------------------
@@ -324,10 +330,11 @@ class FlightScene:
         s = self.settings
         arm = s.arm_length_m
         parts: list[Primitive] = [Cube(position, q, (0.6 * arm, 0.6 * arm, 0.06), VEHICLE_COLOR)]
-        for axis in ((arm, 0.0, 0.0), (0.0, arm, 0.0), (-arm, 0.0, 0.0), (0.0, -arm, 0.0)):
+        for x, y in s.rotor_hubs_m:
+            axis = (x, y, 0.0)
             mid = _add(position, rotate(q, tuple(0.5 * c for c in axis)))
             arm_q = quat_multiply(q, quat_from_x_axis(axis))
-            parts.append(Cube(mid, arm_q, (arm, 0.02, 0.02), VEHICLE_COLOR))
+            parts.append(Cube(mid, arm_q, (math.hypot(x, y), 0.02, 0.02), VEHICLE_COLOR))
             parts.append(Cylinder(_add(position, rotate(q, _add(axis, (0.0, 0.0, 0.03)))), q,
                                   s.rotor_diameter_m, 0.005, ROTOR_COLOR))
         parts.append(Arrow(position, q, 1.2 * arm, 0.015, 0.06, 0.04, HEADING_COLOR))

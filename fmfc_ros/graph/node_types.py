@@ -43,21 +43,40 @@ class NodeType:
     def specs(self) -> dict[str, Spec]:
         return _cached_specs(self.executable)
 
+    def _files(self, fqn: str, vehicle_name: Any) -> list:
+        """The default files in order, the vehicle file of ``vehicle_name`` (or of the
+        files' own ``vehicle_name``) in ``VEHICLE_FILE``'s place."""
+        from fmfc_ros.model.vehicle import vehicle_file
+        paths = []
+        for name in self.config_files:
+            if name != VEHICLE_FILE:
+                paths.append(config_path(name))
+                continue
+            if vehicle_name is None:
+                for path in paths:
+                    for pattern, values in load_param_file(path).items():
+                        if 'vehicle_name' in values and node_pattern_matches(pattern, fqn):
+                            vehicle_name = values['vehicle_name']
+            paths.append(vehicle_file(vehicle_name, f'{self.executable}: vehicle_name'))
+        return paths
+
     def dynamic_parameters(self) -> frozenset[str]:
         return self.dynamic()
 
     def in_block(self, name: str) -> bool:
         return any(name.startswith(prefix) for prefix in self.block_prefixes)
 
-    def defaults(self, namespace: str = '') -> dict[str, Any]:
+    def defaults(self, namespace: str = '', vehicle_name: Any = None) -> dict[str, Any]:
         """Every declared parameter's default, and the blocks' entries, for a node of this
         type under ``namespace`` (the files' node patterns matched against
-        ``/<namespace>/<executable>``, whatever the node is renamed to)."""
+        ``/<namespace>/<executable>``, whatever the node is renamed to). ``vehicle_name``
+        (default: config/vehicle.yaml's) picks the vehicle file in ``VEHICLE_FILE``'s
+        place."""
         ns = '/' + namespace.strip('/') if namespace.strip('/') else ''
         fqn = f'{ns}/{self.executable}'
         specs = self.specs()
         from_files: dict[str, Any] = {}
-        for path in (config_path(name) for name in self.config_files):
+        for path in self._files(fqn, vehicle_name):
             for pattern, values in load_param_file(path).items():
                 if not node_pattern_matches(pattern, fqn):
                     continue
@@ -77,6 +96,8 @@ class NodeType:
             elif spec.default is not None:
                 out[name] = list(spec.default) if isinstance(spec.default, tuple) else spec.default
         out.update({n: v for n, v in from_files.items() if self.in_block(n)})
+        if vehicle_name is not None and 'vehicle_name' in specs:
+            out['vehicle_name'] = vehicle_name
         missing = sorted(set(specs) - set(out))
         if missing:
             raise ParameterError(f'{self.executable}: no default for parameter(s) '
@@ -84,10 +105,16 @@ class NodeType:
         return out
 
 
+#: The place of the vehicle file in a node type's ``config_files``: the file that the
+#: node's ``vehicle_name`` names (config/vehicle.yaml, before it, holds the default).
+VEHICLE_FILE = 'vehicles/<vehicle_name>.yaml'
+
+
 # -- the node types --------------------------------------------------------------------
 def _vehicle_world() -> dict[str, Spec]:
-    from fmfc_ros.model.vehicle import VEHICLE_SPECS, WORLD_SPECS
-    return {**spec_table(VEHICLE_SPECS, prefix='vehicle.'), **spec_table(WORLD_SPECS, prefix='world.')}
+    from fmfc_ros.model.vehicle import VEHICLE_NAME_SPEC, VEHICLE_SPECS, WORLD_SPECS
+    return {**spec_table((VEHICLE_NAME_SPEC,)), **spec_table(VEHICLE_SPECS, prefix='vehicle.'),
+            **spec_table(WORLD_SPECS, prefix='world.')}
 
 
 def _loop_specs() -> dict[str, Spec]:
@@ -167,27 +194,26 @@ def _foxglove_bridge_specs() -> dict[str, Spec]:
     from fmfc_ros.foxglove.rules import BRIDGE_SPECS
     from fmfc_ros.model.control_period import STAMP_LEAD_SPEC
     from fmfc_ros.foxglove.scene import SCENE_SPECS
-    from fmfc_ros.model.vehicle import VEHICLE_SPECS
-    arm = [s for s in VEHICLE_SPECS if s.name == 'arm_length_m']
-    return {**_common(), **spec_table(BRIDGE_SPECS, (STAMP_LEAD_SPEC,)),
-            **spec_table(SCENE_SPECS, prefix='scene.'), **spec_table(arm, prefix='vehicle.')}
+    from fmfc_ros.model.vehicle import VEHICLE_NAME_SPEC, VEHICLE_SPECS
+    return {**_common(), **spec_table(BRIDGE_SPECS, (STAMP_LEAD_SPEC, VEHICLE_NAME_SPEC)),
+            **spec_table(SCENE_SPECS, prefix='scene.'), **spec_table(VEHICLE_SPECS, prefix='vehicle.')}
 
 
 NODE_TYPES: dict[str, NodeType] = {t.executable: t for t in (
-    NodeType('sim_node', ('topics.yaml', 'hummingbird.yaml', 'world.yaml', 'loop.yaml',
+    NodeType('sim_node', ('topics.yaml', 'vehicle.yaml', VEHICLE_FILE, 'world.yaml', 'loop.yaml',
                           'scenarios.yaml', 'sim.yaml'), _sim_node_specs,
              block_prefixes=('scenarios.',)),
     NodeType('trajectory_generator', ('topics.yaml', 'loop.yaml', 'trajectories.yaml'),
              _trajectory_generator_specs, lambda: frozenset({'trajectory'}),
              block_prefixes=('trajectories.',)),
-    NodeType('position_controller', ('topics.yaml', 'hummingbird.yaml', 'world.yaml', 'loop.yaml',
+    NodeType('position_controller', ('topics.yaml', 'vehicle.yaml', VEHICLE_FILE, 'world.yaml', 'loop.yaml',
                                      'controllers.yaml'), _position_controller_specs,
              _position_dynamic),
-    NodeType('attitude_controller', ('topics.yaml', 'hummingbird.yaml', 'world.yaml', 'loop.yaml',
+    NodeType('attitude_controller', ('topics.yaml', 'vehicle.yaml', VEHICLE_FILE, 'world.yaml', 'loop.yaml',
                                      'controllers.yaml'), _attitude_controller_specs,
              _attitude_dynamic),
     NodeType('metrics_recorder', ('topics.yaml', 'loop.yaml', 'recorder.yaml'), _recorder_specs),
-    NodeType('foxglove_bridge', ('topics.yaml', 'hummingbird.yaml', 'loop.yaml', 'foxglove.yaml'),
+    NodeType('foxglove_bridge', ('topics.yaml', 'vehicle.yaml', VEHICLE_FILE, 'loop.yaml', 'foxglove.yaml'),
              _foxglove_bridge_specs, lockstep_participant=False),
 )}
 
@@ -206,7 +232,10 @@ def node_type(executable: str) -> NodeType:
 def merged_parameters(executable: str, namespace: str,
                       *overrides: Mapping[str, Any]) -> dict[str, Any]:
     """A node's defaults with ``overrides`` applied in order (what the node would hold)."""
-    out = node_type(executable).defaults(namespace)
+    vehicle_name = None
+    for values in overrides:
+        vehicle_name = values.get('vehicle_name', vehicle_name)
+    out = node_type(executable).defaults(namespace, vehicle_name)
     for values in overrides:
         out.update(values)
     return out

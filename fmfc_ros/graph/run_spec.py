@@ -29,6 +29,10 @@ class RunSpec:
     #: (start_s, end_s) windows of sim time in which the position controller gets no
     #: odometry (its failsafe flies, as over a graph whose odometry link fails).
     odometry_outages: tuple[tuple[float, float], ...] = ()
+    #: The airframe (``vehicle_name``: config/vehicles/<name>.yaml or a file) of the plant
+    #: and, unless ``nominal_vehicle`` says otherwise, of the controllers' model.
+    vehicle: str | None = None
+    nominal_vehicle: str | None = None
 
     @property
     def external_reference(self) -> bool:
@@ -40,16 +44,25 @@ class RunSpec:
     def node_overrides(self) -> dict[str, dict[str, Any]]:
         """The run's own values, by node name: the chosen names, then ``overrides``."""
         out: dict[str, dict[str, Any]] = {}
+        for node in VEHICLE_NODES:
+            chosen = self.nominal_vehicle if node in CONTROLLER_NODES else None
+            if chosen or self.vehicle:
+                out[node] = {'vehicle_name': chosen or self.vehicle}
         if self.controller is not None:
-            out['position_controller'] = {'controller_type': self.controller}
+            out.setdefault('position_controller', {})['controller_type'] = self.controller
         if self.trajectory is not None and not self.external_reference:
             out['trajectory_generator'] = {'trajectory': self.trajectory}
         if self.scenario is not None:
-            out['sim_node'] = {'scenario': self.scenario}
+            out.setdefault('sim_node', {})['scenario'] = self.scenario
         for name, values in self.overrides.items():
             out.setdefault(name, {}).update(values)
         return out
 
+
+#: The nodes of the graph that model the vehicle (``vehicle_name``), and of those the
+#: controllers (``nominal_vehicle``).
+CONTROLLER_NODES = ('position_controller', 'attitude_controller')
+VEHICLE_NODES = ('sim_node',) + CONTROLLER_NODES
 
 #: ``--trajectory external``: fly the references other nodes send (graph only).
 EXTERNAL_TRAJECTORY = 'external'
@@ -66,6 +79,7 @@ def node_parameters(spec: RunSpec) -> dict[str, dict[str, Any]]:
 def run_names(params: Mapping[str, Mapping[str, Any]]) -> dict[str, str]:
     """The controller, trajectory and scenario a run's parameters select."""
     trajectory = params.get('trajectory_generator', {}).get('trajectory', EXTERNAL_TRAJECTORY)
-    return {'controller': params['position_controller']['controller_type'],
+    return {'vehicle': params['sim_node']['vehicle_name'],
+            'controller': params['position_controller']['controller_type'],
             'trajectory': trajectory, 'scenario': params['sim_node']['scenario'],
             'attitude_controller': params['attitude_controller']['controller_type']}

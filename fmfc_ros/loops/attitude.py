@@ -24,6 +24,7 @@ from fmfc_ros.control.position import (InvalidInputError, check_finite, check_un
 from fmfc_ros.model.control_period import control_period_ns
 from fmfc_ros.loops.events import EventLog
 from fmfc_ros.model.samples import AttitudeThrustCommand, MotorSpeedCommand, OdometrySample
+from fmfc_ros.params.files import ParameterError
 from fmfc_ros.params.spec import read_params
 from fmfc_ros.model.vehicle import VehicleParams, World
 
@@ -50,12 +51,26 @@ class AttitudeLoop:
         self.where = where
         read_params(ATTITUDE_LOOP_SPECS, params, where, allow_unknown=True)
         self.period_ns = control_period_ns(params, where)
-        self.controller = make_attitude_controller(params, where)
+        self.rotor_count = VehicleParams.from_params(params, where).rotor_count
+        self.controller = self._make_controller(params)
         self.failsafe = DescentFailsafe(self._failsafe_config(params))
         self.command: AttitudeThrustCommand | None = None
         self.events = EventLog()
         self._last_odometry: OdometrySample | None = None
         self._failsafe_stamp_ns = -1
+
+    def _make_controller(self, params: Mapping[str, Any]):
+        """The controller ``params`` select, refused (ParameterError) unless it gives one
+        rotor speed per rotor of the vehicle: a law written for another airframe never
+        sends a command of the wrong length."""
+        controller = make_attitude_controller(params, self.where)
+        given = len(controller.rotor_speeds_rad_s(0.0))
+        if given != self.rotor_count:
+            raise ParameterError(
+                f'{self.where}: attitude controller {params.get("controller_type")!r} gives '
+                f'{given} rotor speeds; the vehicle ({params.get("vehicle_name")!r}, '
+                f'vehicle.rotors.*) has {self.rotor_count} rotors')
+        return controller
 
     def _failsafe_config(self, params: Mapping[str, Any]) -> FailsafeConfig:
         vehicle = VehicleParams.from_params(params, self.where)
@@ -67,7 +82,10 @@ class AttitudeLoop:
     def reconfigure(self, params: Mapping[str, Any]) -> None:
         """Run-time parameters: new gains (or controller) at once, keeping the integrators
         where both controllers have the same ones. Raises, changing nothing, if invalid."""
-        controller = make_attitude_controller(params, self.where)
+        if VehicleParams.from_params(params, self.where).rotor_count != self.rotor_count:
+            raise ParameterError(f'{self.where}: the rotor count is fixed while running '
+                                 f'({self.rotor_count} rotors)')
+        controller = self._make_controller(params)
         config = self._failsafe_config(params)
         if type(controller) is type(self.controller):
             controller.integral = list(self.controller.integral)
@@ -166,7 +184,7 @@ class AttitudeLoop:
                 f'{self.failsafe.hover_thrust_n:.2f} N')
         self._failsafe_stamp_ns = now
         thrust = self.failsafe.command(now).thrust_n
-        speeds = self.controller.rotor_speeds_rad_s(thrust) if thrust > 0.0 else (0.0,) * 4
+        speeds = self.controller.rotor_speeds_rad_s(thrust) if thrust > 0.0 else (0.0,) * self.rotor_count
         return MotorSpeedCommand(now, speeds)
 
     # -- what it reports ------------------------------------------------------------------

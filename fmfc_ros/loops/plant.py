@@ -34,7 +34,7 @@ class PlantLoop:
         self.odometry_period_ns = config.odometry_period_ns
         self.physics_period_ns = self.plant.physics_period_ns
         self._pending: collections.deque[tuple[int, tuple[float, ...]]] = collections.deque()
-        self.held_speeds: tuple[float, ...] = (0.0,) * 4
+        self.held_speeds: tuple[float, ...] = (0.0,) * self.plant.rotor_count
         self._truth: OdometrySample | None = None
         self.measured_truth: OdometrySample | None = None
 

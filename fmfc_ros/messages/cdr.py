@@ -50,7 +50,7 @@ from typing import Any, Callable, Iterable, Mapping, NamedTuple, Sequence
 from fmfc_ros.messages import wire
 from fmfc_ros.model.samples import (NS_PER_S, AttitudeThrustCommand, MotorSpeedCommand,
                               OdometrySample, ReferenceSample)
-from fmfc_ros.messages.wire import ROTOR_NAMES, WORLD_FRAME, MessageError
+from fmfc_ros.messages.wire import WORLD_FRAME, MessageError, rotor_names
 
 __all__ = [
     'ATTITUDE_THRUST_ENTRIES', 'JointEntry', 'JointStateDecoder', 'JointStateEncoder',
@@ -543,21 +543,28 @@ def decode_attitude_thrust(data) -> AttitudeThrustCommand:
     return ATTITUDE_THRUST.decode(data)
 
 
-_MOTOR_SPEED = JointStateEncoder(ROTOR_NAMES, 'velocity')
-_MOTOR_SPEED_DECODER = JointStateDecoder([(ROTOR_NAMES, MotorSpeedCommand)], 'velocity',
-                                         ROTOR_NAMES)
+@lru_cache(maxsize=None)
+def _motor_speed_encoder(rotor_count: int) -> JointStateEncoder:
+    return JointStateEncoder(rotor_names(rotor_count), 'velocity')
+
+
+@lru_cache(maxsize=None)
+def _motor_speed_decoder(rotor_count: int) -> JointStateDecoder:
+    names = rotor_names(rotor_count)
+    return JointStateDecoder([(names, MotorSpeedCommand)], 'velocity', names)
 
 
 def encode_motor_speed(cmd: MotorSpeedCommand) -> bytes:
     """``serialize_message(wire.motor_speed_message(cmd))``: JointState, frame_id '',
-    names rotor_0..rotor_3, velocity = the rotor speeds (rad/s), empty position and
-    effort (124 bytes)."""
-    return _MOTOR_SPEED.encode(cmd.stamp_ns, cmd.rotor_speed_rad_s)
+    names rotor_0..rotor_{N-1}, velocity = the N rotor speeds (rad/s), empty position and
+    effort (124 bytes for four rotors)."""
+    return _motor_speed_encoder(len(cmd.rotor_speed_rad_s)).encode(cmd.stamp_ns,
+                                                                    cmd.rotor_speed_rad_s)
 
 
-def decode_motor_speed(data) -> MotorSpeedCommand:
-    """``wire.motor_speed_command(deserialize_message(data, JointState))``."""
-    return _MOTOR_SPEED_DECODER.decode(data)
+def decode_motor_speed(data, rotor_count: int = 4) -> MotorSpeedCommand:
+    """``wire.motor_speed_command(deserialize_message(data, JointState), rotor_count)``."""
+    return _motor_speed_decoder(rotor_count).decode(data)
 
 
 _NANS = repeat(float('nan'))

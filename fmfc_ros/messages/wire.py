@@ -25,7 +25,16 @@ ATTITUDE_THRUST_NAMES = ('roll', 'pitch', 'yaw', 'thrust', 'yaw_rate')
 #: The names of a command without a yaw rate (another node's position controller): the
 #: yaw rate is then 0.
 ATTITUDE_THRUST_NAMES_WITHOUT_RATE = ATTITUDE_THRUST_NAMES[:4]
-ROTOR_NAMES = ('rotor_0', 'rotor_1', 'rotor_2', 'rotor_3')
+
+
+def rotor_names(rotor_count: int) -> tuple[str, ...]:
+    """The joint names of ``command/motor_speed``: ``rotor_0 .. rotor_{N-1}``, in the order
+    of the vehicle file's rotors (RotorS's motor numbers)."""
+    return tuple(f'rotor_{i}' for i in range(rotor_count))
+
+
+#: The Hummingbird's (four rotors).
+ROTOR_NAMES = rotor_names(4)
 WORLD_FRAME = 'world'
 
 
@@ -228,14 +237,16 @@ def attitude_thrust_command(msg: JointState) -> AttitudeThrustCommand:
 def motor_speed_message(cmd: MotorSpeedCommand) -> JointState:
     msg = JointState()
     msg.header.stamp = to_time(cmd.stamp_ns)
-    msg.name = list(ROTOR_NAMES)
+    msg.name = list(rotor_names(len(cmd.rotor_speed_rad_s)))
     msg.velocity = list(cmd.rotor_speed_rad_s)
     return msg
 
 
-def motor_speed_command(msg: JointState) -> MotorSpeedCommand:
+def motor_speed_command(msg: JointState, rotor_count: int = 4) -> MotorSpeedCommand:
+    """The rotor speeds of a vehicle with ``rotor_count`` rotors; MessageError for other
+    names (another count) naming both."""
     return MotorSpeedCommand(from_time(msg.header.stamp),
-                             tuple(_named_values(msg, ROTOR_NAMES, 'velocity')))
+                             tuple(_named_values(msg, rotor_names(rotor_count), 'velocity')))
 
 
 def state_message(stamp_ns: int, names: Sequence[str], values: dict[str, float]) -> JointState:

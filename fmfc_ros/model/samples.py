@@ -60,7 +60,7 @@ class AttitudeThrustCommand:
 
 @dataclass(frozen=True)
 class MotorSpeedCommand:
-    """sensor_msgs/JointState rotor_0..rotor_3 with ``velocity`` in rad/s."""
+    """sensor_msgs/JointState rotor_0..rotor_{N-1} with ``velocity`` in rad/s (one per rotor)."""
 
     stamp_ns: int
     rotor_speed_rad_s: tuple[float, float, float, float]

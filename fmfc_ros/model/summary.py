@@ -23,6 +23,8 @@ class RunSummary:
     #: Why the run ended before its duration (safety limits), or None.
     end_reason: str | None = None
     attitude_controller: str = ''
+    #: The airframe flown (``vehicle_name``).
+    vehicle: str = ''
     #: Over the graph: lockstep or realtime; '' for the engine.
     mode: str = ''
     out: str | None = None          # the run's output directory (graph runs)

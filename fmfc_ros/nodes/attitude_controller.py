@@ -1,7 +1,8 @@
 """attitude_controller: attitude/thrust command + odometry -> rotor speeds.
 
 Subscribes ``command/attitude_thrust`` and ``odometry_sensor1/odometry``; publishes
-``command/motor_speed`` (JointState rotor_0..rotor_3, ``velocity`` in rad/s), the
+``command/motor_speed`` (JointState rotor_0..rotor_{N-1}, one per rotor of the
+vehicle, ``velocity`` in rad/s), the
 topic RotorS's motor models listen to, and its internals on ``attitude_controller/state``.
 ``controller_type`` selects today's attitude PID (``pid``) or Kamel et al.'s (``mav_pid``,
 which follows the command's yaw rate). What happens at each step, the failsafes on a

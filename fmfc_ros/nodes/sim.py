@@ -3,7 +3,7 @@
 Publishes /clock, ``odometry_sensor1/odometry`` (with the sensor's noise),
 ``ground_truth/odometry`` (both nav_msgs/Odometry, pose in ``world``, twist in the body
 frame, as RotorS) and ``wind_speed`` (the air velocity, world frame); subscribes
-``command/motor_speed`` (JointState rotor_0..rotor_3, ``velocity`` in rad/s). The plant,
+``command/motor_speed`` (JointState rotor_0..rotor_{N-1}, one per rotor of the vehicle, ``velocity`` in rad/s). The plant,
 its sensor, when commands take effect and the safety limits are
 ``fmfc_ros.loops.plant.PlantLoop`` (the engine flies the same); this node adds time: its
 mode and duration are ``sim_node.stepping``'s settings, the lockstep protocol is
@@ -73,6 +73,7 @@ class SimNode(FmfcNode):
         self.period_ns = self.config.control_period_ns
         self.steps = self.settings.steps(self.period_ns)
         self._max_speed = self.config.plant_vehicle().max_rotor_speed_rad_s
+        self._rotor_count = self.config.plant_vehicle().rotor_count
         name = self.get_name()
         # The odometry topics carry odometry_rate_multiplier messages per control period:
         # their histories scale with it, so they cover the same time as the others (the
@@ -113,9 +114,11 @@ class SimNode(FmfcNode):
     # -- inputs --------------------------------------------------------------------------
     def _on_motor_speed_cdr(self, data: bytes) -> None:
         try:
-            command = cdr.decode_motor_speed(data)
+            command = cdr.decode_motor_speed(data, self._rotor_count)
         except MessageError as exc:
-            return self._refuse(f'motor command refused: {exc}')
+            return self._refuse(f'motor command on {self.topic("motor_speed")} refused: {exc} '
+                                f'(vehicle {self.config.vehicle_name!r} has {self._rotor_count} '
+                                'rotors: one entry per rotor)')
         if command == self.command:
             return   # a latched repeat of the command in force
         speeds = command.rotor_speed_rad_s

@@ -53,13 +53,12 @@ from fmfc_ros.graph.node_types import node_type
 from fmfc_ros.model.control_period import StampLead
 from fmfc_ros.model.samples import (AttitudeThrustCommand, MotorSpeedCommand, OdometrySample,
                               ReferenceSample)
-from fmfc_ros.messages.wire import MessageError, cdr_header_stamp_ns
+from fmfc_ros.messages.wire import MessageError, cdr_header_stamp_ns, rotor_names
 
 OPEN_LOOP_NOTE = ('open loop: the vehicle flew the recorded commands, not these; the replay bag '
                   'holds the recorded ground truth and references, so its ISE is the recorded '
                   "flight's and its ISCI the replayed thrust's")
 COMMAND_CHANNELS = ('roll', 'pitch', 'yaw', 'thrust')
-MOTOR_CHANNELS = ('rotor_0', 'rotor_1', 'rotor_2', 'rotor_3')
 
 
 @dataclass(frozen=True)
@@ -196,9 +195,11 @@ def recorded_run(reader: BagReader) -> RecordedRun:
     params, defaulted = {}, {}
     for node in ('position_controller', 'attitude_controller'):
         node_namespace, values = nodes[node]
-        defaults = node_type(node).defaults(node_namespace)
+        # The bag's vehicle file gives the defaults of what the bag does not hold; what
+        # today's node no longer declares (a bag of an older version) is left out.
+        defaults = node_type(node).defaults(node_namespace, values.get('vehicle_name'))
         defaulted[node] = sorted(set(defaults) - set(values))
-        params[node] = {**defaults, **values}
+        params[node] = {**defaults, **{k: v for k, v in values.items() if k in defaults}}
     return RecordedRun(nodes['position_controller'][0], params['position_controller'],
                        params['attitude_controller'], dict(config.get('run', {})),
                        {n: names for n, names in defaulted.items() if names})
@@ -421,7 +422,7 @@ def _replay(reader: BagReader, loop: ReplayLoop, topics: dict[str, str], present
                 c = cdr.decode_attitude_thrust(data)
                 _first_per_stamp(recorded['attitude_thrust'], c.stamp_ns, _command_values(c))
             elif topic == motor_topic:
-                m = cdr.decode_motor_speed(data)
+                m = cdr.decode_motor_speed(data, loop.attitude.rotor_count)
                 _first_per_stamp(recorded['motor_speed'], m.stamp_ns, m.rotor_speed_rad_s)
         except MessageError:
             loop.refused += 1      # refused, as the nodes refuse it
@@ -430,7 +431,8 @@ def _replay(reader: BagReader, loop: ReplayLoop, topics: dict[str, str], present
     return ReplayReport(bag, writer.path, run.run.get('controller'), controller,
                         compare(recorded['attitude_thrust'], replayed['attitude_thrust'],
                                 COMMAND_CHANNELS),
-                        compare(recorded['motor_speed'], replayed['motor_speed'], MOTOR_CHANNELS),
+                        compare(recorded['motor_speed'], replayed['motor_speed'],
+                                rotor_names(loop.attitude.rotor_count)),
                         loop.refused, events)
 
 

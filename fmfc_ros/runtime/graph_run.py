@@ -147,6 +147,8 @@ class GraphRun:
         if options.foxglove is not None:
             bridge = self.graph.node_by_executable('foxglove_bridge')
             extra[bridge.name].update({'host': options.foxglove[0], 'port': options.foxglove[1]})
+            if spec.vehicle is not None:
+                extra[bridge.name]['vehicle_name'] = spec.vehicle   # the airframe it draws
             if options.foxglove_control:
                 extra[bridge.name]['client_control'] = 'allow'
         if options.real_time_factor is not None:

@@ -80,7 +80,10 @@ class NodeParameters:
         self.specs = node_type.specs()
         self._validate = validate
         self._apply = apply
-        self._declare(node_type.defaults(node.get_namespace()))
+        # The vehicle file a ``vehicle_name`` override names gives the vehicle.* defaults.
+        vehicle = getattr(node, '_parameter_overrides', {}).get('vehicle_name')
+        self._declare(node_type.defaults(node.get_namespace(),
+                                         None if vehicle is None else vehicle.value))
         node.add_on_set_parameters_callback(self._on_set)
         node.add_post_set_parameters_callback(self._post_set)
 
