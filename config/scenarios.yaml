@@ -1,5 +1,5 @@
 # The scenarios of Sec. 5.2. Each changes the plant only: the controllers and the mixer
-# always use the nominal vehicle of hummingbird.yaml. Fields a scenario leaves out take
+# always use the nominal vehicle (config/vehicles/<name>.yaml). Fields a scenario leaves out take
 # the values of `defaults` (neutral: no payload, scales 1, still air; a wind model's
 # fields by model). Add a scenario by adding a block and its name.
 /**:

@@ -152,3 +152,35 @@ def test_the_headline_values_are_pinned(computed, recorded):
     runs = {(r['scenario'], r['controller']): r for r in recorded['table5']}
     for cell, pinned in PINNED_ISE.items():
         assert computed[_key(runs[cell])]['ise'] == pytest.approx(pinned, rel=PIN_TOLERANCE), cell
+
+
+def test_every_cell_of_the_airframe_study_on_the_square_is_what_the_code_gives():
+    """docs/results.md's "Other airframes" on the square: each printed cell (ISE / ISCI, or
+    the limit a run left) recomputed from the run docs/results.json names for it."""
+    from fmfc_ros.reproduction.airframes import cell, variants
+    text = (REPO / 'docs' / 'results.md').read_text()
+    marker = '<!-- fmfc-airframes: square -->'
+    assert marker in text, 'docs/results.md has no airframe study (run fmfc report)'
+    rows = [line for line in text.split(marker, 1)[1].lstrip('\n').splitlines()
+            if line.startswith('|')]
+    header = [c.strip() for c in rows[0].strip('|').split('|')]
+    scenarios = [SCENARIO_BY_TITLE[h.split(':')[0]] for h in header[2:]]
+    variant_by_title = {v.title: v.key for v in variants()}
+    recorded_runs = {(r['vehicle'], r['variant'], r['scenario']): r
+                     for r in json.loads((REPO / 'docs' / 'results.json').read_text())['airframes']
+                     if r['trajectory'] == 'square'}
+    printed = {}
+    for row in rows[2:]:
+        parts = [c.strip() for c in row.strip('|').split('|')]
+        for scenario, value in zip(scenarios, parts[2:]):
+            printed[(parts[0], variant_by_title[parts[1]], scenario)] = value
+    assert set(printed) == set(recorded_runs) and len(printed) >= 3 * 5 * 4
+    keys = sorted(printed)
+    runs = [recorded_runs[k] for k in keys]
+    results = run_specs([RunSpec(controller=r['controller'], trajectory='square',
+                                 scenario=r['scenario'], duration_s=r['duration_s'],
+                                 overrides=r['overrides'], vehicle=r['vehicle']) for r in runs],
+                        jobs=2)
+    wrong = [f'{k}: printed {printed[k]}, the code gives {cell(result)}'
+             for k, result in zip(keys, results) if printed[k] != cell(result)]
+    assert wrong == [], 'stale airframe figures (run fmfc report):\n' + '\n'.join(wrong)

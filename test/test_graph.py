@@ -36,6 +36,23 @@ def test_lockstep_graph_gives_the_engines_ise_and_isci(ros_domain, tmp_path, con
     assert stats['steps'] == steps and stats['command_timeouts'] == 0
 
 
+def test_a_hexacopter_over_the_graph_equals_the_engine_bit_for_bit(ros_domain, tmp_path):
+    """fmfc launch --vehicle firefly: six rotors on command/motor_speed, the bag and the
+    summary say so, and lockstep gives the engine's numbers."""
+    from fmfc_ros.bag.reader import BagReader
+    from fmfc_ros.messages import cdr
+    report = run_graph(tmp_path / 'run', '--vehicle', 'firefly', '--duration', '20')
+    engine = simulate(RunSpec(vehicle='firefly', duration_s=20.0)).summary().as_dict()
+    assert report['vehicle'] == engine['vehicle'] == 'firefly'
+    assert report['samples'] == engine['samples'] == 2000
+    assert (report['ise'], report['isci'], report['max_abs_error_m']) == (
+        engine['ise'], engine['isci'], engine['max_abs_error_m'])
+    reader = BagReader(report['bag'])
+    motors = [cdr.decode_motor_speed(data, 6) for topic, _, data in
+              reader.messages({'/hummingbird/command/motor_speed'})]
+    assert len(motors) >= 2000 and max(max(m.rotor_speed_rad_s) for m in motors) > 0.0
+
+
 def test_single_threaded_executor_gives_the_same_numbers(ros_domain, tmp_path, monkeypatch):
     monkeypatch.setenv('FMFC_EXECUTOR', 'single')
     report = run_graph(tmp_path / 'run', '--duration', '8')

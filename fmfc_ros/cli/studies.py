@@ -8,7 +8,7 @@ import os
 import sys
 from pathlib import Path
 
-from fmfc_ros.cli.common import CliError
+from fmfc_ros.cli.common import CliError, add_vehicle_options
 
 
 def _cmd_table(args: argparse.Namespace) -> int:
@@ -26,7 +26,7 @@ def _cmd_table(args: argparse.Namespace) -> int:
     runs = protocol_runs(square_scenarios=args.scenarios or SCENARIOS,
                          aggressive_scenarios=() if args.no_aggressive else ('nominal', 'wind'),
                          controllers=args.controllers or CONTROLLERS, duration_s=args.duration,
-                         extra_trajectories=tuple(args.held_out or ()))
+                         extra_trajectories=tuple(args.held_out or ()), vehicle=args.vehicle)
     out = Path(args.out) if args.out else Path('runs') / ('table-engine' if args.engine else 'table')
     progress = Progress(len(runs), label='runs')
     if args.engine:
@@ -71,8 +71,14 @@ def _write_outputs(out: Path | None, name: str, markdown: str, data) -> list[Pat
 
 
 def _cmd_study(args: argparse.Namespace) -> int:
+    if args.kind == 'airframes':
+        return _cmd_airframes(args)
+    if args.airframes:
+        raise CliError('--airframes chooses the airframes of `fmfc study airframes`; for the '
+                       'robustness study give one with --vehicle')
     from fmfc_ros.reproduction.studies import robustness_markdown, run_robustness
     from fmfc_ros.reproduction.paper import CONTROLLERS
+    args.seeds = 10 if args.seeds is None else args.seeds
     if args.seeds < 2:
         raise CliError('--seeds must be at least 2 (a spread needs two runs)')
     check_controllers(args.controllers)
@@ -80,10 +86,40 @@ def _cmd_study(args: argparse.Namespace) -> int:
     progress = _study_progress(len(controllers) * args.seeds, 'runs')
     specs, results, rows = run_robustness(args.seeds, scheduler=args.scheduler, jobs=args.jobs,
                                           duration_s=args.duration, controllers=controllers,
-                                          progress=progress)
+                                          progress=progress, vehicle=args.vehicle)
     text = robustness_markdown(rows)
     files = _write_outputs(Path(args.out) if args.out else None, 'robustness', text,
                            {'rows': rows, 'runs': results})
+    print(json.dumps(rows) if args.json else text)
+    if files:
+        print('written: ' + ', '.join(map(str, files)), file=sys.stderr)
+    return 0
+
+
+def _cmd_airframes(args: argparse.Namespace) -> int:
+    """``fmfc study airframes``: the model-free controllers on every airframe."""
+    from fmfc_ros.model.vehicle import vehicle_file
+    from fmfc_ros.params.files import ParameterError
+    from fmfc_ros.reproduction.airframes import (TRAJECTORIES, airframe_findings, airframe_specs,
+                                                 airframes_markdown, run_airframes, vehicles)
+    from fmfc_ros.reproduction.paper import SCENARIOS
+    for given, option in ((args.seeds, '--seeds'), (args.controllers, '--controllers'),
+                          (args.vehicle, '--vehicle')):
+        if given is not None:
+            raise CliError(f'{option} is not an option of `fmfc study airframes` (it flies '
+                           'every controller of the study on the airframes of --airframes)')
+    chosen = tuple(args.airframes or vehicles())
+    for name in chosen:
+        try:
+            vehicle_file(name, '--airframes')
+        except ParameterError as exc:
+            raise CliError(str(exc)) from None
+    total = len(airframe_specs(chosen, TRAJECTORIES, SCENARIOS))
+    rows = run_airframes(chosen, duration_s=args.duration, jobs=args.jobs,
+                         scheduler=args.scheduler, progress=_study_progress(total, 'runs'))
+    parts = [f'{trajectory}:\n\n{airframes_markdown(rows, trajectory)}' for trajectory in TRAJECTORIES]
+    text = '\n\n'.join(parts + ['\n'.join(f'- {s}' for s in airframe_findings(rows))])
+    files = _write_outputs(Path(args.out) if args.out else None, 'airframes', text, rows)
     print(json.dumps(rows) if args.json else text)
     if files:
         print('written: ' + ', '.join(map(str, files)), file=sys.stderr)
@@ -98,7 +134,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     controllers = tuple(args.controllers or CONTROLLERS)
     progress = _study_progress(len(controllers) * len(values), 'runs')
     rows = run_sweep(args.kind, values, scheduler=args.scheduler, jobs=args.jobs,
-                     duration_s=args.duration, controllers=controllers, progress=progress)
+                     duration_s=args.duration, controllers=controllers, progress=progress,
+                     vehicle=args.vehicle)
     text = sweep_markdown(args.kind, rows)
     out = Path(args.out) if args.out else None
     files = _write_outputs(out, f'sweep_{args.kind}', text, rows)
@@ -122,7 +159,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     rows, parts = [], []
     for controller in controllers:
         mine = run_full_tuning(scheduler=args.scheduler, jobs=args.jobs, duration_s=args.duration,
-                               progress=progress, controller=controller)
+                               progress=progress, controller=controller, vehicle=args.vehicle)
         rows += mine
         for group in GROUPS:
             group_rows = [r for r in mine if r['group'] == group]
@@ -159,11 +196,18 @@ def _pool_options(p: argparse.ArgumentParser) -> None:
     p.add_argument('--duration', type=float, default=None, help='seconds per run')
     p.add_argument('--out', default=None, help='directory for .md/.json (and .png) results')
     p.add_argument('--json', action='store_true', help='print JSON')
+    add_vehicle_options(p, nominal=False)
 
 
 def _add_study_parsers(sub) -> None:
-    study = sub.add_parser('study', help='robustness: noise and wind seeds, mean and spread')
-    study.add_argument('--seeds', type=int, default=10, help='seeds per controller (default 10)')
+    study = sub.add_parser('study', help='robustness (noise and wind seeds, mean and spread) '
+                           'or airframes (the controllers on every airframe)')
+    study.add_argument('kind', nargs='?', default='robustness', choices=('robustness', 'airframes'),
+                       help='robustness (default) or airframes (docs/vehicles.md)')
+    study.add_argument('--seeds', type=int, default=None,
+                       help='robustness: seeds per controller (default 10)')
+    study.add_argument('--airframes', nargs='+', metavar='NAME',
+                       help='airframes: the airframes to fly (default: every packaged one)')
     _pool_options(study)
     study.set_defaults(func=_cmd_study)
 
@@ -213,6 +257,7 @@ def _add_table_parser(sub) -> None:
     table.add_argument('--scheduler', default=None, metavar='tcp://HOST:PORT',
                        help='with --engine: run on this Dask scheduler')
     table.add_argument('--json', action='store_true', help='print the per-run objects as JSON')
+    add_vehicle_options(table, nominal=False)
     table.set_defaults(func=_cmd_table)
 
 

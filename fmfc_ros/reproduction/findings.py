@@ -32,6 +32,7 @@ class ReportPlan:
     sweep_values: dict[str, tuple[float, ...]] | None = None
     tuning: bool = True
     delays_ms: tuple[float, ...] = (0.0, 10.0, 18.0)
+    airframes: bool = True                  # the study on every packaged airframe
 
     @classmethod
     def quick(cls) -> 'ReportPlan':
@@ -63,6 +64,7 @@ class Findings:
     #: would otherwise mark the commit `-dirty`.
     versions: dict[str, str]
     figures: list[Path] = field(default_factory=list)
+    airframes: list[dict] = field(default_factory=list)   # fmfc_ros.reproduction.airframes rows
 
 
 @dataclass(frozen=True)

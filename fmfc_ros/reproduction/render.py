@@ -216,6 +216,24 @@ def _robustness_section(f: Findings, root: Path) -> list[str]:
     return lines
 
 
+#: The marker before each table of the airframe study (test_documents recomputes its cells).
+AIRFRAME_MARKER = '<!-- fmfc-airframes: {trajectory} -->'
+
+
+def _airframes_section(f: Findings) -> list[str]:
+    """The model-free claim on the other airframes (``fmfc_ros.reproduction.airframes``)."""
+    if not f.airframes:
+        return []
+    from fmfc_ros.reproduction.airframes import (airframe_findings, airframe_summary,
+                                                 airframes_markdown)
+    lines = ['## Other airframes: the model-free claim on vehicles it was not tuned for', '']
+    lines += [' '.join(airframe_summary(f.airframes)), '']
+    for trajectory in dict.fromkeys(r['trajectory'] for r in f.airframes):
+        lines += [f'### {trajectory}', '', AIRFRAME_MARKER.format(trajectory=trajectory),
+                  airframes_markdown(f.airframes, trajectory), '']
+    return lines + [f'- {s}' for s in airframe_findings(f.airframes)] + ['']
+
+
 def _trap_section(trap: dict) -> list[str]:
     """Why the tuning set includes the heavy payload (``tuning.narrow_tuning_trap``)."""
     runs, radius, rate_n = trap['runs'], trap['radius'], trap['unstable_rate_n']
@@ -313,7 +331,8 @@ def render(f: Findings, root: Path, wall_s: float, command: str,
     sections = [_title(f, wall_s, command, now), _table5_section(f),
                 _against_the_paper_section(f), _inner_loop_section(f), _tuned_section(f),
                 _aggressive_section(f, root), _figures_section(f, root), _held_out_section(f),
-                _robustness_section(f, root), tuning_section(f), _provenance_section(f, command)]
+                _robustness_section(f, root), _airframes_section(f), tuning_section(f),
+                _provenance_section(f, command)]
     return '\n'.join(line for section in sections for line in section)
 
 
@@ -328,5 +347,8 @@ def results_json(f: Findings, now: datetime | None = None) -> dict[str, Any]:
         tables['table5_mav_pid'] = runs(f.inner_loop)
     if f.tuned:
         tables['table5_tuned'] = runs([r for rows in f.tuned.values() for r in rows])
+    airframes = [{k: r.get(k) for k in ('vehicle', 'variant', 'controller', 'trajectory',
+                                         'scenario', 'overrides', 'duration_s', 'ise', 'isci',
+                                         'end_reason')} for r in f.airframes]
     return {'generated_utc': (now or datetime.now(timezone.utc)).isoformat(timespec='seconds'),
-            'tables': tables}
+            'tables': tables, 'airframes': airframes}

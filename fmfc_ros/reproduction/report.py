@@ -103,9 +103,10 @@ def build_report(out: Path, runs_dir: Path, plan: ReportPlan, jobs: int | None =
     robust_rows, sweeps = _studies(plan, figures, **run)
     delays, raw, control, trap = _why_experiments(plan, **run)
     figs = _bag_figures(plan, runs_dir, figures)
+    airframes = _airframes(plan, **run)
     findings = Findings(plan, graph, equal, inner_loop, steps, tuned, tuning, held, held_tuned,
                         robust_rows, sweeps, control, trap, delays, raw, ground_floor(),
-                        versions, figs)
+                        versions, figs, airframes)
     wall_s = time.monotonic() - started
     out.write_text(render(findings, out.parent, wall_s, command))
     (out.parent / 'results.json').write_text(json.dumps(results_json(findings), indent=1) + '\n')
@@ -224,6 +225,18 @@ def _why_experiments(plan: ReportPlan, jobs: int | None, scheduler: str | None
         control = control_experiment(scheduler=scheduler, jobs=jobs)
         trap = narrow_tuning_trap()
     return delays, raw, control, trap
+
+
+def _airframes(plan: ReportPlan, jobs: int | None, scheduler: str | None) -> list[dict]:
+    """8. The controllers on every packaged airframe (``fmfc study airframes``)."""
+    if not plan.airframes:
+        return []
+    from fmfc_ros.reproduction.airframes import airframe_specs, run_airframes
+    trajectories, scenarios = ('square',) + tuple(plan.held_out), plan.square_scenarios
+    total = len(airframe_specs(None, trajectories, scenarios, plan.duration_s))
+    _log(f'{total} runs on every airframe')
+    return run_airframes(None, trajectories, scenarios, plan.duration_s, jobs=jobs,
+                         scheduler=scheduler, progress=Progress(total))
 
 
 def _bag_figures(plan: ReportPlan, runs_dir: Path, figures: Path) -> list[Path]:

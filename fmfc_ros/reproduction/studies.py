@@ -30,7 +30,7 @@ SWEEPS = {
 
 def robustness_specs(seeds: int, controllers: Sequence[str] = CONTROLLERS,
                      trajectory: str = 'square', scenario: str = 'wind',
-                     duration_s: float | None = None) -> list[RunSpec]:
+                     duration_s: float | None = None, vehicle: str | None = None) -> list[RunSpec]:
     specs = []
     for controller in controllers:
         for seed in range(seeds):
@@ -38,7 +38,8 @@ def robustness_specs(seeds: int, controllers: Sequence[str] = CONTROLLERS,
             if scenario == 'wind':
                 sim[f'scenarios.{scenario}.wind.seed'] = seed
             specs.append(RunSpec(controller=controller, trajectory=trajectory, scenario=scenario,
-                                 duration_s=duration_s, overrides={'sim_node': sim}))
+                                 duration_s=duration_s, overrides={'sim_node': sim},
+                                 vehicle=vehicle))
     return specs
 
 
@@ -72,7 +73,8 @@ def _wind_mean_direction() -> tuple[float, float, float]:
 
 
 def sweep_specs(kind: str, values: Sequence[float], controllers: Sequence[str] = CONTROLLERS,
-                trajectory: str = 'square', duration_s: float | None = None) -> list[RunSpec]:
+                trajectory: str = 'square', duration_s: float | None = None,
+                vehicle: str | None = None) -> list[RunSpec]:
     if kind not in SWEEPS:
         raise ValueError(f'unknown sweep {kind!r}; valid: {", ".join(SWEEPS)}')
     direction = _wind_mean_direction() if kind == 'wind' else None
@@ -85,7 +87,8 @@ def sweep_specs(kind: str, values: Sequence[float], controllers: Sequence[str] =
                 scenario = 'wind'
                 sim = {'scenarios.wind.wind.mean_m_s': [float(value) * d for d in direction]}
             specs.append(RunSpec(controller=controller, trajectory=trajectory, scenario=scenario,
-                                 duration_s=duration_s, overrides={'sim_node': sim}))
+                                 duration_s=duration_s, overrides={'sim_node': sim},
+                                 vehicle=vehicle))
     return specs
 
 
@@ -132,8 +135,9 @@ def sweep_plot(kind: str, rows: Sequence[dict], path: str | Path) -> Path:
 
 def run_robustness(seeds: int, scheduler: str | None = None, jobs: int | None = None,
                    duration_s: float | None = None, controllers: Sequence[str] = CONTROLLERS,
-                   progress=None) -> tuple[list[RunSpec], list[dict], list[dict]]:
-    specs = robustness_specs(seeds, controllers, duration_s=duration_s)
+                   progress=None, vehicle: str | None = None
+                   ) -> tuple[list[RunSpec], list[dict], list[dict]]:
+    specs = robustness_specs(seeds, controllers, duration_s=duration_s, vehicle=vehicle)
     results = run_specs(specs, scheduler=scheduler, jobs=jobs,
                         on_done=(lambda i, r: progress.finished(
                             f'{specs[i].controller} seed {i % seeds}')) if progress else None)
@@ -142,9 +146,10 @@ def run_robustness(seeds: int, scheduler: str | None = None, jobs: int | None = 
 
 def run_sweep(kind: str, values: Sequence[float] | None = None, scheduler: str | None = None,
               jobs: int | None = None, duration_s: float | None = None,
-              controllers: Sequence[str] = CONTROLLERS, progress=None) -> list[dict]:
+              controllers: Sequence[str] = CONTROLLERS, progress=None,
+              vehicle: str | None = None) -> list[dict]:
     values = tuple(values) if values else SWEEPS[kind]['values']
-    specs = sweep_specs(kind, values, controllers, duration_s=duration_s)
+    specs = sweep_specs(kind, values, controllers, duration_s=duration_s, vehicle=vehicle)
     results = run_specs(specs, scheduler=scheduler, jobs=jobs,
                         on_done=(lambda i, r: progress.finished(
                             f'{specs[i].controller} {kind} {values[i % len(values)]:g}'))

@@ -36,26 +36,31 @@ class TableRun:
     duration_s: float | None = None
     #: Node overrides shared by every run of a table (e.g. the inner loop's type).
     overrides: tuple[tuple[str, tuple[tuple[str, Any], ...]], ...] = ()
+    vehicle: str | None = None               # the airframe (default: config/vehicle.yaml's)
 
     @property
     def key(self) -> str:
-        return f'{self.trajectory}-{self.scenario}-{self.controller}'
+        key = f'{self.trajectory}-{self.scenario}-{self.controller}'
+        return key if self.vehicle is None else f'{self.vehicle}-{key}'
 
     def spec(self) -> RunSpec:
         return RunSpec(controller=self.controller, trajectory=self.trajectory,
                        scenario=self.scenario, duration_s=self.duration_s,
-                       overrides={node: dict(values) for node, values in self.overrides})
+                       overrides={node: dict(values) for node, values in self.overrides},
+                       vehicle=self.vehicle)
 
 
 def protocol_runs(square_scenarios: Sequence[str] = SCENARIOS,
                   aggressive_scenarios: Sequence[str] = ('nominal', 'wind'),
                   controllers: Sequence[str] = CONTROLLERS,
                   duration_s: float | None = None,
-                  extra_trajectories: Sequence[str] = ()) -> list[TableRun]:
-    runs = [TableRun('square', s, c, duration_s) for s in square_scenarios for c in controllers]
-    runs += [TableRun('aggressive', s, c, duration_s) for s in aggressive_scenarios
-             for c in controllers]
-    runs += [TableRun(t, s, c, duration_s) for t in extra_trajectories
+                  extra_trajectories: Sequence[str] = (),
+                  vehicle: str | None = None) -> list[TableRun]:
+    runs = [TableRun('square', s, c, duration_s, vehicle=vehicle) for s in square_scenarios
+            for c in controllers]
+    runs += [TableRun('aggressive', s, c, duration_s, vehicle=vehicle)
+             for s in aggressive_scenarios for c in controllers]
+    runs += [TableRun(t, s, c, duration_s, vehicle=vehicle) for t in extra_trajectories
              for s in ('nominal', 'wind') for c in controllers]
     return runs
 

@@ -103,11 +103,11 @@ class GainCandidate:
         return {'kp_factor': self.kp_factor, 'kd_factor': self.kd_factor}
 
 
-@functools.lru_cache(maxsize=1)
-def default_position_parameters() -> dict[str, Any]:
-    """The position controller's default parameters (config/controllers.yaml); read once,
-    never modified."""
-    return node_parameters(RunSpec())['position_controller']
+@functools.lru_cache(maxsize=None)
+def default_position_parameters(vehicle: str | None = None) -> dict[str, Any]:
+    """The position controller's default parameters (config/controllers.yaml, for the
+    airframe ``vehicle``); read once, never modified."""
+    return node_parameters(RunSpec(vehicle=vehicle))['position_controller']
 
 
 def candidates(group: str, controller: str = 'fipd') -> list:
@@ -119,14 +119,14 @@ def candidates(group: str, controller: str = 'fipd') -> list:
 
 
 def tuning_specs(group: str, duration_s: float | None = None,
-                 base_overrides: dict[str, Any] | None = None, controller: str = 'fipd'
-                 ) -> tuple[list, list[RunSpec]]:
-    base = {**default_position_parameters(), **(base_overrides or {})}
+                 base_overrides: dict[str, Any] | None = None, controller: str = 'fipd',
+                 vehicle: str | None = None) -> tuple[list, list[RunSpec]]:
+    base = {**default_position_parameters(vehicle), **(base_overrides or {})}
     cands = candidates(group, controller)
     specs = [RunSpec(controller=controller, scenario=scenario, duration_s=duration_s,
                      overrides={'position_controller': {**(base_overrides or {}),
                                                         **c.overrides(base)},
-                                'sim_node': sim})
+                                'sim_node': sim}, vehicle=vehicle)
              for c in cands for scenario, sim in TUNING_CASES]
     return cands, specs
 
@@ -134,15 +134,15 @@ def tuning_specs(group: str, duration_s: float | None = None,
 def run_tuning(group: str, scheduler: str | None = None, jobs: int | None = None,
                duration_s: float | None = None, progress=None,
                base_overrides: dict[str, Any] | None = None,
-               controller: str = 'fipd') -> list[dict[str, Any]]:
+               controller: str = 'fipd', vehicle: str | None = None) -> list[dict[str, Any]]:
     """One row per candidate: summed ISE and ISCI over the tuning cases."""
     cands, specs = tuning_specs(group, duration_s=duration_s, base_overrides=base_overrides,
-                                controller=controller)
+                                controller=controller, vehicle=vehicle)
     per = len(TUNING_CASES)
     results = run_specs(specs, scheduler=scheduler, jobs=jobs,
                         on_done=(lambda i, r: progress.finished(f'{controller} {group} {i // per}'))
                         if progress else None)
-    base = {**default_position_parameters(), **(base_overrides or {})}
+    base = {**default_position_parameters(vehicle), **(base_overrides or {})}
     rows = []
     for i, c in enumerate(cands):
         block = results[i * per:(i + 1) * per]
@@ -179,14 +179,16 @@ def tuning_run_count(controllers: Sequence[str] = ('fipd',)) -> int:
 
 def run_full_tuning(scheduler: str | None = None, jobs: int | None = None,
                     duration_s: float | None = None, progress=None,
-                    controller: str = 'fipd', anchored: bool | None = None) -> list[dict[str, Any]]:
+                    controller: str = 'fipd', anchored: bool | None = None,
+                    vehicle: str | None = None) -> list[dict[str, Any]]:
     """Vertical first, then horizontal with the best vertical candidate (FiPD: anchored
     to g = 1 by default; the baselines: the best of all)."""
     anchored = (controller == 'fipd') if anchored is None else anchored
-    vertical = run_tuning('vertical', scheduler, jobs, duration_s, progress, controller=controller)
+    vertical = run_tuning('vertical', scheduler, jobs, duration_s, progress, controller=controller,
+                          vehicle=vehicle)
     chosen = best(vertical, anchored)['overrides']
     horizontal = run_tuning('horizontal', scheduler, jobs, duration_s, progress,
-                            base_overrides=chosen, controller=controller)
+                            base_overrides=chosen, controller=controller, vehicle=vehicle)
     return vertical + horizontal
 
 
