@@ -56,6 +56,12 @@ def test_parquet_series_round_trips(tmp_path):
      "'ipd.kp' = [1, 2] has 2 entries"),
     (('simulate', '--set', 'nodot=3'), 'expected NODE.PARAM=VALUE'),
     (('simulate', '--series', '/nonexistent/dir/x.csv'), 'directory /nonexistent/dir does not exist'),
+    (('simulate', '--vehicle', 'blimp'), "'vehicle_name' = 'blimp' is not a vehicle of "),
+    (('simulate', '--vehicle', 'blimp'), 'accepted: firefly, hummingbird, pelican or a path'),
+    (('simulate', '--nominal-vehicle', '/nonexistent/v.yaml'), "'/nonexistent/v.yaml': no such vehicle file"),
+    (('table', '--engine', '--vehicle', 'blimp'), "'blimp' is not a vehicle"),
+    (('simulate', '--vehicle', 'firefly', '--set', 'attitude_controller.controller_type=mav_pid'),
+     'does not match mav_pid\'s fixed "+" allocation'),
     (('simulate', '--command-delay-ms', '1.5'),
      '--command-delay-ms 1.5: command_delay_s = 0.0015: must be in [0, 10] s and a whole number '
      'of physics periods (1 ms)'),
@@ -65,3 +71,22 @@ def test_bad_input_gives_one_clear_line_and_exit_code_2(args, message):
     assert result.returncode == 2
     assert message in result.stderr
     assert 'Traceback' not in result.stderr
+
+
+def test_a_vehicle_file_that_fails_its_checks_is_refused_in_one_line_naming_it(tmp_path):
+    from fmfc_ros.params.files import config_path
+    text = config_path('vehicles/hummingbird.yaml').read_text()
+    bad = tmp_path / 'tri.yaml'
+    bad.write_text(text.replace('direction: [-1, 1, -1, 1]', 'direction: [1, 1, -1, 1]'))
+    result = fmfc('simulate', '--vehicle', str(bad))
+    assert result.returncode == 2 and 'Traceback' not in result.stderr
+    assert str(bad) in result.stderr and 'must turn as many rotors each way' in result.stderr
+
+
+def test_pelican_and_firefly_track_the_square_in_process():
+    for vehicle in ('pelican', 'firefly'):
+        result = fmfc('simulate', '--vehicle', vehicle, '--json')
+        assert result.returncode == 0, result.stderr
+        summary = json.loads(result.stdout)
+        assert summary['vehicle'] == vehicle and summary['end_reason'] is None
+        assert max(summary['max_abs_error_m']) < 0.5

@@ -368,3 +368,23 @@ def test_an_odometry_answered_already_is_answered_again_with_the_same_command(no
         assert len(sent) == 2
     finally:
         node.destroy_node()
+
+
+@pytest.mark.parametrize('rotor_count', [3, 6, 8])
+def test_the_simulator_refuses_a_command_for_another_rotor_count_naming_topic_and_count(
+        nodes, rotor_count):
+    built, _ = nodes
+    node = built['sim']
+    msg = JointState(name=[f'rotor_{i}' for i in range(rotor_count)],
+                     velocity=[400.0] * rotor_count)
+    set_time(msg.header, node.loop.stamp_ns)
+    held, before = node.command, node.stats['commands_refused']
+    messages = []
+    original = node.rejections
+    node.rejections = lambda key, text: messages.append(text)
+    try:
+        node._on_motor_speed_cdr(serialize_message(msg))
+    finally:
+        node.rejections = original
+    assert node.stats['commands_refused'] == before + 1 and node.command == held
+    assert 'command/motor_speed' in messages[0] and 'has 4 rotors' in messages[0], messages

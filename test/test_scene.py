@@ -54,6 +54,19 @@ def test_vehicle_is_drawn_at_its_true_pose_with_rotors_at_the_arm_ends():
     assert rotate(heading.orientation_wxyz, (1.0, 0.0, 0.0)) == pytest.approx((0.0, 1.0, 0.0))
 
 
+def test_a_hexacopter_is_drawn_with_an_arm_and_a_rotor_per_rotor_of_its_file():
+    params = node_type('foxglove_bridge').defaults('firefly', 'firefly')
+    scene = FlightScene(SceneSettings.from_params(params, 'test'))
+    scene.truth(0, (0.0, 0.0, 1.0), LEVEL)
+    vehicle = by_id(scene.update(0))['vehicle']
+    rotors = [p.position_m for p in vehicle.primitives if isinstance(p, Cylinder)]
+    arms = [p for p in vehicle.primitives if isinstance(p, Cube)][1:]
+    assert len(rotors) == len(arms) == 6
+    # Rotor 0 of RotorS's Firefly is front left, 30 degrees from body x, 0.215 m out.
+    assert rotors[0][:2] == pytest.approx((0.215 * math.cos(math.pi / 6), 0.1075), abs=1e-9)
+    assert all(math.dist(r[:2], (0.0, 0.0)) == pytest.approx(0.215) for r in rotors)
+
+
 def test_a_non_unit_quaternion_is_normalised_and_a_zero_one_ignored():
     scene = FlightScene(settings())
     scene.truth(0, (0.0, 0.0, 1.0), (2.0, 0.0, 0.0, 0.0))
