@@ -51,6 +51,12 @@ def test_a_hexacopter_over_the_graph_equals_the_engine_bit_for_bit(ros_domain, t
     motors = [cdr.decode_motor_speed(data, 6) for topic, _, data in
               reader.messages({'/hummingbird/command/motor_speed'})]
     assert len(motors) >= 2000 and max(max(m.rotor_speed_rad_s) for m in motors) > 0.0
+    # The bag's own parameters name the airframe: replayed through the same controller,
+    # its six-rotor commands come out bit for bit.
+    from fmfc_ros.offline.replay import replay_bag
+    replayed = replay_bag(report['bag'], 'fipd', tmp_path / 'replay')
+    assert replayed.motor_speed.identical and replayed.motor_speed.matched >= 2000
+    assert [c.name for c in replayed.motor_speed.channels] == [f'rotor_{i}' for i in range(6)]
 
 
 def test_single_threaded_executor_gives_the_same_numbers(ros_domain, tmp_path, monkeypatch):
