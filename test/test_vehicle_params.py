@@ -179,3 +179,18 @@ def test_parameter_reference_is_generated_from_the_current_specs():
     from fmfc_ros.graph.parameter_docs import markdown
     committed = (Path(__file__).resolve().parent.parent / 'docs' / 'parameters.md').read_text()
     assert committed == markdown(), 'docs/parameters.md is stale: run fmfc params --output docs/parameters.md'
+
+
+def test_a_nominal_vehicle_changes_the_controllers_model_only_and_must_match_the_rotor_count():
+    from fmfc_ros.engine.flight import simulate
+    from fmfc_ros.graph.run_spec import RunSpec, node_parameters
+    params = node_parameters(RunSpec(vehicle='pelican', nominal_vehicle='hummingbird'))
+    assert params['sim_node']['vehicle.mass_kg'] == 1.04
+    assert params['position_controller']['vehicle.mass_kg'] == 0.716
+    assert params['attitude_controller']['attitude.kp'] == [2.8, 2.8, 0.43]   # the Hummingbird's
+    mismatch = simulate(RunSpec(vehicle='pelican', nominal_vehicle='hummingbird', duration_s=12.0))
+    matched = simulate(RunSpec(vehicle='pelican', duration_s=12.0))
+    assert mismatch.end_reason is None and mismatch.metrics.ise != matched.metrics.ise
+    with pytest.raises(ParameterError, match=r"attitude controller's vehicle \('hummingbird'\) has "
+                                             r"4 rotors and the plant's \('firefly'\) 6"):
+        simulate(RunSpec(vehicle='firefly', nominal_vehicle='hummingbird', duration_s=1.0))

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fmfc_ros.graph.run_spec import RunSpec, node_parameters, run_names
+from fmfc_ros.graph.run_spec import RunSpec, check_rotor_counts, node_parameters, run_names
 from fmfc_ros.loops.attitude import AttitudeLoop
 from fmfc_ros.loops.plant import PlantLoop
 from fmfc_ros.loops.position import PositionLoop
@@ -85,6 +85,7 @@ class Engine:
             raise ValueError('the engine flies a trajectory of config/trajectories.yaml; '
                              '--trajectory external needs the node graph (fmfc launch)')
         params = node_parameters(spec)
+        check_rotor_counts(params)
         self.names = run_names(params)
         where = str(spec.graph_path or 'config/graph.yaml')
         self.sim_config = SimConfig.from_params(params['sim_node'], f'{where} (sim_node)')

@@ -76,6 +76,23 @@ def node_parameters(spec: RunSpec) -> dict[str, dict[str, Any]]:
     return {node.executable: node.run_parameters(extras.get(node.name)) for node in graph.nodes}
 
 
+def check_rotor_counts(params: Mapping[str, Mapping[str, Any]]) -> None:
+    """Refuse, before anything flies, a graph whose attitude controller models another
+    rotor count than the plant (``--nominal-vehicle`` of another layout): the simulator
+    would refuse every command. ParameterError naming both airframes."""
+    from fmfc_ros.params.files import ParameterError
+    sim, attitude = params.get('sim_node'), params.get('attitude_controller')
+    if sim is None or attitude is None:
+        return
+    counts = [len(p.get('vehicle.rotors.angle_rad', ())) for p in (sim, attitude)]
+    if counts[0] != counts[1]:
+        raise ParameterError(
+            f"the attitude controller's vehicle ({attitude.get('vehicle_name')!r}) has "
+            f"{counts[1]} rotors and the plant's ({sim.get('vehicle_name')!r}) {counts[0]}: "
+            'command/motor_speed needs one entry per rotor of the plant (a nominal vehicle '
+            'of the same rotor count, or --vehicle alone)')
+
+
 def run_names(params: Mapping[str, Mapping[str, Any]]) -> dict[str, str]:
     """The controller, trajectory and scenario a run's parameters select."""
     trajectory = params.get('trajectory_generator', {}).get('trajectory', EXTERNAL_TRAJECTORY)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Mapping, TextIO
 
-from fmfc_ros.graph.run_spec import RunSpec, run_names
+from fmfc_ros.graph.run_spec import RunSpec, check_rotor_counts, run_names
 from fmfc_ros.graph.file import Graph, load_graph
 from fmfc_ros.runtime.launcher import GraphProcesses, LaunchResult, fifo_priority_problem
 from fmfc_ros.runtime.programs import Programs
@@ -119,7 +119,9 @@ class GraphRun:
         self.extra = self._run_values()
         self.parameters = {node.name: node.run_parameters(self.extra.get(node.name))
                            for node in self.graph.nodes}
-        self.names = run_names({n.executable: self.parameters[n.name] for n in self.graph.nodes})
+        by_executable = {n.executable: self.parameters[n.name] for n in self.graph.nodes}
+        check_rotor_counts(by_executable)
+        self.names = run_names(by_executable)
         self.duration_s = self.parameters[self._sim().name]['duration_s']
         self._write_run_config(graph_args)
         self.processes = GraphProcesses(self.graph, self.out / 'params', self.extra,
