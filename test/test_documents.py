@@ -126,6 +126,10 @@ def test_the_documents_mark_their_headline_tables():
     results = marked_tables((REPO / 'docs' / 'results.md').read_text())
     assert 'table5' in readme
     assert {'table5', 'table5_mav_pid', 'table5_tuned'} <= set(results)
+    from fmfc_ros.reproduction.calibration import CANDIDATES
+    calibrated = {f'table5_calibrated_{c.key}' for c in CANDIDATES}
+    assert calibrated & set(results), 'docs/results.md has no calibrated Table 5 (run fmfc report)'
+    assert "Does one unknown explain Table 5?" in (REPO / 'README.md').read_text()
     for tables in (readme, results):
         for key, rows in tables.items():
             assert len(table5_cells(rows)) == 4 * 3 * 2, key   # scenarios x controllers x metrics

@@ -73,6 +73,8 @@ def _write_outputs(out: Path | None, name: str, markdown: str, data) -> list[Pat
 def _cmd_study(args: argparse.Namespace) -> int:
     if args.kind == 'airframes':
         return _cmd_airframes(args)
+    if args.kind == 'calibrate':
+        return _cmd_calibrate(args)
     if args.airframes:
         raise CliError('--airframes chooses the airframes of `fmfc study airframes`; for the '
                        'robustness study give one with --vehicle')
@@ -121,6 +123,26 @@ def _cmd_airframes(args: argparse.Namespace) -> int:
     text = '\n\n'.join(parts + ['\n'.join(f'- {s}' for s in airframe_findings(rows))])
     files = _write_outputs(Path(args.out) if args.out else None, 'airframes', text, rows)
     print(json.dumps(rows) if args.json else text)
+    if files:
+        print('written: ' + ', '.join(map(str, files)), file=sys.stderr)
+    return 0
+
+
+def _cmd_calibrate(args: argparse.Namespace) -> int:
+    """``fmfc study calibrate``: one unknown fitted on one cell of Table 5."""
+    from fmfc_ros.reproduction.calibration import calibration_sentences, run_calibration
+    from fmfc_ros.reproduction.table import table5_markdown
+    for given, option in ((args.seeds, '--seeds'), (args.controllers, '--controllers'),
+                          (args.vehicle, '--vehicle'), (args.airframes, '--airframes')):
+        if given is not None:
+            raise CliError(f'{option} is not an option of `fmfc study calibrate` (it fits on '
+                           "FiPD's nominal cell of Table 5, the Hummingbird's)")
+    calibrations = run_calibration(args.duration, jobs=args.jobs, scheduler=args.scheduler)
+    parts = [f'{c["candidate"]} ({c["description"]}):\n\n{table5_markdown(c["rows"], "square")}'
+             for c in calibrations if c['rows']]
+    text = '\n\n'.join(parts + ['\n'.join(f'- {s}' for s in calibration_sentences(calibrations))])
+    files = _write_outputs(Path(args.out) if args.out else None, 'calibration', text, calibrations)
+    print(json.dumps(calibrations, default=str) if args.json else text)
     if files:
         print('written: ' + ', '.join(map(str, files)), file=sys.stderr)
     return 0
@@ -202,8 +224,10 @@ def _pool_options(p: argparse.ArgumentParser) -> None:
 def _add_study_parsers(sub) -> None:
     study = sub.add_parser('study', help='robustness (noise and wind seeds, mean and spread) '
                            'or airframes (the controllers on every airframe)')
-    study.add_argument('kind', nargs='?', default='robustness', choices=('robustness', 'airframes'),
-                       help='robustness (default) or airframes (docs/vehicles.md)')
+    study.add_argument('kind', nargs='?', default='robustness',
+                       choices=('robustness', 'airframes', 'calibrate'),
+                       help='robustness (default), airframes (docs/vehicles.md) or calibrate '
+                            "(one unknown fitted on one cell of Table 5)")
     study.add_argument('--seeds', type=int, default=None,
                        help='robustness: seeds per controller (default 10)')
     study.add_argument('--airframes', nargs='+', metavar='NAME',

@@ -33,13 +33,14 @@ class ReportPlan:
     tuning: bool = True
     delays_ms: tuple[float, ...] = (0.0, 10.0, 18.0)
     airframes: bool = True                  # the study on every packaged airframe
+    calibration: bool = True                # one unknown fitted on one cell of Table 5
 
     @classmethod
     def quick(cls) -> 'ReportPlan':
         return cls(square_scenarios=('nominal',), aggressive_scenarios=('nominal',),
                    held_out=('circle',), duration_s=6.0, seeds=2,
                    sweep_values={'payload': (0.0, 0.5), 'wind': (0.0, 5.0)}, tuning=False,
-                   delays_ms=(0.0, 10.0))
+                   delays_ms=(0.0, 10.0), calibration=False)
 
 
 @dataclass
@@ -65,6 +66,7 @@ class Findings:
     versions: dict[str, str]
     figures: list[Path] = field(default_factory=list)
     airframes: list[dict] = field(default_factory=list)   # fmfc_ros.reproduction.airframes rows
+    calibration: list[dict] = field(default_factory=list)  # reproduction.calibration's fits
 
 
 @dataclass(frozen=True)

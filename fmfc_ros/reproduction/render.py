@@ -81,7 +81,12 @@ def headline_markdown(f: Findings) -> str:
     lines = ['Headline, on the square over the node graph (ISE m^2 s / ISCI N^2 s, the paper\'s '
              'in brackets; `fmfc report` wrote this block and docs/results.md):', '',
              TABLE_MARKER.format(key='table5'), _table5(f.graph, 'square'), '']
-    return '\n'.join(lines + claim_lines(fd.claims(f)) + [''])
+    extra = []
+    if f.calibration:
+        from fmfc_ros.reproduction.calibration import headline_line
+        line = headline_line(f.calibration)
+        extra = ['', line] if line else []
+    return '\n'.join(lines + claim_lines(fd.claims(f)) + extra + [''])
 
 
 # -- docs/results.md, section by section ------------------------------------------------
@@ -234,6 +239,27 @@ def _airframes_section(f: Findings) -> list[str]:
     return lines + [f'- {s}' for s in airframe_findings(f.airframes)] + ['']
 
 
+def _calibration_section(f: Findings) -> list[str]:
+    """Where the paper's numbers come from (``fmfc_ros.reproduction.calibration``)."""
+    if not f.calibration:
+        return []
+    from fmfc_ros.reproduction.calibration import (FIT_CELL, FIT_TOLERANCE,
+                                                   calibration_sentences)
+    from fmfc_ros.reproduction.paper import TABLE_5
+    lines = ["## Where the paper's numbers come from: one unknown, fitted on one cell", '',
+             f'Each candidate unknown is one parameter with a physical meaning. A bracketing '
+             f'search on the engine finds the value at which FiPD\'s nominal ISE on the square '
+             f'is the paper\'s {TABLE_5[FIT_CELL][0]}; the other eleven cells of Table 5 are then '
+             f'flown at that value. A prediction fits when it is within {FIT_TOLERANCE:.0%} of '
+             'the paper\'s ISE and the run stayed within the safety limits.', '']
+    for c in f.calibration:
+        lines += [f'### {c["candidate"]}: {c["description"]}', '']
+        if c['rows']:
+            lines += [TABLE_MARKER.format(key=f'table5_calibrated_{c["candidate"]}'),
+                      _table5(c['rows'], 'square'), '']
+    return lines + [f'- {s}' for s in calibration_sentences(f.calibration, f.graph)] + ['']
+
+
 def _trap_section(trap: dict) -> list[str]:
     """Why the tuning set includes the heavy payload (``tuning.narrow_tuning_trap``)."""
     runs, radius, rate_n = trap['runs'], trap['radius'], trap['unstable_rate_n']
@@ -331,7 +357,8 @@ def render(f: Findings, root: Path, wall_s: float, command: str,
     sections = [_title(f, wall_s, command, now), _table5_section(f),
                 _against_the_paper_section(f), _inner_loop_section(f), _tuned_section(f),
                 _aggressive_section(f, root), _figures_section(f, root), _held_out_section(f),
-                _robustness_section(f, root), _airframes_section(f), tuning_section(f),
+                _robustness_section(f, root), _airframes_section(f), _calibration_section(f),
+                tuning_section(f),
                 _provenance_section(f, command)]
     return '\n'.join(line for section in sections for line in section)
 
@@ -347,6 +374,9 @@ def results_json(f: Findings, now: datetime | None = None) -> dict[str, Any]:
         tables['table5_mav_pid'] = runs(f.inner_loop)
     if f.tuned:
         tables['table5_tuned'] = runs([r for rows in f.tuned.values() for r in rows])
+    for c in f.calibration:
+        if c['rows']:
+            tables[f'table5_calibrated_{c["candidate"]}'] = runs(c['rows'])
     airframes = [{k: r.get(k) for k in ('vehicle', 'variant', 'controller', 'trajectory',
                                          'scenario', 'overrides', 'duration_s', 'ise', 'isci',
                                          'end_reason')} for r in f.airframes]

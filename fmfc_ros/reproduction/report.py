@@ -104,9 +104,10 @@ def build_report(out: Path, runs_dir: Path, plan: ReportPlan, jobs: int | None =
     delays, raw, control, trap = _why_experiments(plan, **run)
     figs = _bag_figures(plan, runs_dir, figures)
     airframes = _airframes(plan, **run)
+    calibration = _calibration(plan, **run)
     findings = Findings(plan, graph, equal, inner_loop, steps, tuned, tuning, held, held_tuned,
                         robust_rows, sweeps, control, trap, delays, raw, ground_floor(),
-                        versions, figs, airframes)
+                        versions, figs, airframes, calibration)
     wall_s = time.monotonic() - started
     out.write_text(render(findings, out.parent, wall_s, command))
     (out.parent / 'results.json').write_text(json.dumps(results_json(findings), indent=1) + '\n')
@@ -237,6 +238,15 @@ def _airframes(plan: ReportPlan, jobs: int | None, scheduler: str | None) -> lis
     _log(f'{total} runs on every airframe')
     return run_airframes(None, trajectories, scenarios, plan.duration_s, jobs=jobs,
                          scheduler=scheduler, progress=Progress(total))
+
+
+def _calibration(plan: ReportPlan, jobs: int | None, scheduler: str | None) -> list[dict]:
+    """9. One unknown fitted on FiPD's nominal cell, the other eleven predicted."""
+    if not plan.calibration:
+        return []
+    from fmfc_ros.reproduction.calibration import run_calibration
+    _log('calibrating one unknown on one cell of Table 5')
+    return run_calibration(plan.duration_s, jobs=jobs, scheduler=scheduler)
 
 
 def _bag_figures(plan: ReportPlan, runs_dir: Path, figures: Path) -> list[Path]:
