@@ -94,6 +94,10 @@
     attitude:
       # kp, ki, kd (torques per error) are the airframe's: config/vehicles/<name>.yaml.
       integral_limit_rad_s: [0.2, 0.2, 0.5]
+      # The loop's bandwidth times this (kp b^2, kd b, ki b^3): one number from this inner
+      # loop towards the paper's slower one (docs/results.md, "Where the paper's numbers
+      # come from").
+      bandwidth_scale: 1.0
     # When a rotor would go below zero the mixer raises the collective to keep the torques,
     # the total thrust by at most this fraction of the rotors' maximum (4.8 N; the torques
     # give way beyond). An unbounded rise flew Fuzzy PID out of the geofence with 18 ms of
@@ -114,3 +118,4 @@
       q_gain: 22.0
       r_gain: 1.0                    # rad/s^2 per rad/s of yaw-rate error
       max_integrator_error: 0.6      # rad, bound on each summed error
+      bandwidth_scale: 1.0           # the gains above as published (b^2 angle, b rate, b^3 integral)

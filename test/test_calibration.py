@@ -52,7 +52,7 @@ def test_fits_count_the_eleven_predictions_and_the_best_candidate_wins_on_them()
     left = rows(lambda s, c: 1.0)
     left[0]['end_reason'] = 'left the geofence'
     assert cal.fits(left) == (10, 11)
-    fit = {'fitted_ise': TABLE_5[cal.FIT_CELL][0], 'runs': 9, 'rise_time_s': None,
+    fit = {'fitted_ise': TABLE_5[cal.FIT_CELL][0], 'runs': 9, 'rise_time_s': None, 'rise_times_s': {},
            'bracket': (0.0, 4.0), 'bracket_ise': (0.1, 0.2)}
     calibrations = [{**fit, 'candidate': 'a', 'value': 1.0, 'rows': half},
                     {**fit, 'candidate': 'b', 'value': 2.0, 'rows': exact},

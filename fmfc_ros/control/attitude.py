@@ -31,6 +31,8 @@ ATTITUDE_SPECS = (
     _axes('attitude.ki', 'integral gain', 'N m/(rad s)'),
     _axes('attitude.kd', 'derivative gain on the measured body rate', 'N m s/rad'),
     _axes('attitude.integral_limit_rad_s', 'bound on the integral of the angle error', 'rad s'),
+    Spec('attitude.bandwidth_scale', 'float', "the closed loop's bandwidth scaled by this: kp x b^2, kd x b, ki x b^3 (the same damping; 1: the gains as given)",
+         '', low=0.0, low_open=True, high=10.0),
     Spec('mixer.max_collective_boost_fraction', 'float', 'how far the mixer may raise the '
          'collective thrust to keep the torques when a rotor would go below zero, as a '
          'fraction of sum C_f omega_max^2 (beyond it the torques give way together)', '',
@@ -49,7 +51,10 @@ class AttitudeGains:
     @classmethod
     def from_params(cls, params: Mapping[str, Any], where: str) -> 'AttitudeGains':
         v = read_params(ATTITUDE_SPECS, params, where, allow_unknown=True)
-        return cls(v['attitude.kp'], v['attitude.ki'], v['attitude.kd'],
+        b = v['attitude.bandwidth_scale']
+        return cls(tuple(k * b ** 2 for k in v['attitude.kp']),
+                   tuple(k * b ** 3 for k in v['attitude.ki']),
+                   tuple(k * b for k in v['attitude.kd']),
                    v['attitude.integral_limit_rad_s'], v['mixer.max_collective_boost_fraction'])
 
 

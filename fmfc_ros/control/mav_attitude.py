@@ -46,7 +46,11 @@ MAV_PID_SPECS = (
          '(rad/s^2 per rad/s)', '1/s', low=0.0, high=1.0e3),
     Spec('mav_pid.max_integrator_error', 'float', 'bound on each summed angle error (rad)',
          'rad', low=0.0, high=100.0),
+    Spec('mav_pid.bandwidth_scale', 'float', "the closed loop's bandwidth scaled by this: angle gains x b^2, rate gains x b, integral gains x b^3 (the same damping; 1: the gains as given)", '', low=0.0, low_open=True, high=10.0),
 )
+#: The power of the bandwidth scale each gain takes (angle b^2, rate b, integral b^3).
+BANDWIDTH_POWERS = {'roll_gain': 2, 'pitch_gain': 2, 'roll_int_gain': 3, 'pitch_int_gain': 3,
+                    'p_gain': 1, 'q_gain': 1, 'r_gain': 1}
 
 #: The "+" allocation: rows (roll, pitch, yaw, thrust), one column per rotor (front, left,
 #: back, right). With K below, K A w^2 gives the body torques and the thrust.
@@ -72,8 +76,11 @@ class MavPidGains:
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any], where: str) -> 'MavPidGains':
-        v = read_params(MAV_PID_SPECS, params, where, allow_unknown=True)
-        return cls(**{name.split('.', 1)[1]: value for name, value in v.items()})
+        v = {name.split('.', 1)[1]: value for name, value in
+             read_params(MAV_PID_SPECS, params, where, allow_unknown=True).items()}
+        b = v.pop('bandwidth_scale')
+        return cls(**{name: value * b ** BANDWIDTH_POWERS[name] if name in BANDWIDTH_POWERS
+                      else value for name, value in v.items()})
 
 
 class MavPidAttitudeController:

@@ -50,20 +50,11 @@ class Candidate:
 
 
 def _bandwidth_overrides(b: float) -> dict[str, dict[str, Any]]:
-    base = node_parameters(RunSpec())['attitude_controller']
-    return {'attitude_controller': {
-        'attitude.kp': [b * b * v for v in base['attitude.kp']],
-        'attitude.kd': [b * v for v in base['attitude.kd']],
-        'attitude.ki': [b ** 3 * v for v in base['attitude.ki']]}}
+    return {'attitude_controller': {'attitude.bandwidth_scale': b}}
 
 
 def _mav_pid_overrides(b: float) -> dict[str, dict[str, Any]]:
-    base = node_parameters(RunSpec())['attitude_controller']
-    powers = {'roll_gain': 2, 'pitch_gain': 2, 'roll_int_gain': 3, 'pitch_int_gain': 3,
-              'p_gain': 1, 'q_gain': 1, 'r_gain': 1}
-    return {'attitude_controller': {'controller_type': 'mav_pid', **{
-        f'mav_pid.{name}': base[f'mav_pid.{name}'] * b ** power
-        for name, power in powers.items()}}}
+    return {'attitude_controller': {'controller_type': 'mav_pid', 'mav_pid.bandwidth_scale': b}}
 
 
 _NOISE_LEVELS = ('_m', '_rad', '_m_s', '_rad_s')
@@ -167,8 +158,11 @@ def run_calibration(duration_s: float | None = None, jobs: int | None = None,
         rows = ([] if fit['value'] is None else
                 predicted_table(candidate, fit['value'], duration_s, jobs, scheduler))
         rise = None if fit['value'] is None else rise_time_s(candidate, fit['value'])
+        # The family's roll step across the bracket (None: the inner loop is not the unknown).
+        rises = {v: rise_time_s(candidate, v) for v in (candidate.low, 1.0, candidate.high)}
         out.append({**fit, 'description': candidate.description, 'rows': rows,
-                    'rise_time_s': rise})
+                    'rise_time_s': rise,
+                    'rise_times_s': {f'{v:g}': r for v, r in rises.items() if r is not None}})
     return out
 
 
@@ -234,7 +228,9 @@ def calibration_sentences(calibrations: Sequence[dict[str, Any]],
                      key=lambda r: -abs(math.log(r['ratio'])))
         text = (f'{c["candidate"]} at {c["value"]:.4g} (FiPD nominal ISE {c["fitted_ise"]:.4f}, '
                 f'{c["runs"]} search runs'
-                + (f'; roll step rise time {c["rise_time_s"]:.3f} s' if c['rise_time_s'] else '')
+                + (f'; 10-degree roll step rise time {c["rise_time_s"]:.3f} s, against '
+                   + ', '.join(f'{r:.3f} s at {v}' for v, r in c['rise_times_s'].items())
+                   if c['rise_time_s'] else '')
                 + f'): {good} of {total} predicted cells within {FIT_TOLERANCE:.0%} of the paper\'s '
                 f'ISE (mean |ln ratio| {log_error(rows):.2f}); FiPD\'s ISE margin over iPD '
                 f'{min(ours):.1%} to {max(ours):.1%} (the paper: {min(theirs):.1%} to '
