@@ -26,15 +26,18 @@ def _axes(name: str, description: str, unit: str) -> Spec:
                 length=3)
 
 
+#: Shared by the attitude controllers that go through the package's mixer (pid, lee).
+MIXER_SPEC = Spec('mixer.max_collective_boost_fraction', 'float', 'how far the mixer may raise '
+                  'the collective thrust to keep the torques when a rotor would go below zero, '
+                  'as a fraction of 4 C_f omega_max^2 (beyond it the torques give way together)',
+                  '', low=0.0, high=1.0)
+
 ATTITUDE_SPECS = (
     _axes('attitude.kp', 'proportional gain', 'N m/rad'),
     _axes('attitude.ki', 'integral gain', 'N m/(rad s)'),
     _axes('attitude.kd', 'derivative gain on the measured body rate', 'N m s/rad'),
     _axes('attitude.integral_limit_rad_s', 'bound on the integral of the angle error', 'rad s'),
-    Spec('mixer.max_collective_boost_fraction', 'float', 'how far the mixer may raise the '
-         'collective thrust to keep the torques when a rotor would go below zero, as a '
-         'fraction of 4 C_f omega_max^2 (beyond it the torques give way together)', '',
-         low=0.0, high=1.0),
+    MIXER_SPEC,
 )
 
 
@@ -127,4 +130,4 @@ class AttitudeController:
                 'integral_yaw': self.integral[2]}
 
 
-__all__ = ['ATTITUDE_SPECS', 'AttitudeGains', 'AttitudeController']
+__all__ = ['ATTITUDE_SPECS', 'MIXER_SPEC', 'AttitudeGains', 'AttitudeController']

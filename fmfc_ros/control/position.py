@@ -212,25 +212,33 @@ class PositionController(ABC):
         u_x, u_y, u1 = self._virtual_inputs(est, errors, dt_s)
         self.commanded = (u_x, u_y, u1)
 
+        roll, pitch, yaw, u_x_applied, u_y_applied = self._attitude(est, u_x, u_y, yaw_ref)
+        airborne = est.position_m[2] > self.loop.contact_height_m + self.loop.ground_idle_margin_m
+        thrust = _clip(u1, self.loop.min_airborne_thrust_n if airborne else 0.0,
+                       self.loop.max_thrust_n)
+        self.applied = (u_x_applied, u_y_applied, thrust)
+        return self._remember(AttitudeThrustCommand(odom.stamp_ns, roll, pitch, yaw, thrust,
+                                                    self._yaw_rate(est.yaw_rad, yaw_ref, ref)))
+
+    def _attitude(self, est: VehicleEstimate, u_x: float, u_y: float,
+                  yaw_ref_rad: float) -> tuple[float, float, float, float, float]:
+        """(roll, pitch, yaw) to command for the horizontal accelerations, within the tilt
+        limit, and the (u_x, u_y) they apply: model (12) for small angles with the measured
+        yaw (module docstring), the reference's yaw. A controller that computes its desired
+        attitude itself (lee) overrides this."""
         g = self.loop.gravity_m_s2
         c, s = math.cos(est.yaw_rad), math.sin(est.yaw_rad)
         tilt = self.loop.max_tilt_rad
         pitch_wanted, roll_wanted = (u_x * c + u_y * s) / g, (u_x * s - u_y * c) / g
         pitch = _clip(pitch_wanted, -tilt, tilt)
         roll = _clip(roll_wanted, -tilt, tilt)
-        airborne = est.position_m[2] > self.loop.contact_height_m + self.loop.ground_idle_margin_m
-        thrust = _clip(u1, self.loop.min_airborne_thrust_n if airborne else 0.0,
-                       self.loop.max_thrust_n)
         # The inputs actually applied: unclipped, the commanded ones exactly, so that
         # `applied != commanded` means a limit acted and never the rounding of the yaw
         # round trip (anti-windup decides on it: docs/control.md); clipped, from the
         # limited angles (the inverse of the map above).
         if pitch == pitch_wanted and roll == roll_wanted:
-            self.applied = (u_x, u_y, thrust)
-        else:
-            self.applied = (g * (pitch * c + roll * s), g * (pitch * s - roll * c), thrust)
-        return self._remember(AttitudeThrustCommand(odom.stamp_ns, roll, pitch, yaw_ref, thrust,
-                                                    self._yaw_rate(est.yaw_rad, yaw_ref, ref)))
+            return roll, pitch, yaw_ref_rad, u_x, u_y
+        return roll, pitch, yaw_ref_rad, g * (pitch * c + roll * s), g * (pitch * s - roll * c)
 
     def _yaw_rate(self, yaw_rad: float, yaw_ref_rad: float, ref: ReferenceSample) -> float:
         """The yaw rate for an inner loop that takes one (mav_pid): the reference's rate plus

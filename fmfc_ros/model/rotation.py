@@ -94,3 +94,23 @@ def yaw_of_quaternion(qw: float, qx: float, qy: float, qz: float) -> float:
 def wrap_angle(angle_rad: float) -> float:
     """Angle wrapped to [-pi, pi)."""
     return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def matrix_from_euler_zyx(roll: float, pitch: float, yaw: float) -> list[list[float]]:
+    """``Rz(yaw) Ry(pitch) Rx(roll)`` as rows of Python floats (plain Python: the
+    controllers that build a matrix once per step gain nothing from a numba call)."""
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    return [[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr]]
+
+
+def euler_zyx_of_matrix(r) -> tuple[float, float, float]:
+    """(roll, pitch, yaw) of a rotation matrix (rows), the inverse of
+    ``matrix_from_euler_zyx`` for |pitch| < pi/2. The pitch comes from an atan2, not an
+    asin, so that it keeps full precision near +-pi/2 (where roll and yaw still become one)."""
+    return (math.atan2(r[2][1], r[2][2]),
+            math.atan2(-r[2][0], math.hypot(r[2][1], r[2][2])),
+            math.atan2(r[1][0], r[0][0]))
