@@ -173,6 +173,22 @@ def test_swapping_model_free_controllers_while_accelerating_does_not_jump_the_th
     assert steps.max() < 0.05, (swap + int(steps.argmax()), steps.max())
 
 
+@pytest.mark.parametrize('swap_s', [18.0, 33.0])
+def test_swapping_fuzzy_pid_for_fipd_does_not_jump_the_commands(swap_s):
+    """From a controller of another kind FiPD's estimate of F starts where its first input
+    is the one applied, and its filter brings the PD term in: restarted as if steady, the
+    PD term on the Fuzzy PID's errors came in at once (0.057-0.064 N of thrust and
+    0.27 rad of roll in one step at these times); measured now 0.025 N and 0.013 rad."""
+    result = simulate(RunSpec(controller='fuzzy_pid', duration_s=swap_s + 4.0, record=True,
+                              switches=((swap_s, 'fipd'),)))
+    swap = int(round(swap_s * 100))
+    s = result.series
+    assert s['t_s'][swap] == pytest.approx(swap_s)
+    assert np.abs(np.diff(s['thrust_n'][swap - 1:swap + 300])).max() < 0.05
+    for angle in ('roll_des_rad', 'pitch_des_rad'):
+        assert np.abs(np.diff(s[angle][swap - 1:swap + 300])).max() < 0.025, angle
+
+
 @pytest.mark.parametrize('scenario', ['nominal', 'parameter_uncertainty', 'payload', 'wind'])
 @pytest.mark.parametrize('controller', CONTROLLERS)
 def test_every_controller_flies_the_aggressive_trajectory_in_every_scenario(controller, scenario):

@@ -96,6 +96,8 @@ class ModelFreeController(PositionController):
             for k in range(3))
         self.kp = [0.0, 0.0, 0.0]
         self.kd = [0.0, 0.0, 0.0]
+        #: The first step after a swap from a controller of another kind aligns F_hat.
+        self._align = False
 
     def _gains(self, axis: int, error: float, error_rate: float) -> tuple[float, float]:
         raise NotImplementedError
@@ -109,13 +111,27 @@ class ModelFreeController(PositionController):
         if isinstance(previous, ModelFreeController):
             for mine, theirs, u in zip(self._estimators, previous._estimators, self.applied):
                 mine.continue_from(theirs, u)
+        else:
+            self._align = not self.idle
 
     def _virtual_inputs(self, est: VehicleEstimate, errors: AxisErrors, dt_s: float):
         u = [0.0, 0.0, 0.0]
+        align, self._align = self._align, False
         for k in range(3):
             e, de = errors.error_m[k], errors.error_rate_m_s[k]
-            f_hat = self._estimators[k].update(est.velocity_m_s[k], dt_s, self.applied[k])
-            kp, kd = self._gains(k, e, de)
+            if align:
+                # After a controller of another kind (lee, fuzzy_pid, a plugin), the steady
+                # restart F = -lambda u leaves the PD term to jump in at once (0.27 rad of
+                # roll after lee at t = 33 s on the square): F_hat starts where the first
+                # input is the applied one, and the estimator's filter then moves it to the
+                # measured F, bringing the PD term in over its time constant.
+                kp, kd = self._gains(k, e, de)
+                self._estimators[k].reset(self.applied[k], errors.reference_acceleration_m_s2[k]
+                                          - kp * e - kd * de)
+                f_hat = self._estimators[k].update(est.velocity_m_s[k], dt_s, self.applied[k])
+            else:
+                f_hat = self._estimators[k].update(est.velocity_m_s[k], dt_s, self.applied[k])
+                kp, kd = self._gains(k, e, de)
             self.kp[k], self.kd[k] = kp, kd
             u[k] = model_free_input(f_hat, errors.reference_acceleration_m_s2[k], e, de, kp, kd,
                                     self.gain_lambda[k])
@@ -124,6 +140,7 @@ class ModelFreeController(PositionController):
     def _reset_state(self, applied) -> None:
         # Steady assumption: the applied inputs held the vehicle at constant velocity. For
         # z that means x'' = 0 under thrust u1, i.e. F = -lambda_z u1.
+        self._align = False
         for k in range(3):
             self._estimators[k].reset(applied[k])
 
