@@ -2,7 +2,7 @@
 # hummingbird.yaml; docs/control.md explains each value and how it was chosen.
 /**/position_controller:
   ros__parameters:
-    controller_type: fipd            # fipd | ipd | fuzzy_pid; settable at run time
+    controller_type: fipd            # fipd | ipd | fuzzy_pid | lee; settable at run time
     # A trajectory generator is part of the graph: wait for it at start and for the
     # reference of every odometry stamp (false: fly whatever reference is in force, e.g.
     # command/pose set points).
@@ -71,9 +71,18 @@
       ki: [0.3, 0.3, 4.0]
       integral_limit_m_s: [5.0, 5.0, 5.0]
       ground_idle: false             # the paper's Fuzzy PID thrusts on the ground (Sec. 5.2)
+    # RotorS's Lee controller (fmfc_ros/control/lee.py); its gains are the vehicle's, in
+    # hummingbird.yaml. RotorS's node has no ground idle: it thrusts from the first
+    # reference on; here, as iPD and FiPD, it waits on the ground with no thrust.
+    lee:
+      ground_idle: true
+      # Not in RotorS (a node of its own never swaps): after a swap to lee, or the end of
+      # a failsafe, the gap between the last command and the law's fades out with this
+      # time constant (a 0.9 N gap: under 0.02 N per step).
+      transfer_time_constant_s: 0.5
 /**/attitude_controller:
   ros__parameters:
-    controller_type: pid             # pid | mav_pid (Kamel et al.); settable at run time
+    controller_type: pid             # pid | mav_pid (Kamel et al.) | lee; settable at run time
     # Wall time to wait for the attitude/thrust command of an odometry stamp before
     # holding the last one (as for the position controller).
     input_timeout_s: 30.0

@@ -27,3 +27,18 @@
       # drag; the value is this project's choice (about a third of the rotor drag in hover).
       body_drag_coefficient_n_s_m: [0.05, 0.05, 0.1]
       landing_gear_height_m: 0.06           # CoG height when resting on flat ground
+# RotorS's Lee controller for this vehicle (fmfc_ros/control/lee.py): the gains of
+# rotors_simulator's rotors_gazebo/resource/lee_controller_hummingbird.yaml, per axis
+# (x, y, z). Position and velocity gains are forces per error, divided by the mass in the
+# law; the attitude and angular-rate gains are torques per error, divided by the inertia
+# into angular accelerations as RotorS does (docs/control.md, "Lee").
+/**/position_controller:
+  ros__parameters:
+    lee:
+      position_gain: [4.0, 4.0, 4.0]        # N/m
+      velocity_gain: [2.2, 2.2, 2.2]        # N s/m
+/**/attitude_controller:
+  ros__parameters:
+    lee:
+      attitude_gain: [0.7, 0.7, 0.035]      # N m/rad
+      angular_rate_gain: [0.1, 0.1, 0.025]  # N m s/rad

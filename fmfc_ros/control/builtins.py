@@ -14,10 +14,12 @@ POSITION_CONTROLLERS = {
     'fipd': 'fmfc_ros.control.model_free:FipdController',
     'ipd': 'fmfc_ros.control.model_free:IpdController',
     'fuzzy_pid': 'fmfc_ros.control.fuzzy_pid:FuzzyPidController',
+    'lee': 'fmfc_ros.control.lee:LeePositionController',
 }
 ATTITUDE_CONTROLLERS = {
     'pid': 'fmfc_ros.control.attitude:AttitudeController',
     'mav_pid': 'fmfc_ros.control.mav_attitude:MavPidAttitudeController',
+    'lee': 'fmfc_ros.control.lee:LeeAttitudeController',
 }
 
 

@@ -95,6 +95,14 @@ def attitude_controller_class(name: Any, where: str) -> type:
     return _class(ATTITUDE_GROUP, name, where)
 
 
+def paired_attitude_controller(name: Any) -> str | None:
+    """The attitude controller the position controller ``name`` is designed over (its
+    class's ``paired_attitude_controller``, e.g. lee's own attitude stage), or None: no
+    preference, or ``name`` is not registered (whoever builds it reports that)."""
+    entry = _entries(POSITION_GROUP).get(name) if isinstance(name, str) else None
+    return None if entry is None else getattr(entry.load(), 'paired_attitude_controller', None)
+
+
 def position_controller_type_spec() -> Spec:
     return Spec('controller_type', 'str', 'position controller (built-ins and plugins)',
                 choices=position_controller_names())

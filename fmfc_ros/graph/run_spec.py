@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
+from fmfc_ros.control.registry import paired_attitude_controller
 from fmfc_ros.graph.file import load_graph
 
 
@@ -38,10 +39,15 @@ class RunSpec:
         return {'trajectory_generator': 'false' if self.external_reference else 'true'}
 
     def node_overrides(self) -> dict[str, dict[str, Any]]:
-        """The run's own values, by node name: the chosen names, then ``overrides``."""
+        """The run's own values, by node name: the chosen names, then ``overrides``. A
+        position controller designed over an attitude controller of its own (lee) brings
+        it along, unless ``overrides`` names one."""
         out: dict[str, dict[str, Any]] = {}
         if self.controller is not None:
             out['position_controller'] = {'controller_type': self.controller}
+            paired = paired_attitude_controller(self.controller)
+            if paired is not None:
+                out['attitude_controller'] = {'controller_type': paired}
         if self.trajectory is not None and not self.external_reference:
             out['trajectory_generator'] = {'trajectory': self.trajectory}
         if self.scenario is not None:
