@@ -380,3 +380,31 @@ def test_a_swap_from_the_ground_does_not_fade_anything(position_params):
     c.start_from(fipd)
     c.update(odom(stamp_ns=20 * MS, p=(0.0, 0.0, 0.5)), reference(p=(0.0, 0.0, 1.0)))
     assert c.transfer == [0.0, 0.0, 0.0]
+
+
+def test_lee_comes_back_from_an_odometry_outage_without_a_jump():
+    """No odometry for the position controller from 10 to 11.5 s of a hover: its failsafe
+    descends 0.35 m, then lee resumes from the failsafe's last command and the transfer
+    fades the 3.3 N gap to the law's climb: at most 0.066 N per step here, where FiPD's
+    steady restart steps the thrust by 1.7 N at once and iPD's by 1.0 N."""
+    hover_only = {'trajectories.soak.times_s': [2.0, 100.0, 105.0, 110.0, 115.0],
+                  'trajectories.soak.repeat_from_s': 100.0}
+    result = simulate(RunSpec(controller='lee', trajectory='soak', duration_s=19.0, record=True,
+                              odometry_outages=((10.0, 11.5),),
+                              overrides={'trajectory_generator': hover_only}))
+    s = result.series
+    t, on = s['t_s'], s['failsafe'] == 1.0
+    assert t[on][0] == pytest.approx(10.5) and t[on][-1] == pytest.approx(11.49)
+    back = int(np.argmax(t >= 11.5))
+    steps = np.abs(np.diff(s['thrust_n'][back - 1:back + 300]))
+    assert steps[:2].max() == 0.0 and steps.max() < 0.1, steps.max()
+    assert abs(s['z_m'][-1] - 1.0) < 0.01 and result.end_reason is None
+
+
+@pytest.mark.dds
+def test_lee_flies_the_graph_as_in_the_engine(ros_domain, tmp_path):
+    from graph_helpers import run_graph
+    report = run_graph(tmp_path / 'run', '--controller', 'lee', '--duration', '12')
+    engine = simulate(RunSpec(controller='lee', duration_s=12.0)).summary()
+    assert (report['ise'], report['isci']) == (engine.ise, engine.isci)
+    assert report['controller'] == 'lee' and report['attitude_controller'] == 'lee'
