@@ -408,3 +408,12 @@ def test_lee_flies_the_graph_as_in_the_engine(ros_domain, tmp_path):
     engine = simulate(RunSpec(controller='lee', duration_s=12.0)).summary()
     assert (report['ise'], report['isci']) == (engine.ise, engine.isci)
     assert report['controller'] == 'lee' and report['attitude_controller'] == 'lee'
+
+
+def test_the_table_gives_lee_a_column_beside_the_papers_controllers():
+    from fmfc_ros.reproduction.table import table5_markdown
+    results = [{'trajectory': 'square', 'scenario': 'nominal', 'controller': c, 'ise': ise,
+                'isci': 1800.0} for c, ise in (('lee', 0.1173), ('fipd', 0.0672))]
+    header, _, ise, _ = table5_markdown(results).splitlines()
+    assert header == '| scenario | metric | FiPD | lee |'
+    assert ise.startswith('| nominal | ISE | 0.0672 (') and ise.endswith('| 0.1173 |')

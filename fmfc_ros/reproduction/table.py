@@ -155,6 +155,9 @@ def table5_markdown(results: Sequence[dict[str, Any]], trajectory: str = 'square
     scenarios = [s for s in SCENARIOS if any((s, c) in by_key for c in CONTROLLERS)]
     scenarios += sorted({s for s, _ in by_key} - set(scenarios))
     controllers = [c for c in CONTROLLERS if any((s, c) in by_key for s in scenarios)]
+    # Any other controller asked for (lee, a plugin) after the paper's, in the runs' order:
+    # before, `fmfc table --controllers lee` printed a table without its column.
+    controllers += [c for c in dict.fromkeys(c for _, c in by_key) if c not in controllers]
     show_paper = with_paper and trajectory == 'square'
     header = ['scenario', 'metric'] + [CONTROLLER_TITLES.get(c, c) for c in controllers]
     lines = ['| ' + ' | '.join(header) + ' |', '|' + '---|' * len(header)]
