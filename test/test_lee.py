@@ -303,9 +303,13 @@ def test_the_rotor_speeds_realise_the_torque_through_the_mixer(attitude_params, 
     speeds = c.update(odom(roll=0.05, yaw=0.1, rates=(0.1, -0.2, 0.1)),
                       command(pitch=0.05, yaw=0.2, thrust=vehicle.mass_kg * gravity,
                               yaw_rate=0.2)).rotor_speed_rad_s
+    # What the rotors give (docs/control.md's allocation, from the vehicle's geometry).
     thrusts = vehicle.thrust_coefficient_n_s2 * np.square(speeds)
-    np.testing.assert_allclose(c.mixer.allocation @ thrusts,
-                               [vehicle.mass_kg * gravity, *c.torque_n_m], rtol=1e-9, atol=1e-12)
+    x, y = vehicle.rotor_positions_m()[:, 0], vehicle.rotor_positions_m()[:, 1]
+    spin = np.asarray(vehicle.rotor_directions, dtype=float)
+    given = [thrusts.sum(), y @ thrusts, -x @ thrusts, -vehicle.moment_constant_m * spin @ thrusts]
+    np.testing.assert_allclose(given, [vehicle.mass_kg * gravity, *c.torque_n_m], rtol=1e-9,
+                               atol=1e-12)
 
 
 def test_the_attitude_controller_interface(attitude_params, vehicle):
