@@ -32,8 +32,23 @@
       # Half the xacro's body_height (0.16 m): multirotor_base.xacro's collision box is
       # centred on the body frame.
       landing_gear_height_m: 0.08
+# RotorS's Lee controller for this airframe (fmfc_ros/control/lee.py): the gains of
+# rotors_simulator's rotors_gazebo/resource/lee_controller_firefly.yaml, per axis (x, y, z)
+# (the version of commit 5f7e52f0, the one RotorS's issues #358 and #621 print; a later
+# version has a position gain of 12 on z).
+# Position and velocity gains are forces per error, divided by the mass in the law;
+# the attitude and angular-rate gains are torques per error, divided by the inertia
+# into angular accelerations as RotorS does (docs/control.md, "Lee").
+/**/position_controller:
+  ros__parameters:
+    lee:
+      position_gain: [6.0, 6.0, 6.0]        # N/m
+      velocity_gain: [4.7, 4.7, 4.7]        # N s/m
 /**/attitude_controller:
   ros__parameters:
+    lee:
+      attitude_gain: [3.0, 3.0, 0.15]      # N m/rad
+      angular_rate_gain: [0.52, 0.52, 0.18]  # N m s/rad
     # The attitude PID (controller_type pid, config/controllers.yaml) for this airframe:
     # torques per error, N m/rad, N m/(rad s), N m s/rad (roll, pitch, yaw).
     # The Hummingbird's gains times this airframe's inertia over the Hummingbird's, per

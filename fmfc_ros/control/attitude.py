@@ -26,6 +26,12 @@ def _axes(name: str, description: str, unit: str) -> Spec:
                 length=3)
 
 
+#: Shared by the attitude controllers that go through the package's mixer (pid, lee).
+MIXER_SPEC = Spec('mixer.max_collective_boost_fraction', 'float', 'how far the mixer may raise '
+                  'the collective thrust to keep the torques when a rotor would go below zero, '
+                  'as a fraction of sum C_f omega_max^2 (beyond it the torques give way together)',
+                  '', low=0.0, high=1.0)
+
 ATTITUDE_SPECS = (
     _axes('attitude.kp', 'proportional gain', 'N m/rad'),
     _axes('attitude.ki', 'integral gain', 'N m/(rad s)'),
@@ -33,10 +39,7 @@ ATTITUDE_SPECS = (
     _axes('attitude.integral_limit_rad_s', 'bound on the integral of the angle error', 'rad s'),
     Spec('attitude.bandwidth_scale', 'float', "the closed loop's bandwidth scaled by this: kp x b^2, kd x b, ki x b^3 (the same damping; 1: the gains as given)",
          '', low=0.0, low_open=True, high=10.0),
-    Spec('mixer.max_collective_boost_fraction', 'float', 'how far the mixer may raise the '
-         'collective thrust to keep the torques when a rotor would go below zero, as a '
-         'fraction of sum C_f omega_max^2 (beyond it the torques give way together)', '',
-         low=0.0, high=1.0),
+    MIXER_SPEC,
 )
 
 
@@ -133,4 +136,4 @@ class AttitudeController:
                 'integral_yaw': self.integral[2]}
 
 
-__all__ = ['ATTITUDE_SPECS', 'AttitudeGains', 'AttitudeController']
+__all__ = ['ATTITUDE_SPECS', 'MIXER_SPEC', 'AttitudeGains', 'AttitudeController']

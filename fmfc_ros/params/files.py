@@ -62,7 +62,7 @@ def _packaged_config_dir() -> Path:
 
 
 def config_path(name: str) -> Path:
-    """Path of a packaged parameter file, by file name (``hummingbird.yaml``)."""
+    """Path of a packaged parameter file, by file name (``world.yaml``, ``vehicles/hummingbird.yaml``)."""
     path = config_dir() / name
     if not path.is_file():
         raise ParameterError(f'parameter file {name!r} not found in {config_dir()}')
