@@ -232,7 +232,7 @@ def airframe_findings(rows: Sequence[dict[str, Any]]) -> list[str]:
                 continue
             top = min(best, key=lambda r: r['ise'])
             out.append(f'On the {vehicle} (square, nominal) the best model-free run is '
-                       f'{titles[top["variant"]]} with ISE {top["ise"]:.4f} m^2 s, '
+                       f'{titles[top["variant"]]}: ISE {top["ise"]:.4f} m^2 s, '
                        f'{top["ise"] / ref["ise"]:.2f} times Lee\'s {ref["ise"]:.4f} with its '
                        'RotorS gains.')
     return out
