@@ -55,6 +55,22 @@ HELD = {('circle', 'nominal'): ((0.6049, 2172.0), (0.0322, 2094.0), (0.0251, 209
 CONTROLLERS = ('fuzzy_pid', 'ipd', 'fipd')
 
 
+def step(rise, settling, overshoot, error, drift, steady=True):
+    return {'step_rad': math.radians(10.0), 'window_s': 40.0, 'steady_part_s': 10.0,
+            'settling_band': 0.02, 'max_drift_percent_per_s': 0.01, 'rise_time_s': rise,
+            'settling_time_s': settling, 'overshoot_percent': overshoot,
+            'steady_error_percent': error, 'drift_percent_per_s': drift, 'steady': steady}
+
+
+# loop -> setting -> the roll step's figures (as measured on 2026-12-24, 40 s window).
+STEPS = {'pid': {'as_flown': step(0.0784, 0.2637, 4.542, -0.0072, 0.0013),
+                 'attitude_alone': step(0.0784, 0.2622, 4.564, 0.0026, -0.0004)},
+         'mav_pid': {'as_flown': step(0.6862, math.inf, 1.420, -4.9066, 0.0005),
+                     'attitude_alone': step(0.6713, 2.2751, 3.634, 0.0, 0.0)}}
+STEP_CONTEXT = {'tilt_deg': 10.0, 'roll_moment_hub_n_m': -0.009106, 'mav_pid_integrator_n_m': 0.0042,
+                'mav_pid_hub_at_cg_error_percent': -0.0003, 'mav_pid_hub_at_cg_steady': True}
+
+
 def runs(trajectory: str, table: dict, scenarios, overrides: dict | None = None) -> list[dict]:
     out = []
     for s in scenarios:
@@ -142,10 +158,7 @@ def hand_built(quick: bool = False) -> Findings:
               [ROOT / 'figures' / f'fig11_aggressive_{s}.png' for s in plan.aggressive_scenarios]
     return Findings(plan=plan, graph=graph, engine_equal=equal,
                     inner_loop=runs('square', INNER, square, mav),
-                    step_responses={'pid': {'rise_time_s': 0.0784, 'settling_time_s': 0.2637,
-                                            'overshoot_percent': 4.54},
-                                    'mav_pid': {'rise_time_s': 0.6862, 'settling_time_s': 1.0857,
-                                                'overshoot_percent': 1.42}},
+                    step_responses=STEPS,
                     tuned=tuned, tuning=tuning,
                     held=held_runs(plan.held_out, plan.aggressive_scenarios),
                     held_tuned=[] if quick else held_runs(plan.held_out,
@@ -155,7 +168,7 @@ def hand_built(quick: bool = False) -> Findings:
                     delays=delays, raw_estimator=raw if not quick else {**raw, 'end_reason': 'x'},
                     floor={'ise': 0.0458, 'seconds_below': 13.33, 'contact_height_m': 0.06},
                     versions={'fmfc_ros': '0.1.0', 'git commit': 'abc123', 'python': '3.11.7'},
-                    figures=figures)
+                    figures=figures, step_context=STEP_CONTEXT)
 
 
 def rendered() -> dict[str, str]:
@@ -249,6 +262,24 @@ def test_the_tuning_choice_is_anchored_for_fipd_alone():
     ipd = choices[('ipd', 'horizontal')]
     assert not ipd.anchored and ipd.chosen['ise'] == min(r['ise'] for r in ipd.rows)
 
+
+
+def test_the_step_sentences_say_which_responses_were_not_steady_and_how_mav_pid_ends():
+    steady = F.step_sentences(STEPS, STEP_CONTEXT)
+    assert steady[0].startswith('Every response was at its steady behaviour at the end of the '
+                                '40 s window')
+    assert 'As flown, mav_pid never stays in the band: it ends -4.9 % off the step' in steady[1]
+    assert 'it settles in 2.275 s (0.0 % off the step at the end)' in steady[1]
+    assert 'less than that: it cannot take the whole moment.' in steady[1]
+    drifting = {**STEPS, 'mav_pid': {**STEPS['mav_pid'], 'as_flown': {
+        **STEPS['mav_pid']['as_flown'], 'steady': False}}}
+    strong = {**STEP_CONTEXT, 'mav_pid_integrator_n_m': 0.02, 'mav_pid_hub_at_cg_steady': False}
+    unsteady = F.step_sentences(drifting, strong)
+    assert unsteady[0].startswith('Not at its steady behaviour at the end of the 40 s window')
+    assert unsteady[0].endswith(': mav_pid (as flown); those figures depend on the window.')
+    assert '(not at its steady behaviour at the end of the window)' in unsteady[1]
+    assert unsteady[1].endswith(', enough to take it.')
+    assert F.step_sentences({}, {}) == []
 
 if __name__ == '__main__':
     # Regenerate test/report_expected.md (after a deliberate change of the prose).

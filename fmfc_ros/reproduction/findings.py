@@ -8,6 +8,7 @@ tested on hand-built Findings.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
@@ -47,7 +48,9 @@ class Findings:
     graph: list[dict]                       # Table 5 + aggressive over the graph
     engine_equal: list[bool]                # the same runs in-process: equal bit for bit?
     inner_loop: list[dict]                  # the square with the paper's inner loop
-    step_responses: dict[str, dict]         # 10 deg roll step per inner loop
+    #: The roll step per inner loop and plant setting (fmfc_ros.engine.step_response):
+    #: loop -> setting -> figures, every setting of SETTINGS for every loop.
+    step_responses: dict[str, dict[str, dict]]
     tuned: dict[str, list[dict]]            # controller -> its square runs, tuned gains
     tuning: dict[str, list[dict]]           # controller -> its grid rows
     held: list[dict]
@@ -63,6 +66,10 @@ class Findings:
     #: would otherwise mark the commit `-dirty`.
     versions: dict[str, str]
     figures: list[Path] = field(default_factory=list)
+    #: What the plant and the paper's inner loop give beside the step: the hub-drag
+    #: moment in a held tilt (``step_response.held_tilt_drag``) and the largest torque of
+    #: mav_pid's integrator (``mav_pid_integrator_torque``); empty: not computed.
+    step_context: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -322,7 +329,8 @@ def _inner_loop(f: Findings) -> Difference:
     inner, b = by(f.inner_loop), by(f.graph)
     ise = {(loop, c): runs[('nominal', c)]['ise'] for loop, runs in
            ((PAPER_INNER_LOOP, inner), ('pid', b)) for c in ('fipd', 'ipd')}
-    rise = {loop: f.step_responses[loop]['rise_time_s'] for loop in (PAPER_INNER_LOOP, 'pid')}
+    rise = {loop: f.step_responses[loop]['as_flown']['rise_time_s']
+            for loop in (PAPER_INNER_LOOP, 'pid')}
     return Difference(
         'inner_loop', {'nominal_ise': ise, 'rise_time_s': rise},
         f'**The inner loop.** The paper flew Kamel et al.\'s PID attitude '
@@ -333,6 +341,56 @@ def _inner_loop(f: Findings) -> Difference:
         f'{ise[(PAPER_INNER_LOOP, "ipd")]:.4f} against {ise[("pid", "ipd")]:.4f}: its 10 degree '
         f'roll step rises in {rise[PAPER_INNER_LOOP]:.3f} s against {rise["pid"]:.3f} s (the '
         f'step responses below).')
+
+
+def _settled(r: dict) -> str:
+    """How a step response ends, for a sentence."""
+    error = f'{round(r["steady_error_percent"], 1) + 0.0:.1f} %'
+    if math.isinf(r['settling_time_s']):
+        return f'never stays in the band: it ends {error} off the step'
+    return f'settles in {r["settling_time_s"]:.3f} s ({error} off the step at the end)'
+
+
+def step_sentences(steps: dict[str, dict[str, dict]], context: dict[str, float]) -> list[str]:
+    """What the roll steps show (``steps``: loop -> setting -> figures), each sentence
+    computed from them: whether every response was steady at the end of its window, how
+    the paper's inner loop ends in each setting, and (``context``, when given, from
+    ``report.step_experiments``) how it ends with only the hub height removed, and the
+    hub-drag moment of a held tilt against mav_pid's largest integrator torque."""
+    responses = [(loop, setting, r) for loop, by_setting in steps.items()
+                 for setting, r in by_setting.items()]
+    if not responses:
+        return []
+    first = responses[0][2]
+    unsteady = [f'{loop} ({setting.replace("_", " ")})' for loop, setting, r in responses
+                if not r['steady']]
+    window = (f'the {first["window_s"]:g} s window (over its last {first["steady_part_s"]:g} s, '
+              f'a slope below {first["max_drift_percent_per_s"]:g} % of the step per s and in or '
+              f'out of the band throughout)')
+    out = [f'Every response was at its steady behaviour at the end of {window}.' if not unsteady
+           else f'Not at its steady behaviour at the end of {window}: {", ".join(unsteady)}; '
+                'those figures depend on the window.']
+    paper = steps.get(PAPER_INNER_LOOP, {})
+    if {'as_flown', 'attitude_alone'} <= set(paper):
+        sentence = (f'As flown, {PAPER_INNER_LOOP} {_settled(paper["as_flown"])}; with the attitude '
+                    f'dynamics alone it {_settled(paper["attitude_alone"])}.')
+        if context:
+            moment, torque = abs(context['roll_moment_hub_n_m']), context['mav_pid_integrator_n_m']
+            towards = ('towards level' if context['roll_moment_hub_n_m'] * context['tilt_deg'] < 0
+                       else 'further over')
+            sentence += (f' With only the rotor plane moved to the centre of gravity (rotor drag '
+                         f'and rolling moment kept) it ends '
+                         f'{round(context["mav_pid_hub_at_cg_error_percent"], 1) + 0.0:.1f} % off'
+                         + ('' if context['mav_pid_hub_at_cg_steady'] else
+                            ' (not at its steady behaviour at the end of the window)')
+                         + f'. In a held {context["tilt_deg"]:g} degree tilt the hub-height drag '
+                         f'rolls the vehicle {towards} with {moment:.2g} N m (docs/plant.md); '
+                         f'{PAPER_INNER_LOOP}\'s integrator can ask for at most {torque:.2g} N m '
+                         '(roll_int_gain x max_integrator_error x Jx)'
+                         + (', less than that: it cannot take the whole moment.'
+                            if torque < moment else ', enough to take it.'))
+        out.append(sentence)
+    return out
 
 
 def _estimator(f: Findings) -> Difference:

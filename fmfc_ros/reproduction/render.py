@@ -4,6 +4,7 @@ Findings: one function per section, each turning the data of
 """
 from __future__ import annotations
 
+import math
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -14,6 +15,8 @@ from fmfc_ros.reproduction.paper import CONTROLLER_TITLES, CONTROLLERS, SCENARIO
 
 #: The marker before each table whose cells test/test_documents.py recomputes.
 TABLE_MARKER = '<!-- fmfc-table: {key} -->'
+#: The marker before the roll-step table (test/test_documents.py flies it again).
+STEP_MARKER = '<!-- fmfc-steps: roll_step -->'
 
 
 def mark(holds: bool | None) -> str:
@@ -135,15 +138,65 @@ def _inner_loop_section(f: Findings) -> list[str]:
              TABLE_MARKER.format(key='table5_mav_pid'), _table5(f.inner_loop, 'square'),
              '', 'Side by side (ISE):', '',
              side_by_side(f.graph, f.inner_loop, f.plan.square_scenarios,
-                          ('pid', PAPER_INNER_LOOP)), '',
-             'Why they differ: a 10 degree roll step of each inner loop on the nominal '
-             'vehicle in hover (`fmfc_ros.engine.step_response.attitude_step_response`):', '',
-             '| inner loop | rise time 10-90 % (s) | settling time, 2 % (s) | overshoot |',
-             '|---|---|---|---|']
-    for name, r in f.step_responses.items():
-        lines.append(f'| {name} | {r["rise_time_s"]:.3f} | {r["settling_time_s"]:.3f} | '
-                     f'{r["overshoot_percent"]:.1f} % |')
-    return lines + ['']
+                          ('pid', PAPER_INNER_LOOP)), '']
+    return lines + step_block(f.step_responses, f.step_context)
+
+
+def _percent(value: float, digits: int = 1) -> str:
+    """A signed percentage without a minus sign on a figure that rounds to zero."""
+    return f'{round(value, digits) + 0.0:.{digits}f}'
+
+
+def _step_cells(r: dict) -> dict[str, str]:
+    settling = 'never' if math.isinf(r['settling_time_s']) else f'{r["settling_time_s"]:.3f}'
+    return {'rise': f'{r["rise_time_s"]:.3f}', 'settling': settling,
+            'overshoot': f'{_percent(r["overshoot_percent"])} %',
+            'error': f'{_percent(r["steady_error_percent"])} %',
+            'drift': _percent(r['drift_percent_per_s'], 2)}
+
+
+def step_table(steps: dict[str, dict[str, dict]]) -> str:
+    """The roll steps side by side: per inner loop, each figure as flown / attitude alone."""
+    from fmfc_ros.engine.step_response import SETTINGS
+    lines = ['| inner loop (' + ' / '.join(s.replace('_', ' ') for s in SETTINGS) + ') | rise time 10-90 % (s) | settling time, '
+             f'{_percent(100 * _first(steps)["settling_band"], 0)} % (s) | overshoot | '
+             'steady-state error | drift (% of the step per s) |', '|---|---|---|---|---|---|']
+    for loop, by_setting in steps.items():
+        cells = [_step_cells(by_setting[s]) for s in SETTINGS]
+        lines.append(f'| {loop} | ' + ' | '.join(
+            ' / '.join(c[key] for c in cells)
+            for key in ('rise', 'settling', 'overshoot', 'error', 'drift')) + ' |')
+    return '\n'.join(lines)
+
+
+def _first(steps: dict[str, dict[str, dict]]) -> dict:
+    return next(iter(next(iter(steps.values())).values()))
+
+
+def step_block(steps: dict[str, dict[str, dict]], context: dict[str, float]) -> list[str]:
+    """docs/results.md's "why they differ": the roll steps of the inner loops, their
+    settings and window, the table and what it shows (``findings.step_sentences``)."""
+    if not steps:
+        return []
+    r = _first(steps)
+    return ['Why they differ: a '
+            f'{_degrees(r["step_rad"])} degree roll step of each inner loop on the nominal '
+            'vehicle from hover (`fmfc_ros.engine.step_response.attitude_step_response`), '
+            f'flown for {r["window_s"]:g} s (`config/step_response.yaml`) in two settings: '
+            '*as flown*, the vehicle every run flies, which drifts sideways in the held tilt '
+            'while the rotor drag, acting at the rotor hubs above the centre of gravity, rolls '
+            'it back towards level (docs/plant.md); and *attitude alone*, the same vehicle '
+            'without the aerodynamic moments of its motion through the air (hub height, rotor '
+            'drag and rolling moment set to 0), so that its attitude does not depend on its '
+            'translation. Settling is the last exit from the band within the window (never: '
+            'outside it at the end); the steady-state error (mean) and the drift (slope) are '
+            f'over the window\'s last {r["steady_part_s"]:g} s.', '',
+            STEP_MARKER, step_table(steps), ''] + [
+        line for sentence in fd.step_sentences(steps, context) for line in (sentence, '')]
+
+
+def _degrees(rad: float) -> str:
+    return f'{math.degrees(rad):g}'
 
 
 def _tuned_section(f: Findings) -> list[str]:

@@ -97,7 +97,8 @@ def build_report(out: Path, runs_dir: Path, plan: ReportPlan, jobs: int | None =
     figures.mkdir(parents=True, exist_ok=True)
     run = {'jobs': jobs, 'scheduler': scheduler}
     graph, equal = _protocol(plan, runs_dir, **run)
-    inner_loop, steps = _inner_loops(plan, **run)
+    inner_loop = _inner_loops(plan, **run)
+    steps, step_context = step_experiments()
     tuning, tuned = _tuned_baselines(plan, **run)
     held, held_tuned = _held_out(plan, tuning, tuned, **run)
     robust_rows, sweeps = _studies(plan, figures, **run)
@@ -105,7 +106,7 @@ def build_report(out: Path, runs_dir: Path, plan: ReportPlan, jobs: int | None =
     figs = _bag_figures(plan, runs_dir, figures)
     findings = Findings(plan, graph, equal, inner_loop, steps, tuned, tuning, held, held_tuned,
                         robust_rows, sweeps, control, trap, delays, raw, ground_floor(),
-                        versions, figs)
+                        versions, figs, step_context)
     wall_s = time.monotonic() - started
     out.write_text(render(findings, out.parent, wall_s, command))
     (out.parent / 'results.json').write_text(json.dumps(results_json(findings), indent=1) + '\n')
@@ -127,21 +128,47 @@ def _protocol(plan: ReportPlan, runs_dir: Path, jobs: int | None,
     return graph, [(g['ise'], g['isci']) == (e['ise'], e['isci']) for g, e in zip(graph, engine)]
 
 
-def _inner_loops(plan: ReportPlan, jobs: int | None,
-                 scheduler: str | None) -> tuple[list[dict], dict[str, dict]]:
-    """2. The square with the paper's inner loop (mav_pid), and each inner loop's step."""
-    from fmfc_ros.graph.run_spec import RunSpec, node_parameters
-    from fmfc_ros.engine.step_response import attitude_step_response
+def _inner_loops(plan: ReportPlan, jobs: int | None, scheduler: str | None) -> list[dict]:
+    """2. The square with the paper's inner loop (mav_pid)."""
     from fmfc_ros.reproduction.table import TableRun, run_engine
     inner = {'attitude_controller': {'controller_type': PAPER_INNER_LOOP}}
     inner_runs = [TableRun('square', s, c, plan.duration_s, _frozen(inner))
                   for s in plan.square_scenarios for c in CONTROLLERS]
     _log(f'{len(inner_runs)} runs with the paper\'s inner loop ({PAPER_INNER_LOOP})')
-    inner_loop = _tag(run_engine(inner_runs, jobs=jobs, scheduler=scheduler,
-                                 progress=Progress(len(inner_runs))), inner_runs)
+    return _tag(run_engine(inner_runs, jobs=jobs, scheduler=scheduler,
+                           progress=Progress(len(inner_runs))), inner_runs)
+
+
+def step_experiments(window_s: float | None = None
+                     ) -> tuple[dict[str, dict[str, dict]], dict[str, float]]:
+    """2b. Each inner loop's roll step in both plant settings (config/step_response.yaml's
+    window unless ``window_s``), and what the plant and mav_pid give beside it: the
+    hub-drag moment in a held tilt of the step's size and mav_pid's largest integrator
+    torque, and mav_pid's steady-state error with only the rotor plane moved to the centre
+    of gravity. test/test_documents.py calls this to check the printed figures."""
+    from fmfc_ros.engine.step_response import (SETTINGS, attitude_step_response, held_tilt_drag,
+                                               load_step_settings)
+    from fmfc_ros.graph.run_spec import RunSpec, node_parameters
     attitude = node_parameters(RunSpec())['attitude_controller']
-    steps = {name: attitude_step_response(attitude, name) for name in ('pid', PAPER_INNER_LOOP)}
-    return inner_loop, steps
+    settings = load_step_settings()
+    steps = {loop: {setting: attitude_step_response(attitude, loop, setting, settings,
+                                                    window_s=window_s)
+                    for setting in SETTINGS} for loop in ('pid', PAPER_INNER_LOOP)}
+    held = held_tilt_drag(attitude, settings.step_rad)
+    hub_at_cg = attitude_step_response(attitude, PAPER_INNER_LOOP, 'hub_at_cg', settings,
+                                       window_s=window_s)
+    context = {'tilt_deg': settings.step_deg, 'roll_moment_hub_n_m': held['roll_moment_hub_n_m'],
+               'mav_pid_integrator_n_m': mav_pid_integrator_torque(attitude),
+               'mav_pid_hub_at_cg_error_percent': hub_at_cg['steady_error_percent'],
+               'mav_pid_hub_at_cg_steady': hub_at_cg['steady']}
+    return steps, context
+
+
+def mav_pid_integrator_torque(attitude: dict[str, Any]) -> float:
+    """The largest roll torque mav_pid's integrator can ask for (N m): its gain times the
+    bound on the summed error, an angular acceleration, times the nominal Jx."""
+    return (attitude['mav_pid.roll_int_gain'] * attitude['mav_pid.max_integrator_error']
+            * attitude['vehicle.inertia_kg_m2'][0])
 
 
 def _tuned_baselines(plan: ReportPlan, jobs: int | None, scheduler: str | None
