@@ -67,7 +67,7 @@ STEPS = {'pid': {'as_flown': step(0.0784, 0.2637, 4.542, -0.0072, 0.0013),
                  'attitude_alone': step(0.0784, 0.2622, 4.564, 0.0026, -0.0004)},
          'mav_pid': {'as_flown': step(0.6862, math.inf, 1.420, -4.9066, 0.0005),
                      'attitude_alone': step(0.6713, 2.2751, 3.634, 0.0, 0.0)}}
-STEP_CONTEXT = {'tilt_deg': 10.0, 'roll_moment_hub_n_m': -0.009106, 'mav_pid_integrator_n_m': 0.0042,
+STEP_CONTEXT = {'longer_window_s': 80.0, 'longer_window_same': True, 'tilt_deg': 10.0, 'roll_moment_hub_n_m': -0.009106, 'mav_pid_integrator_n_m': 0.0042,
                 'mav_pid_hub_at_cg_error_percent': -0.0003, 'mav_pid_hub_at_cg_steady': True}
 
 
@@ -268,15 +268,18 @@ def test_the_step_sentences_say_which_responses_were_not_steady_and_how_mav_pid_
     steady = F.step_sentences(STEPS, STEP_CONTEXT)
     assert steady[0].startswith('Every response was at its steady behaviour at the end of the '
                                 '40 s window')
-    assert 'As flown, mav_pid never stays in the band: it ends -4.9 % off the step' in steady[1]
-    assert 'it settles in 2.275 s (0.0 % off the step at the end)' in steady[1]
+    assert steady[0].endswith('Flown again for 80 s, every figure of the table is the same.')
+    assert 'As flown, mav_pid never stays in the band (steady-state error -4.9 %)' in steady[1]
+    assert 'it settles in 2.275 s (steady-state error 0.0 %)' in steady[1]
     assert 'less than that: it cannot take the whole moment.' in steady[1]
     drifting = {**STEPS, 'mav_pid': {**STEPS['mav_pid'], 'as_flown': {
         **STEPS['mav_pid']['as_flown'], 'steady': False}}}
-    strong = {**STEP_CONTEXT, 'mav_pid_integrator_n_m': 0.02, 'mav_pid_hub_at_cg_steady': False}
+    strong = {**STEP_CONTEXT, 'mav_pid_integrator_n_m': 0.02, 'mav_pid_hub_at_cg_steady': False,
+              'longer_window_same': False}
     unsteady = F.step_sentences(drifting, strong)
     assert unsteady[0].startswith('Not at its steady behaviour at the end of the 40 s window')
-    assert unsteady[0].endswith(': mav_pid (as flown); those figures depend on the window.')
+    assert ': mav_pid (as flown); those figures depend on the window.' in unsteady[0]
+    assert unsteady[0].endswith('the table\'s figures change: the window is too short.')
     assert '(not at its steady behaviour at the end of the window)' in unsteady[1]
     assert unsteady[1].endswith(', enough to take it.')
     assert F.step_sentences({}, {}) == []

@@ -69,7 +69,7 @@ class Findings:
     #: What the plant and the paper's inner loop give beside the step: the hub-drag
     #: moment in a held tilt (``step_response.held_tilt_drag``) and the largest torque of
     #: mav_pid's integrator (``mav_pid_integrator_torque``); empty: not computed.
-    step_context: dict[str, float] = field(default_factory=dict)
+    step_context: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -338,25 +338,27 @@ def _inner_loop(f: Findings) -> Difference:
         f'(docs/control.md; not tuned on the results). With the paper\'s '
         f'({PAPER_INNER_LOOP}, this report\'s runs) FiPD\'s nominal ISE is '
         f'{ise[(PAPER_INNER_LOOP, "fipd")]:.4f} against {ise[("pid", "fipd")]:.4f}, iPD\'s '
-        f'{ise[(PAPER_INNER_LOOP, "ipd")]:.4f} against {ise[("pid", "ipd")]:.4f}: its 10 degree '
+        f'{ise[(PAPER_INNER_LOOP, "ipd")]:.4f} against {ise[("pid", "ipd")]:.4f}: its '
+        f'{math.degrees(f.step_responses[PAPER_INNER_LOOP]["as_flown"]["step_rad"]):g} degree '
         f'roll step rises in {rise[PAPER_INNER_LOOP]:.3f} s against {rise["pid"]:.3f} s (the '
         f'step responses below).')
 
 
 def _settled(r: dict) -> str:
     """How a step response ends, for a sentence."""
-    error = f'{round(r["steady_error_percent"], 1) + 0.0:.1f} %'
+    error = f'steady-state error {round(r["steady_error_percent"], 1) + 0.0:.1f} %'
     if math.isinf(r['settling_time_s']):
-        return f'never stays in the band: it ends {error} off the step'
-    return f'settles in {r["settling_time_s"]:.3f} s ({error} off the step at the end)'
+        return f'never stays in the band ({error})'
+    return f'settles in {r["settling_time_s"]:.3f} s ({error})'
 
 
-def step_sentences(steps: dict[str, dict[str, dict]], context: dict[str, float]) -> list[str]:
+def step_sentences(steps: dict[str, dict[str, dict]], context: dict[str, Any]) -> list[str]:
     """What the roll steps show (``steps``: loop -> setting -> figures), each sentence
     computed from them: whether every response was steady at the end of its window, how
     the paper's inner loop ends in each setting, and (``context``, when given, from
-    ``report.step_experiments``) how it ends with only the hub height removed, and the
-    hub-drag moment of a held tilt against mav_pid's largest integrator torque."""
+    ``report.step_experiments``) whether a longer window prints the same table, how it
+    ends with only the hub height removed, and the hub-drag moment of a held tilt against
+    mav_pid's largest integrator torque."""
     responses = [(loop, setting, r) for loop, by_setting in steps.items()
                  for setting, r in by_setting.items()]
     if not responses:
@@ -370,6 +372,10 @@ def step_sentences(steps: dict[str, dict[str, dict]], context: dict[str, float])
     out = [f'Every response was at its steady behaviour at the end of {window}.' if not unsteady
            else f'Not at its steady behaviour at the end of {window}: {", ".join(unsteady)}; '
                 'those figures depend on the window.']
+    if 'longer_window_s' in context:
+        out[0] += (f' Flown again for {context["longer_window_s"]:g} s, '
+                   + ('every figure of the table is the same.' if context['longer_window_same']
+                      else 'the table\'s figures change: the window is too short.'))
     paper = steps.get(PAPER_INNER_LOOP, {})
     if {'as_flown', 'attitude_alone'} <= set(paper):
         sentence = (f'As flown, {PAPER_INNER_LOOP} {_settled(paper["as_flown"])}; with the attitude '
@@ -379,8 +385,8 @@ def step_sentences(steps: dict[str, dict[str, dict]], context: dict[str, float])
             towards = ('towards level' if context['roll_moment_hub_n_m'] * context['tilt_deg'] < 0
                        else 'further over')
             sentence += (f' With only the rotor plane moved to the centre of gravity (rotor drag '
-                         f'and rolling moment kept) it ends '
-                         f'{round(context["mav_pid_hub_at_cg_error_percent"], 1) + 0.0:.1f} % off'
+                         f'and rolling moment kept) its steady-state error is '
+                         f'{round(context["mav_pid_hub_at_cg_error_percent"], 1) + 0.0:.1f} %'
                          + ('' if context['mav_pid_hub_at_cg_steady'] else
                             ' (not at its steady behaviour at the end of the window)')
                          + f'. In a held {context["tilt_deg"]:g} degree tilt the hub-height drag '

@@ -173,7 +173,7 @@ def _first(steps: dict[str, dict[str, dict]]) -> dict:
     return next(iter(next(iter(steps.values())).values()))
 
 
-def step_block(steps: dict[str, dict[str, dict]], context: dict[str, float]) -> list[str]:
+def step_block(steps: dict[str, dict[str, dict]], context: dict[str, Any]) -> list[str]:
     """docs/results.md's "why they differ": the roll steps of the inner loops, their
     settings and window, the table and what it shows (``findings.step_sentences``)."""
     if not steps:
@@ -181,7 +181,8 @@ def step_block(steps: dict[str, dict[str, dict]], context: dict[str, float]) -> 
     r = _first(steps)
     return ['Why they differ: a '
             f'{_degrees(r["step_rad"])} degree roll step of each inner loop on the nominal '
-            'vehicle from hover (`fmfc_ros.engine.step_response.attitude_step_response`), '
+            'vehicle from hover in free air '
+            '(`fmfc_ros.engine.step_response.attitude_step_response`), '
             f'flown for {r["window_s"]:g} s (`config/step_response.yaml`) in two settings: '
             '*as flown*, the vehicle every run flies, which drifts sideways in the held tilt '
             'while the rotor drag, acting at the rotor hubs above the centre of gravity, rolls '
