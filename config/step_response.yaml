@@ -2,9 +2,11 @@
 # for docs/results.md ("Why they differ"). No node reads this file.
 #
 # The window is long enough that the response is at its steady behaviour: the slowest
-# part is the vehicle's sideways drift in the held tilt (mass over the sideways drag,
-# about 3.6 s) and today's PID's integrator. test/test_inner_loop.py flies every step
-# again with twice the window and checks that the printed figures do not change.
+# parts are the vehicle's sideways drift in the held tilt (its time constant, estimated
+# as m / (4 omega_hover c_drag + c_body_y) = 0.716 / 0.197, is about 3.6 s) and today's
+# PID's integrator. `fmfc report` and test/test_inner_loop.py fly every step again with
+# twice the window and check that the printed figures do not change; a 2 s window does
+# not pass the steadiness check below.
 /**:
   ros__parameters:
     step_response:
