@@ -81,19 +81,21 @@ def test_step_metrics_report_inf_when_the_response_never_settles_or_rises():
     assert not is_steady(m, 0.01)
 
 
-def test_the_figures_do_not_change_when_the_window_is_lengthened(params, settings, responses):
-    """Flown again with twice config/step_response.yaml's window (the report's
-    LONGER_WINDOW), every response prints the same table (rise, settling, overshoot,
-    steady-state error, drift), and every one was steady at the end of both windows."""
+@pytest.mark.parametrize('factor', sorted({1.25, LONGER_WINDOW, 3.0}))
+def test_the_figures_do_not_change_when_the_window_is_lengthened(params, settings, responses,
+                                                                 factor):
+    """Flown again with a longer window than config/step_response.yaml's (the report checks
+    LONGER_WINDOW times it), every response prints the same table (rise, settling,
+    overshoot, steady-state error, drift), and every one was steady at the end of both."""
     assert LONGER_WINDOW >= 2.0
     longer = {loop: {s: attitude_step_response(params, loop, s, settings,
-                                               window_s=LONGER_WINDOW * settings.window_s)
+                                               window_s=factor * settings.window_s)
                      for s in SETTINGS} for loop in LOOPS}
     assert step_table(longer) == step_table(responses)
     for loop in LOOPS:
         for s in SETTINGS:
             assert responses[loop][s]['steady'] and longer[loop][s]['steady'], (loop, s)
-            assert longer[loop][s]['window_s'] == LONGER_WINDOW * settings.window_s
+            assert longer[loop][s]['window_s'] == factor * settings.window_s
 
 
 def test_a_2_s_window_is_not_steady_and_prints_other_figures(params, settings, responses):
