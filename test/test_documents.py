@@ -11,6 +11,7 @@ still fails here.
 from __future__ import annotations
 
 import json
+import math
 import re
 from pathlib import Path
 
@@ -152,3 +153,66 @@ def test_the_headline_values_are_pinned(computed, recorded):
     runs = {(r['scenario'], r['controller']): r for r in recorded['table5']}
     for cell, pinned in PINNED_ISE.items():
         assert computed[_key(runs[cell])]['ise'] == pytest.approx(pinned, rel=PIN_TOLERANCE), cell
+
+
+# -- the inner loops' roll steps ("Why they differ") --------------------------------------
+# As this session's code gave them (2026-12-24, config/step_response.yaml: 10 degrees, 40 s
+# window, its last 10 s): loop -> setting -> (rise s, settling s, overshoot %, steady-state
+# error %). A deliberate change of the controllers or the plant updates them here, with the
+# reason.
+PINNED_STEPS = {
+    'pid': {'as_flown': (0.07838, 0.26369, 4.5419, -0.0072),
+            'attitude_alone': (0.07837, 0.26220, 4.5638, 0.0026)},
+    'mav_pid': {'as_flown': (0.68624, math.inf, 1.4200, -4.9066),
+                'attitude_alone': (0.67133, 2.27514, 3.6339, 0.0)},
+}
+STEP_FIGURES = ('rise_time_s', 'settling_time_s', 'overshoot_percent', 'steady_error_percent')
+
+
+@pytest.fixture(scope='module')
+def steps():
+    from fmfc_ros.reproduction.report import step_experiments
+    return step_experiments()
+
+
+def test_the_roll_step_block_of_the_results_is_what_the_code_gives(steps):
+    """The paragraph (window, steady part, settings), the table (both settings side by side)
+    and its sentences, rendered now from flights now, stand in docs/results.md as printed."""
+    from fmfc_ros.reproduction.render import STEP_MARKER, step_block
+    text = (REPO / 'docs' / 'results.md').read_text()
+    assert STEP_MARKER in text
+    block = '\n'.join(step_block(*steps))
+    assert block in text, 'stale roll-step block in docs/results.md (run fmfc report); the code ' \
+                          'gives:\n' + block
+
+
+def test_the_roll_steps_are_pinned(steps):
+    responses, context = steps
+    for loop, by_setting in PINNED_STEPS.items():
+        for setting, pinned in by_setting.items():
+            r = responses[loop][setting]
+            for name, value in zip(STEP_FIGURES, pinned):
+                if math.isinf(value):
+                    assert r[name] == value, (loop, setting, name)
+                else:
+                    assert r[name] == pytest.approx(value, rel=PIN_TOLERANCE, abs=1e-3), \
+                        (loop, setting, name)
+            assert r['steady'], (loop, setting)
+    assert context['longer_window_same'] is True
+
+
+def test_the_plant_document_prints_the_held_tilt_drag_of_the_code():
+    """docs/plant.md's "Where the rotor drag acts": the drift velocity and the moments of a
+    held 10 degree roll, as fmfc_ros.engine.step_response.held_tilt_drag gives them."""
+    from fmfc_ros.engine.step_response import held_tilt_drag
+    from fmfc_ros.graph.run_spec import node_parameters
+    params = node_parameters(RunSpec())['attitude_controller']
+    held = held_tilt_drag(params, math.radians(10.0))
+    v = held['velocity_body_m_s']
+    text = ' '.join((REPO / 'docs' / 'plant.md').read_text().split())
+    for printed in ('with the roll held at 10 degrees', f'at {-v[1]:.2f} m/s along body -y',
+                    f'{v[2]:.2f} m/s along body +z',
+                    f'towards level with {held["roll_moment_hub_n_m"]:.4f} N m',
+                    f'gives {held["pitch_moment_n_m"]:.4f} N m about body y',
+                    f'`rotor_height_m` ({params["vehicle.rotor_height_m"]:g} m)'):
+        assert printed in text, printed
