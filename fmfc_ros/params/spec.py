@@ -66,11 +66,24 @@ class Spec:
         ``key`` is the full parameter name to report (default: ``name``).
         """
         shown = key or self.name
+        try:
+            return self._checked(value)
+        except _Refused as refused:
+            raise ParameterError(f'{where}: parameter {shown!r} = {value!r} {refused}; '
+                                 f'accepted: {self.accepted()}') from None
 
-        def fail(reason: str) -> ParameterError:
-            return ParameterError(f'{where}: parameter {shown!r} = {value!r} {reason}; '
-                                  f'accepted: {self.accepted()}')
+    def refusal(self, value: Any) -> str | None:
+        """Why ``value`` is refused (e.g. ``is out of range``), or None if it is accepted:
+        ``check``'s reason without its message, for callers that name the value their own
+        way (a command-line option)."""
+        try:
+            self._checked(value)
+        except _Refused as refused:
+            return str(refused)
+        return None
 
+    def _checked(self, value: Any) -> Any:
+        fail = _Refused
         if self.kind.endswith('[]'):
             if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
                 raise fail('is not a list')
@@ -99,7 +112,10 @@ class Spec:
                 raise fail('is not an integer')
             number: float = value
         else:
-            number = float(value)
+            try:
+                number = float(value)
+            except OverflowError:   # an integer beyond any float
+                raise fail('is out of range') from None
             if not math.isfinite(number):
                 raise fail('is not finite')
         if self.low is not None and (number < self.low or (self.low_open and number == self.low)):
@@ -107,6 +123,10 @@ class Spec:
         if self.high is not None and (number > self.high or (self.high_open and number == self.high)):
             raise fail('is out of range')
         return number
+
+
+class _Refused(Exception):
+    """A value a Spec refuses; its text is the reason (``is out of range``)."""
 
 
 def _fmt(x: float) -> str:
