@@ -12,9 +12,14 @@ import os
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any, Callable, Iterable, Sequence
 
-from fmfc_ros.graph.run_spec import RunSpec
+from fmfc_ros.graph.run_spec import RunSpec, node_parameters
+from fmfc_ros.params.spec import Spec
 
 from fmfc_ros.engine.flight import simulate
+
+
+#: ``run_specs(jobs=...)``: local worker processes (``fmfc table/study/sweep/tune/report --jobs``).
+JOBS_SPEC = Spec('jobs', 'int', 'local worker processes', low=1, high=256)
 
 
 def engine_summary(spec: RunSpec) -> dict[str, Any]:
@@ -24,11 +29,15 @@ def engine_summary(spec: RunSpec) -> dict[str, Any]:
 
 def run_specs(specs: Sequence[RunSpec], scheduler: str | None = None, jobs: int | None = None,
               on_done: Callable[[int, dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
-    """Summaries of ``specs`` in order; ``on_done(index, summary)`` as each finishes."""
+    """Summaries of ``specs`` in order; ``on_done(index, summary)`` as each finishes.
+    Every spec's overrides are checked before the first run (a grid's typo raises
+    ParameterError at once, not after the runs before it)."""
     specs = list(specs)
+    for spec in specs:
+        node_parameters(spec)
     if scheduler:
         return _run_on_dask(specs, scheduler, on_done)
-    jobs = jobs or os.cpu_count() or 1
+    jobs = JOBS_SPEC.check(jobs, 'jobs') if jobs else min(os.cpu_count() or 1, JOBS_SPEC.high)
     results: list[dict[str, Any] | None] = [None] * len(specs)
     if jobs <= 1:
         for i, spec in enumerate(specs):

@@ -36,6 +36,9 @@ class NodeType:
     dynamic: Callable[[], frozenset[str]] = field(default=lambda: frozenset(), repr=False)
     #: Parameter blocks declared from the files and overrides (checked by the core).
     block_prefixes: tuple[str, ...] = ()
+    #: The core's reading of every block from a node's parameters (raises ParameterError).
+    read_blocks: Callable[[Mapping[str, Any], str], None] = field(
+        default=lambda params, where: None, repr=False)
     #: Takes part in the lockstep start handshake (sim_node waits for it before t = 0);
     #: an observer such as the Foxglove bridge does not.
     lockstep_participant: bool = True
@@ -48,6 +51,11 @@ class NodeType:
 
     def in_block(self, name: str) -> bool:
         return any(name.startswith(prefix) for prefix in self.block_prefixes)
+
+    def check_blocks(self, params: Mapping[str, Any], where: str) -> None:
+        """Every block in ``params`` (the node's merged parameters) as its core reads it:
+        a ParameterError names the first entry refused."""
+        self.read_blocks(params, where)
 
     def defaults(self, namespace: str = '') -> dict[str, Any]:
         """Every declared parameter's default, and the blocks' entries, for a node of this
@@ -173,13 +181,25 @@ def _foxglove_bridge_specs() -> dict[str, Spec]:
             **spec_table(SCENE_SPECS, prefix='scene.'), **spec_table(arm, prefix='vehicle.')}
 
 
+def _read_scenarios(params: Mapping[str, Any], where: str) -> None:
+    from sim_node.scenario import scenario_from_params, scenario_names
+    for name in scenario_names(params, where):
+        scenario_from_params(name, params, where)
+
+
+def _read_trajectories(params: Mapping[str, Any], where: str) -> None:
+    from fmfc_ros.model.trajectories import trajectory_from_params, trajectory_names
+    for name in trajectory_names(params, where):
+        trajectory_from_params(name, params, where)
+
+
 NODE_TYPES: dict[str, NodeType] = {t.executable: t for t in (
     NodeType('sim_node', ('topics.yaml', 'hummingbird.yaml', 'world.yaml', 'loop.yaml',
                           'scenarios.yaml', 'sim.yaml'), _sim_node_specs,
-             block_prefixes=('scenarios.',)),
+             block_prefixes=('scenarios.',), read_blocks=_read_scenarios),
     NodeType('trajectory_generator', ('topics.yaml', 'loop.yaml', 'trajectories.yaml'),
              _trajectory_generator_specs, lambda: frozenset({'trajectory'}),
-             block_prefixes=('trajectories.',)),
+             block_prefixes=('trajectories.',), read_blocks=_read_trajectories),
     NodeType('position_controller', ('topics.yaml', 'hummingbird.yaml', 'world.yaml', 'loop.yaml',
                                      'controllers.yaml'), _position_controller_specs,
              _position_dynamic),

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from fmfc_ros.graph.file import load_graph
+from fmfc_ros.graph.overrides import check_overrides
 
 
 @dataclass(frozen=True)
@@ -57,9 +58,12 @@ EXTERNAL_TRAJECTORY = 'external'
 
 def node_parameters(spec: RunSpec) -> dict[str, dict[str, Any]]:
     """Parameters of every node of the graph for this run, by executable: each node's own
-    defaults, the graph file's values, then the run's."""
+    defaults, the graph file's values, then the run's (checked first: an override naming
+    a node or a parameter the graph does not have, or a value out of its range, raises
+    ParameterError)."""
     graph = load_graph(spec.graph_path, spec.graph_args())
     extras = spec.node_overrides()
+    check_overrides(graph, extras)
     return {node.executable: node.run_parameters(extras.get(node.name)) for node in graph.nodes}
 
 

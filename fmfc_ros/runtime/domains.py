@@ -16,10 +16,20 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
 
+from fmfc_ros.params.spec import Spec
+
 FIRST_ID, LAST_ID = 1, 199
 #: The largest domain id Fast DDS can give ports to (its port formula, 7400 + 250 * id + ...,
 #: stays below 65536); a larger one only fails inside every participant, with an RTPS error.
 MAX_DOMAIN_ID = 232
+#: ``fmfc launch --domain-id``.
+DOMAIN_ID_SPEC = Spec('domain_id', 'int', 'ROS_DOMAIN_ID of a graph (Fast DDS has no ports '
+                      'for a larger one)', low=0, high=MAX_DOMAIN_ID)
+
+
+def checked_domain_id(domain_id: int) -> int:
+    """``domain_id`` if Fast DDS can take it, else ParameterError with the range."""
+    return DOMAIN_ID_SPEC.check(domain_id, 'ROS_DOMAIN_ID')
 
 
 def lock_directory() -> Path:

@@ -19,9 +19,12 @@ from typing import Any, Callable, Mapping, TextIO
 
 from fmfc_ros.graph.run_spec import RunSpec, run_names
 from fmfc_ros.graph.file import Graph, load_graph
+from fmfc_ros.graph.overrides import check_overrides
+from fmfc_ros.runtime.domains import checked_domain_id
 from fmfc_ros.runtime.launcher import GraphProcesses, LaunchResult, fifo_priority_problem
 from fmfc_ros.runtime.programs import Programs
 from fmfc_ros.params.files import ParameterError
+from fmfc_ros.params.spec import Spec
 from fmfc_ros.model.summary import RunSummary
 from fmfc_ros.model.trajectories import trajectory_from_params
 
@@ -61,6 +64,11 @@ class GraphOptions:
     keep_lines: bool = False              # keep the logs in LaunchResult.lines
 
 
+#: ``GraphOptions.rt_priority`` (``fmfc launch --rt-priority``).
+RT_PRIORITY_SPEC = Spec('rt_priority', 'int', 'real time: SCHED_FIFO priority of the loop '
+                        'nodes, 0 for normal scheduling', low=0, high=99)
+
+
 class GraphRunError(RuntimeError):
     """The run failed: a node crashed, refused its configuration, or wrote no summary."""
 
@@ -75,8 +83,7 @@ def scheduling_prefixes(mode: str, priority: int,
     and the trajectory generator and recorder 10 below it (at least 1), where the OS
     permits it; otherwise say once why not and run them at normal priority."""
     none = {'loop_prefix': '', 'support_prefix': ''}
-    if not 0 <= priority <= 99:
-        raise ParameterError(f'real-time priority {priority}: must be 0 (normal scheduling) or 1-99')
+    RT_PRIORITY_SPEC.check(priority, 'real-time priority')
     if mode != 'realtime' or not priority:
         return none
     problem = fifo_priority_problem(priority)
@@ -88,6 +95,20 @@ def scheduling_prefixes(mode: str, priority: int,
         return none
     return {'loop_prefix': f'chrt --fifo {priority}',
             'support_prefix': f'chrt --fifo {max(1, priority - 10)}'}
+
+
+def graph_arguments(spec: RunSpec, options: GraphOptions,
+                    warn: Callable[[str], None] | None = None) -> dict[str, str]:
+    """The graph file's args for this run (which nodes run, their namespace and prefixes)."""
+    return {**spec.graph_args(), 'namespace': options.namespace,
+            **({'foxglove': 'true'} if options.foxglove else {}),
+            **scheduling_prefixes(options.mode, options.rt_priority, warn)}
+
+
+def run_graph(spec: RunSpec, options: GraphOptions) -> Graph:
+    """The graph a ``GraphRun(spec, ..., options)`` would start, read without writing
+    anything (for checks before a run: ``fmfc launch``)."""
+    return load_graph(spec.graph_path, graph_arguments(spec, options))
 
 
 def _stderr(message: str) -> None:
@@ -103,6 +124,8 @@ class GraphRun:
             raise ParameterError(f'mode {options.mode!r}; accepted: {", ".join(MODES)}')
         if spec.graph_path is not None and not Path(spec.graph_path).is_file():
             raise ParameterError(f'graph file {spec.graph_path} not found')
+        if options.domain_id is not None:
+            checked_domain_id(options.domain_id)
         self.spec = spec
         self.options = options
         self.out = Path(out)
@@ -112,9 +135,7 @@ class GraphRun:
         self.config_path = self.out / 'run_config.json'
         self.bag_path = (None if not options.record else
                          Path(options.bag_path) if options.bag_path else self.out / 'bag')
-        graph_args = {**spec.graph_args(), 'namespace': options.namespace,
-                      **({'foxglove': 'true'} if options.foxglove else {}),
-                      **scheduling_prefixes(options.mode, options.rt_priority, warn)}
+        graph_args = graph_arguments(spec, options, warn)
         self.graph: Graph = load_graph(spec.graph_path, graph_args)
         self.extra = self._run_values()
         self.parameters = {node.name: node.run_parameters(self.extra.get(node.name))
@@ -161,10 +182,8 @@ class GraphRun:
             for node in self.graph.nodes:
                 if node.executable in ('position_controller', 'attitude_controller'):
                     extra[node.name]['input_timeout_s'] = REALTIME_INPUT_TIMEOUT_S
+        check_overrides(self.graph, chosen)
         for name, values in chosen.items():
-            if name not in extra:
-                raise ParameterError(f'--set {name}.*: the graph has no node named {name!r}; '
-                                     f'nodes: {", ".join(extra)}')
             extra[name].update(values)
         if 'duration_s' not in extra[sim.name]:
             extra[sim.name]['duration_s'] = self._default_duration(extra)
