@@ -79,8 +79,11 @@ class RunResult:
 class Engine:
     """The graph's five nodes as one loop; the per-step behaviour is the loop cores'."""
 
-    def __init__(self, spec: RunSpec) -> None:
+    def __init__(self, spec: RunSpec, warm: bool = True) -> None:
+        """Every node's core built from ``spec`` (a bad parameter raises here); ``warm``:
+        load the kernels now (else at the start of ``run``, before its clock starts)."""
         self.spec = spec
+        self._warm = warm
         if spec.external_reference:
             raise ValueError('the engine flies a trajectory of config/trajectories.yaml; '
                              '--trajectory external needs the node graph (fmfc launch)')
@@ -103,11 +106,12 @@ class Engine:
         self.metrics = TrackingMetrics(seconds(self.period_ns))
         self.command_delay_ns = self._delay_ns(spec.command_delay_s)
         self._outages = self._outage_windows(spec.odometry_outages)
-        warm_up(self.sim_config)   # compile or load the kernels now, not inside wall_s
+        if warm:
+            warm_up(self.sim_config)   # compile or load the kernels now, not inside wall_s
 
     def _delay_ns(self, delay_s: float) -> int:
         physics_ns = self.plant.physics_period_ns
-        delay_ns = round(delay_s * NS_PER_S) if np.isfinite(delay_s) else -1
+        delay_ns = round(delay_s * NS_PER_S) if np.isfinite(delay_s) and abs(delay_s) <= 1e6 else -1
         if not 0 <= delay_ns <= 10 * NS_PER_S or delay_ns % physics_ns:
             raise CommandDelayError(f'command_delay_s = {delay_s!r}: must be in [0, 10] s and a '
                                     f'whole number of physics periods ({physics_ns / 1e6:g} ms)')
@@ -121,7 +125,8 @@ class Engine:
             if not (np.isfinite(start_s) and np.isfinite(end_s) and 0.0 <= start_s < end_s):
                 raise OutageError(f'odometry outage {start_s!r}:{end_s!r}: needs 0 <= START < END '
                                   '(seconds of sim time)')
-            out.append((int(round(start_s * NS_PER_S)), int(round(end_s * NS_PER_S))))
+            # A window past any run's end (however far) cuts to the end.
+            out.append(tuple(int(round(min(t * NS_PER_S, 2.0 ** 62))) for t in (start_s, end_s)))
         return tuple(out)
 
     def _odometry_cut(self, stamp_ns: int) -> bool:
@@ -132,6 +137,9 @@ class Engine:
         rows: list[list[float]] | None = [] if self.spec.record else None
         end_reason, steps = None, self.steps
         thrust_n = 0.0   # the thrust in force: a controller that sent nothing holds it
+        if not self._warm:
+            warm_up(self.sim_config)
+            self._warm = True
         start = time.perf_counter()
         for k in range(self.steps):
             stamp = k * self.period_ns
