@@ -132,6 +132,25 @@ def test_plot_and_compare_read_the_bag(recorded_run, tmp_path):
 
 
 @pytest.mark.dds
+def test_plot_labels_two_runs_of_the_same_controller_and_scenario_by_their_directories(
+        recorded_run, tmp_path):
+    from fmfc_ros.cli.bag import run_labels
+    out, _ = recorded_run
+    bags = []
+    for name in ('A', 'B'):
+        shutil.copytree(out / 'bag', tmp_path / name / 'bag')
+        bags.append(str(tmp_path / name / 'bag'))
+    configs = []
+    for bag in bags:
+        with BagReader(bag) as reader:
+            configs.append((bag, reader.run_configuration()))
+    assert run_labels(configs[:1]) == ['fipd wind']
+    assert run_labels(configs) == ['A', 'B']
+    result = fmfc('bag', 'plot', *bags, '--out', str(tmp_path / 'figures'))
+    assert result.returncode == 0, result.stderr
+
+
+@pytest.mark.dds
 def test_replaying_a_bag_into_a_fresh_recorder_gives_the_same_messages(recorded_run, ros_domain,
                                                                        tmp_path):
     out, report = recorded_run

@@ -109,7 +109,8 @@ def test_an_out_of_range_priority_is_refused(tmp_path, priority):
                              '--rt-priority', priority, '--out', str(tmp_path / 'run')],
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 2
-    assert f'--rt-priority {priority}: must be 0 (normal scheduling) or 1-99' in result.stderr
+    assert (f'argument --rt-priority: {priority} is out of range; accepted: an integer in '
+            '[0, 99]') in result.stderr, result.stderr
     assert not (tmp_path / 'run' / 'bag').exists()
 
 
@@ -120,7 +121,8 @@ def test_an_out_of_range_domain_id_is_refused(tmp_path, domain_id):
                              domain_id, '--out', str(tmp_path / 'run')],
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 2
-    assert f'--domain-id {domain_id}: must be 0-232' in result.stderr, result.stderr
+    assert (f'argument --domain-id: {domain_id} is out of range; accepted: an integer in '
+            '[0, 232]') in result.stderr, result.stderr
     assert not (tmp_path / 'run').exists()
 
 

@@ -127,4 +127,4 @@ def test_parameter_reference_is_generated_from_the_current_specs():
     from pathlib import Path
     from fmfc_ros.graph.parameter_docs import markdown
     committed = (Path(__file__).resolve().parent.parent / 'docs' / 'parameters.md').read_text()
-    assert committed == markdown(), 'docs/parameters.md is stale: run fmfc params --output docs/parameters.md'
+    assert committed == markdown(), 'docs/parameters.md is stale: run fmfc params --output docs/parameters.md --force'

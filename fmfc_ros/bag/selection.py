@@ -13,12 +13,13 @@ odometries) and ``.*`` selects everything.
 """
 from __future__ import annotations
 
-import math
 import re
 from dataclasses import dataclass
 from typing import Iterable, Iterator, Sequence
 
 from fmfc_ros.bag.writer import BagError
+from fmfc_ros.params.files import ParameterError
+from fmfc_ros.params.spec import Spec
 
 CLOCK_TOPIC = '/clock'
 
@@ -89,10 +90,27 @@ def select_topics(names: Iterable[str], include: Sequence[TopicPattern],
     return Selection(tuple(selected), unused)
 
 
+#: ``fmfc bag play --rate`` and ``--wait-for-subscribers``.
+RATE_SPEC = Spec('rate', 'float', 'speed factor of the playback', low=0.0, low_open=True,
+                 high=1.0e6)
+WAIT_SPEC = Spec('wait_for_subscribers_s', 'float', 'wall time to wait for subscribers', 's',
+                 low=0.0, high=1.0e6)
+
+
 def check_rate(rate: float) -> float:
-    if not (math.isfinite(rate) and rate > 0.0):
-        raise BagError(f'--rate {rate:g} must be a positive finite number')
-    return rate
+    try:
+        return RATE_SPEC.check(rate, '--rate')
+    except ParameterError:
+        raise BagError(f'--rate {rate:g} must be a positive finite number; accepted: '
+                       f'{RATE_SPEC.accepted()}') from None
+
+
+def check_wait(seconds: float) -> float:
+    try:
+        return WAIT_SPEC.check(seconds, '--wait-for-subscribers')
+    except ParameterError:
+        raise BagError(f'--wait-for-subscribers {seconds:g}: accepted: '
+                       f'{WAIT_SPEC.accepted()}') from None
 
 
 @dataclass(frozen=True)

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from fmfc_ros.bag.writer import BagError
+from fmfc_ros.cli import options
 
 
 def _open(path: str):
@@ -72,30 +73,54 @@ def _cmd_metrics(args: argparse.Namespace) -> int:
     return 0
 
 
-def _label(reader, path: str) -> str:
-    run = reader.run_configuration().get('run', {})
-    parts = [run.get('controller'), run.get('scenario')]
-    return ' '.join(str(p) for p in parts if p) or Path(path).name
+def run_labels(runs: list[tuple[str, dict]]) -> list[str]:
+    """Legend labels for ``(bag path, recorded run configuration)`` pairs that tell the
+    runs apart: controller and scenario (``fipd nominal``); where two runs agree on both,
+    their run directories (the bag's parent, ``runs/A/bag`` -> ``A``), then their paths."""
+    def described(path: str, config: dict) -> str:
+        run = config.get('run', {})
+        parts = [run.get('controller'), run.get('scenario')]
+        return ' '.join(str(p) for p in parts if p) or _run_directory(path)
+
+    labels = [described(path, config) for path, config in runs]
+    for fallback in (lambda path: _run_directory(path), lambda path: str(path)):
+        clashing = {label for label in labels if labels.count(label) > 1}
+        labels = [fallback(path) if label in clashing else label
+                  for label, (path, _) in zip(labels, runs)]
+    return labels
+
+
+def _run_directory(path: str) -> str:
+    """The run a bag belongs to: ``runs/A/bag`` -> ``A`` (a bag elsewhere: its name)."""
+    bag = Path(path).resolve()
+    return bag.parent.name if bag.name == 'bag' and bag.parent.name else bag.name
+
+
+PLOTS = ('tracking', 'gains', 'paths')
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
     from fmfc_ros.offline.analysis import time_series
     from fmfc_ros.reproduction.plots import plot_gains, plot_paths, plot_tracking
-    runs = []
-    for path in args.bags:
-        with _open(path) as reader:
-            runs.append((_label(reader, path), time_series(reader)))
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise BagError(f'--out {out} exists and is not a directory')
-    out.mkdir(parents=True, exist_ok=True)
+    configs, series = [], []
+    for path in args.bags:
+        with _open(path) as reader:
+            configs.append((path, reader.run_configuration()))
+            series.append(time_series(reader))
+    runs = list(zip(run_labels(configs), series))
     name = args.name or ('comparison' if len(runs) > 1 else runs[0][0].replace(' ', '_'))
-    files = []
-    for suffix, plot in (('tracking', plot_tracking), ('gains', plot_gains), ('paths', plot_paths)):
-        target = out / f'{name}_{suffix}.png'
+    if '/' in name or name in ('', '.', '..'):
+        raise BagError(f'--name {name!r} must be a file name prefix, without a /')
+    targets = [out / f'{name}_{suffix}.png' for suffix in PLOTS]
+    for target in targets:
         if target.exists() and not args.force:
             raise BagError(f'{target} exists; pass --force to overwrite it')
-        files.append(plot(runs, target))
+    out.mkdir(parents=True, exist_ok=True)
+    files = [plot(runs, target)
+             for target, plot in zip(targets, (plot_tracking, plot_gains, plot_paths))]
     for f in files:
         print(f)
     return 0
@@ -133,16 +158,18 @@ def _cmd_play(args: argparse.Namespace) -> int:
     """Select and check everything first (a bad option is one line, exit 2), then play
     until the end or SIGINT/SIGTERM (exit 0 either way), as every DDS process of the
     package starts and stops (``fmfc_ros.runtime.process.run_ros_process``)."""
-    from fmfc_ros.bag.selection import check_rate, parse_patterns, select_topics
+    from fmfc_ros.bag.selection import check_rate, check_wait, parse_patterns, select_topics
     from fmfc_ros.runtime import stop
     from fmfc_ros.runtime.process import run_ros_process
-    if not args.wait_for_subscribers >= 0:
-        raise BagError(f'--wait-for-subscribers {args.wait_for_subscribers:g} must not be negative')
+    check_wait(args.wait_for_subscribers)
     if args.wait_for and not args.wait_for_subscribers:
         raise BagError('--wait-for NODE needs --wait-for-subscribers S (how long to wait)')
     rate = check_rate(args.rate)
     include = parse_patterns('--topics', args.topics)
     exclude = parse_patterns('--exclude', args.exclude)
+    with _open(args.bag) as reader:   # a bag that cannot be played is refused before DDS
+        select_topics(reader.topics(), include, exclude, args.clock)
+    options.stop_before_running()
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     opened: dict = {}
 
@@ -210,12 +237,12 @@ def add_bag_commands(sub) -> None:
 
     p = bag_sub.add_parser('play', help='republish with the original timing')
     p.add_argument('bag')
-    p.add_argument('--rate', type=float, default=1.0, help='speed factor (default 1)')
+    p.add_argument('--rate', type=options.PLAY_RATE, default=1.0, help='speed factor (default 1)')
     p.add_argument('--clock', action='store_true', help='publish /clock from the bag\'s time')
     p.add_argument('--topics', nargs='+', metavar='REGEX', help='topics to play (default all)')
     p.add_argument('--exclude', nargs='+', metavar='REGEX', help='topics not to play')
     p.add_argument('--loop', action='store_true', help='play again and again')
-    p.add_argument('--wait-for-subscribers', type=float, default=0.0, metavar='S',
+    p.add_argument('--wait-for-subscribers', type=options.WAIT_S, default=0.0, metavar='S',
                    help='wait up to S seconds for every topic to have a subscriber, every '
                    'subscriber seen to be matched, and no change for 1 s')
     p.add_argument('--wait-for', nargs='+', metavar='NODE',

@@ -1,5 +1,6 @@
-"""What several command groups of ``fmfc`` share: the user error and its exit code, the
-``--set`` overrides, and the options of one run (``simulate`` and ``launch``)."""
+"""What several command groups of ``fmfc`` share: the user error and its exit code (from
+``options``), the ``--set`` overrides, and the options of one run (``simulate`` and
+``launch``)."""
 from __future__ import annotations
 
 import argparse
@@ -8,11 +9,11 @@ from typing import Any
 
 import yaml
 
-EXIT_USAGE = 2
+from fmfc_ros.cli import options
+from fmfc_ros.cli.options import EXIT_USAGE, CliError
 
-
-class CliError(Exception):
-    """A user error: printed as one line, exit code 2."""
+__all__ = ['EXIT_USAGE', 'CliError', 'add_run_options', 'check_run_spec', 'parse_overrides',
+           'run_spec_from_args']
 
 
 def parse_overrides(items: list[str]) -> dict[str, dict[str, Any]]:
@@ -33,6 +34,8 @@ def parse_overrides(items: list[str]) -> dict[str, dict[str, Any]]:
 
 
 def run_spec_from_args(args: argparse.Namespace):
+    """The run ``args`` ask for (``add_run_options``); the overrides are checked by
+    ``check_run_spec`` against the graph the command flies."""
     from fmfc_ros.graph.run_spec import RunSpec
 
     overrides = parse_overrides(args.set or [])
@@ -44,6 +47,18 @@ def run_spec_from_args(args: argparse.Namespace):
         raise CliError(f'graph file {args.graph} not found')
     return RunSpec(controller=args.controller, trajectory=args.trajectory, scenario=args.scenario,
                    duration_s=args.duration, graph_path=args.graph, overrides=overrides)
+
+
+def check_run_spec(args: argparse.Namespace, spec, graph) -> None:
+    """Refuse what would change nothing or silently fall back on a default: an override
+    naming a node ``graph`` does not run or a parameter its node does not declare (with
+    the closest names), a value out of its Spec's range, ``--seed`` without noise."""
+    from fmfc_ros.graph.overrides import check_overrides
+    from fmfc_ros.graph.run_spec import node_parameters
+    check_overrides(graph, spec.overrides, '--set')
+    if args.seed is not None and not node_parameters(spec)['sim_node']['odometry_noise.enabled']:
+        raise CliError(f'--seed {args.seed} has no effect: odometry noise is off (add --noise, '
+                       'or --set sim_node.odometry_noise.enabled=true)')
 
 
 def add_run_options(p: argparse.ArgumentParser, engine: bool = True) -> None:
@@ -60,10 +75,11 @@ def add_run_options(p: argparse.ArgumentParser, engine: bool = True) -> None:
                       'own nodes send (docs/external_reference.md)'))
     p.add_argument('--scenario', default=None,
                    help="scenario from config/scenarios.yaml (default: sim_node's, config/sim.yaml)")
-    p.add_argument('--duration', type=float, default=None,
+    p.add_argument('--duration', type=options.DURATION, default=None,
                    help='seconds to fly (default: the trajectory duration)')
     p.add_argument('--noise', action='store_true', help='enable odometry noise')
-    p.add_argument('--seed', type=int, default=None, help='odometry noise seed')
+    p.add_argument('--seed', type=options.NOISE_SEED, default=None,
+                   help='odometry noise seed (with --noise)')
     p.add_argument('--graph', default=None, help='graph file (default: config/graph.yaml)')
     p.add_argument('--set', action='append', metavar='NODE.PARAM=VALUE',
                    help='override one node parameter (repeatable); NODE is the node name')

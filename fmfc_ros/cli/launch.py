@@ -8,7 +8,8 @@ import os
 import sys
 from pathlib import Path
 
-from fmfc_ros.cli.common import CliError, add_run_options, run_spec_from_args
+from fmfc_ros.cli import options
+from fmfc_ros.cli.common import CliError, add_run_options, check_run_spec, run_spec_from_args
 
 
 def default_run_directory(controller: str, trajectory: str, scenario: str) -> Path:
@@ -17,13 +18,19 @@ def default_run_directory(controller: str, trajectory: str, scenario: str) -> Pa
     return Path('runs') / f'{stamp}-{controller}-{trajectory}-{scenario}'
 
 
-def prepare_run_directory(path: Path, force: bool) -> Path:
+def check_run_directory(path: Path, force: bool) -> None:
+    """Refuse an output directory that exists (unless ``force``) or cannot be one."""
     if path.exists():
         if not force:
             raise CliError(f'output directory {path} exists; pass --force to reuse it or choose '
                            'another with --out')
         if not path.is_dir():
             raise CliError(f'output path {path} exists and is not a directory')
+    options.output_directory('--out', path)
+
+
+def prepare_run_directory(path: Path, force: bool) -> Path:
+    check_run_directory(path, force)
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -68,23 +75,31 @@ def prepare_graph_run(args: argparse.Namespace, out: Path, quiet: bool, keep_lin
 
 def _cmd_launch(args: argparse.Namespace) -> int:
     from fmfc_ros.graph.run_spec import node_parameters, run_names
-    from fmfc_ros.runtime.graph_run import GraphRunError
-    if not 0 <= args.rt_priority <= 99:
-        raise CliError(f'--rt-priority {args.rt_priority}: must be 0 (normal scheduling) or 1-99')
-    from fmfc_ros.runtime.domains import MAX_DOMAIN_ID
-    if args.domain_id is not None and not 0 <= args.domain_id <= MAX_DOMAIN_ID:
-        raise CliError(f'--domain-id {args.domain_id}: must be 0-{MAX_DOMAIN_ID} (Fast DDS has '
-                       'no ports for a larger one)')
-    foxglove_address(args.foxglove)   # refused before any output directory is made
+    from fmfc_ros.runtime.graph_run import GraphRun, GraphRunError, run_graph
+    # Everything is checked before any output directory is made or any process starts.
+    foxglove_address(args.foxglove)
     if args.foxglove_control and args.foxglove is None:
         raise CliError('--foxglove-control needs --foxglove [HOST:]PORT (the bridge it applies to)')
+    if args.real_time_factor is not None and args.mode != 'realtime':
+        raise CliError(f'--real-time-factor {args.real_time_factor:g} applies to --mode realtime '
+                       'only (lockstep runs as fast as the nodes answer)')
+    spec = run_spec_from_args(args)
+    graph_options_ = graph_options(args, args.quiet)
+    check_run_spec(args, spec, run_graph(spec, graph_options_))
     if args.out:
         out = Path(args.out)
     else:
-        names = run_names(node_parameters(run_spec_from_args(args)))
+        names = run_names(node_parameters(spec))
         out = default_run_directory(names['controller'], names['trajectory'], names['scenario'])
+    check_run_directory(out, args.force)
+    if args.bag:
+        bag = Path(args.bag)
+        if bag.exists() and not args.force:
+            raise CliError(f'--bag {bag} exists; pass --force to overwrite it')
+        options.output_directory('--bag', bag)
+    options.stop_before_running()
     prepare_run_directory(out, args.force)
-    run = prepare_graph_run(args, out, args.quiet)
+    run = GraphRun(spec, out, graph_options_)
     if run.options.foxglove is not None:
         from fmfc_ros.foxglove.rules import websocket_url
         print(f'fmfc launch: Foxglove: open a connection to {websocket_url(*run.options.foxglove)} '
@@ -123,6 +138,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from fmfc_ros.runtime.process import run_program
     if args.name not in NODE_EXECUTABLES:
         raise CliError(f'unknown node {args.name!r}; nodes: {", ".join(sorted(NODE_EXECUTABLES))}')
+    options.stop_before_running()   # the node checks its own --ros-args as it starts
     return run_program(NODE_EXECUTABLES[args.name], [args.name, *args.ros_args])
 
 
@@ -131,21 +147,23 @@ def _add_launch_parser(sub) -> None:
     add_run_options(launch, engine=False)
     launch.add_argument('--mode', default='lockstep', choices=('lockstep', 'realtime'),
                         help='lockstep (deterministic, as fast as DDS allows) or real time')
-    launch.add_argument('--rt-priority', type=int, default=20, metavar='N',
+    launch.add_argument('--rt-priority', type=options.RT_PRIORITY, default=20, metavar='N',
                         help='realtime mode: SCHED_FIFO priority (1-99) of the simulator and '
                              'the controllers, where permitted; 0 for normal scheduling '
                              '(default 20)')
-    launch.add_argument('--real-time-factor', type=float, default=None,
+    launch.add_argument('--real-time-factor', type=options.REAL_TIME_FACTOR, default=None,
                         help='realtime mode: sim seconds per wall second')
-    launch.add_argument('--namespace', default='hummingbird')
-    launch.add_argument('--domain-id', type=int, default=None,
+    launch.add_argument('--namespace', type=options.ros_namespace, default='hummingbird',
+                        help="the graph's namespace ('' for the root)")
+    launch.add_argument('--domain-id', type=options.DOMAIN_ID, default=None,
                         help='ROS_DOMAIN_ID for this graph, 0-232 (default: the '
                              'environment\'s)')
     launch.add_argument('--out', default=None, help='output directory (default: runs/<time>-...)')
     launch.add_argument('--force', action='store_true', help='reuse an existing output directory')
-    launch.add_argument('--bag', default=None, metavar='DIR',
-                        help='where the recorder writes the bag (default: OUT/bag)')
-    launch.add_argument('--no-bag', action='store_true', help='record no bag')
+    bag = launch.add_mutually_exclusive_group()
+    bag.add_argument('--bag', default=None, metavar='DIR',
+                     help='where the recorder writes the bag (default: OUT/bag)')
+    bag.add_argument('--no-bag', action='store_true', help='record no bag')
     launch.add_argument('--foxglove', nargs='?', const='', default=None, metavar='[HOST:]PORT',
                         help='serve the flight live to Foxglove on ws://HOST:PORT (default '
                              '127.0.0.1:8765, config/foxglove.yaml; docs/foxglove.md); on an '

@@ -6,9 +6,12 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from fmfc_ros.cli import options
+
 
 def _cmd_params(args: argparse.Namespace) -> int:
     from fmfc_ros.graph.parameter_docs import markdown
+    options.output_file('--output', Path(args.output) if args.output else None, args.force)
     text = markdown()
     if args.output:
         Path(args.output).write_text(text)
@@ -42,6 +45,7 @@ def foxglove_layout_inputs(namespace: str) -> dict[str, Any]:
 
 def _cmd_foxglove_layout(args: argparse.Namespace) -> int:
     from fmfc_ros.foxglove.layout import layout_text
+    options.output_file('--output', Path(args.output) if args.output else None, args.force)
     text = layout_text(namespace=args.namespace, **foxglove_layout_inputs(args.namespace))
     if args.output:
         Path(args.output).write_text(text)
@@ -55,10 +59,13 @@ def add_parsers(sub) -> None:
     params = sub.add_parser('params', help='every node\'s parameters as Markdown')
     params.add_argument('--markdown', action='store_true', help='(the only format)')
     params.add_argument('--output', metavar='FILE', help='write to FILE (docs/parameters.md)')
+    params.add_argument('--force', action='store_true', help='overwrite an existing FILE')
     params.set_defaults(func=_cmd_params)
 
     layout = sub.add_parser('foxglove-layout', help='the Foxglove layout of a live flight '
                             '(config/foxglove_layout.json, docs/foxglove.md)')
-    layout.add_argument('--namespace', default='hummingbird')
+    layout.add_argument('--namespace', type=options.ros_namespace, default='hummingbird',
+                        help="the graph's namespace, as given to fmfc launch ('' for the root)")
     layout.add_argument('--output', metavar='FILE', help='write to FILE instead of stdout')
+    layout.add_argument('--force', action='store_true', help='overwrite an existing FILE')
     layout.set_defaults(func=_cmd_foxglove_layout)

@@ -7,7 +7,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from fmfc_ros.cli.common import CliError, add_run_options, run_spec_from_args
+from fmfc_ros.cli import options
+from fmfc_ros.cli.common import CliError, add_run_options, check_run_spec, run_spec_from_args
 
 
 def _cmd_plant(args: argparse.Namespace) -> int:
@@ -22,21 +23,13 @@ def _cmd_plant(args: argparse.Namespace) -> int:
     return 0
 
 
-def check_output_path(path: Path | None, force: bool) -> None:
-    if path is None:
-        return
-    if path.exists() and not force:
-        raise CliError(f'{path} exists; pass --force to overwrite it')
-    if not path.parent.exists():
-        raise CliError(f'directory {path.parent} does not exist')
-
-
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from fmfc_ros.graph.run_spec import EXTERNAL_TRAJECTORY
 
-    from fmfc_ros.engine.flight import CommandDelayError, OutageError, simulate
+    from fmfc_ros.engine.flight import CommandDelayError, Engine, OutageError
+    from fmfc_ros.graph.file import load_graph
     from fmfc_ros.reproduction.plots import plot_tracking
     from fmfc_ros.engine.series import write_series
 
@@ -45,22 +38,25 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
                        'nothing sends references; choose a trajectory of config/trajectories.yaml')
     series_path = Path(args.series) if args.series else None
     plot_path = Path(args.plot) if args.plot else None
-    check_output_path(series_path, args.force)
-    check_output_path(plot_path, args.force)
+    options.output_file('--series', series_path, args.force)
+    options.output_file('--plot', plot_path, args.force)
     if series_path is not None and series_path.suffix not in ('.csv', '.parquet'):
         raise CliError(f'--series {series_path}: the file must end in .csv or .parquet')
     if plot_path is not None and plot_path.suffix != '.png':
         raise CliError(f'--plot {plot_path}: the file must end in .png')
     spec = run_spec_from_args(args)
+    check_run_spec(args, spec, load_graph(spec.graph_path, spec.graph_args()))
     spec = replace(spec, record=bool(series_path or plot_path),
                    command_delay_s=args.command_delay_ms / 1e3,
                    odometry_outages=tuple(parse_outage(text) for text in args.odometry_outage or ()))
     try:
-        result = simulate(spec)
+        engine = Engine(spec, warm=False)   # every node's core built: the last checks
     except CommandDelayError as exc:
         raise CliError(f'--command-delay-ms {args.command_delay_ms:g}: {exc}') from None
     except OutageError as exc:
         raise CliError(f'--odometry-outage: {exc}') from None
+    options.stop_before_running()
+    result = engine.run()
     summary = result.summary().as_dict()
     if series_path is not None:
         write_series(series_path, result.series)
@@ -123,7 +119,7 @@ def add_parsers(sub) -> None:
                      help='the position controller gets no odometry from START to END s of sim '
                           'time (its failsafe flies, as over a graph whose odometry link fails); '
                           'repeatable')
-    sim.add_argument('--command-delay-ms', type=float, default=0.0, metavar='MS',
+    sim.add_argument('--command-delay-ms', type=options.finite_float, default=0.0, metavar='MS',
                      help='rotor commands take effect this long after their odometry, as '
                           'over a real-time graph (default 0: lockstep)')
     sim.set_defaults(func=_cmd_simulate)

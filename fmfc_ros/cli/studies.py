@@ -8,7 +8,31 @@ import os
 import sys
 from pathlib import Path
 
+from fmfc_ros.cli import options
 from fmfc_ros.cli.common import CliError
+
+#: ``fmfc tune``'s controllers when ``--controllers`` is not given.
+TUNED_BY_DEFAULT = ('fipd',)
+
+
+def check_specs(specs, option: str) -> None:
+    """Build every node's core for each run (what the engine does first), so that a run
+    the options make impossible is refused before the first one flies."""
+    from fmfc_ros.engine.flight import Engine
+    from fmfc_ros.params.files import ParameterError
+    for spec in specs:
+        try:
+            Engine(spec, warm=False)
+        except ParameterError as exc:
+            raise CliError(f'{option}: {exc}') from None
+
+
+def check_results(out: Path | None, names, force: bool) -> None:
+    """``--out``: a directory, without the result files unless ``--force``."""
+    options.output_directory('--out', out)
+    for name in names if out is not None else ():
+        if (out / name).exists() and not force:
+            raise CliError(f'{out / name} exists; pass --force to overwrite it')
 
 
 def _cmd_table(args: argparse.Namespace) -> int:
@@ -27,7 +51,10 @@ def _cmd_table(args: argparse.Namespace) -> int:
                          aggressive_scenarios=() if args.no_aggressive else ('nominal', 'wind'),
                          controllers=args.controllers or CONTROLLERS, duration_s=args.duration,
                          extra_trajectories=tuple(args.held_out or ()))
+    check_specs([run.spec() for run in runs], '--held-out' if args.held_out else 'the runs')
     out = Path(args.out) if args.out else Path('runs') / ('table-engine' if args.engine else 'table')
+    options.output_directory('--out', out)   # finished runs found there are reused
+    options.stop_before_running()
     progress = Progress(len(runs), label='runs')
     if args.engine:
         results = run_engine(runs, jobs=args.jobs, scheduler=args.scheduler, progress=progress)
@@ -73,17 +100,17 @@ def _write_outputs(out: Path | None, name: str, markdown: str, data) -> list[Pat
 def _cmd_study(args: argparse.Namespace) -> int:
     from fmfc_ros.reproduction.studies import robustness_markdown, run_robustness
     from fmfc_ros.reproduction.paper import CONTROLLERS
-    if args.seeds < 2:
-        raise CliError('--seeds must be at least 2 (a spread needs two runs)')
     check_controllers(args.controllers)
     controllers = tuple(args.controllers or CONTROLLERS)
+    out = Path(args.out) if args.out else None
+    check_results(out, ('robustness.md', 'robustness.json'), args.force)
+    options.stop_before_running()
     progress = _study_progress(len(controllers) * args.seeds, 'runs')
     specs, results, rows = run_robustness(args.seeds, scheduler=args.scheduler, jobs=args.jobs,
                                           duration_s=args.duration, controllers=controllers,
                                           progress=progress)
     text = robustness_markdown(rows)
-    files = _write_outputs(Path(args.out) if args.out else None, 'robustness', text,
-                           {'rows': rows, 'runs': results})
+    files = _write_outputs(out, 'robustness', text, {'rows': rows, 'runs': results})
     print(json.dumps(rows) if args.json else text)
     if files:
         print('written: ' + ', '.join(map(str, files)), file=sys.stderr)
@@ -91,16 +118,22 @@ def _cmd_study(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from fmfc_ros.reproduction.studies import SWEEPS, run_sweep, sweep_markdown, sweep_plot
+    from fmfc_ros.reproduction.studies import (SWEEPS, run_sweep, sweep_markdown, sweep_plot,
+                                               sweep_specs)
     from fmfc_ros.reproduction.paper import CONTROLLERS
     values = tuple(args.values) if args.values else SWEEPS[args.kind]['values']
     check_controllers(args.controllers)
     controllers = tuple(args.controllers or CONTROLLERS)
+    for value in values:   # each value as the scenario's Spec takes it (kg or m/s)
+        check_specs(sweep_specs(args.kind, (value,), controllers[:1], duration_s=args.duration),
+                    f'--values {value:g}')
+    out = Path(args.out) if args.out else None
+    check_results(out, [f'sweep_{args.kind}.{ext}' for ext in ('md', 'json', 'png')], args.force)
+    options.stop_before_running()
     progress = _study_progress(len(controllers) * len(values), 'runs')
     rows = run_sweep(args.kind, values, scheduler=args.scheduler, jobs=args.jobs,
                      duration_s=args.duration, controllers=controllers, progress=progress)
     text = sweep_markdown(args.kind, rows)
-    out = Path(args.out) if args.out else None
     files = _write_outputs(out, f'sweep_{args.kind}', text, rows)
     if out is not None:
         files.append(sweep_plot(args.kind, rows, out / f'sweep_{args.kind}.png'))
@@ -113,11 +146,14 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 def _cmd_tune(args: argparse.Namespace) -> int:
     from fmfc_ros.reproduction.tuning import (GROUPS, TUNED_CONTROLLERS, run_full_tuning, tuned_overrides,
                                  tuning_markdown, tuning_run_count)
-    controllers = tuple(args.controllers or ('fipd',))
+    controllers = tuple(args.controllers or TUNED_BY_DEFAULT)
     for name in controllers:
         if name not in TUNED_CONTROLLERS:
             raise CliError(f'--controllers: {name!r} has no tuning grid; grids: '
                            f'{", ".join(TUNED_CONTROLLERS)}')
+    out = Path(args.out) if args.out else None
+    check_results(out, ('tuning.md', 'tuning.json'), args.force)
+    options.stop_before_running()
     progress = _study_progress(tuning_run_count(controllers), 'runs')
     rows, parts = [], []
     for controller in controllers:
@@ -131,50 +167,64 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         parts.append(f'{controller}: tuned overrides (position_controller): '
                      + json.dumps(tuned_overrides(mine, anchored=controller == 'fipd')))
     text = '\n\n'.join(parts)
-    _write_outputs(Path(args.out) if args.out else None, 'tuning', text, rows)
+    _write_outputs(out, 'tuning', text, rows)
     print(json.dumps(rows) if args.json else text)
     return 0
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
     from fmfc_ros.reproduction.report import run_report
-    out = Path(args.out)
+    out = Path(args.out)   # rewritten on purpose: the report is generated
+    if out.is_dir():
+        raise CliError(f'--out {out} is a directory; give the Markdown file to write')
     if not out.parent.is_dir():
         raise CliError(f'directory {out.parent} does not exist')
     readme = Path(args.readme) if args.readme else None
+    if readme is not None and not readme.is_file():
+        raise CliError(f"--readme {readme}: no such file (its headline block is rewritten; "
+                       "'' for none)")
+    options.output_directory('--runs', Path(args.runs))
+    options.stop_before_running()
     path = run_report(out, Path(args.runs), quick=args.quick, jobs=args.jobs,
                       scheduler=args.scheduler, readme=readme)
     print(f'written: {path} and its figures in {path.parent / "figures"}')
     return 0
 
 
-def _pool_options(p: argparse.ArgumentParser) -> None:
+def _pool_options(p: argparse.ArgumentParser,
+                  controllers: str = "position controllers (default: the paper's three; "
+                                     "plugins too)",
+                  results: str = '.md/.json') -> None:
     """The options of the studies that fly runs on a pool of workers."""
-    p.add_argument('--controllers', nargs='+', help="position controllers (default: the "
-                   "paper's three; plugins too)")
-    p.add_argument('--jobs', type=int, default=os.cpu_count() or 1,
+    p.add_argument('--controllers', nargs='+', help=controllers)
+    p.add_argument('--jobs', type=options.JOBS, default=os.cpu_count() or 1,
                    help='local worker processes (default: the core count)')
-    p.add_argument('--scheduler', default=None, metavar='tcp://HOST:PORT',
-                   help='run on this Dask distributed scheduler instead')
-    p.add_argument('--duration', type=float, default=None, help='seconds per run')
-    p.add_argument('--out', default=None, help='directory for .md/.json (and .png) results')
+    p.add_argument('--scheduler', type=options.scheduler_address, default=None,
+                   metavar='tcp://HOST:PORT', help='run on this Dask distributed scheduler instead')
+    p.add_argument('--duration', type=options.DURATION, default=None,
+                   help="seconds per run (default: the trajectory's duration)")
+    p.add_argument('--out', default=None, help=f'directory for the {results} results')
+    p.add_argument('--force', action='store_true', help='overwrite result files in --out')
     p.add_argument('--json', action='store_true', help='print JSON')
 
 
 def _add_study_parsers(sub) -> None:
     study = sub.add_parser('study', help='robustness: noise and wind seeds, mean and spread')
-    study.add_argument('--seeds', type=int, default=10, help='seeds per controller (default 10)')
+    study.add_argument('--seeds', type=options.SEEDS, default=10,
+                       help='seeds per controller (default 10)')
     _pool_options(study)
     study.set_defaults(func=_cmd_study)
 
     sweep = sub.add_parser('sweep', help='ISE against payload mass or wind mean speed')
     sweep.add_argument('kind', choices=('payload', 'wind'))
-    sweep.add_argument('--values', type=float, nargs='+', help='swept values (kg or m/s)')
-    _pool_options(sweep)
+    sweep.add_argument('--values', type=options.finite_float, nargs='+',
+                       help="swept values (kg or m/s; default: the sweep's own six)")
+    _pool_options(sweep, results='.md/.json/.png')
     sweep.set_defaults(func=_cmd_sweep)
 
     tune = sub.add_parser('tune', help='the sweep behind the fuzzy scaling factors')
-    _pool_options(tune)
+    _pool_options(tune, controllers='position controllers with a tuning grid (default: '
+                                     + ', '.join(TUNED_BY_DEFAULT) + ')')
     tune.set_defaults(func=_cmd_tune)
 
 
@@ -187,8 +237,10 @@ def _add_report_parser(sub) -> None:
                         help="the README whose headline block is rewritten ('' for none)")
     report.add_argument('--quick', action='store_true',
                         help='a reduced report (short runs, fewer cases, no tuning)')
-    report.add_argument('--jobs', type=int, default=os.cpu_count() or 1)
-    report.add_argument('--scheduler', default=None, metavar='tcp://HOST:PORT',
+    report.add_argument('--jobs', type=options.JOBS, default=os.cpu_count() or 1,
+                        help='local worker processes (default: the core count)')
+    report.add_argument('--scheduler', type=options.scheduler_address, default=None,
+                        metavar='tcp://HOST:PORT',
                         help='run the in-process studies on this Dask scheduler')
     report.set_defaults(func=_cmd_report)
 
@@ -197,20 +249,21 @@ def _add_table_parser(sub) -> None:
     table = sub.add_parser('table', help="the paper's protocol (Table 5) beside its values")
     table.add_argument('--engine', action='store_true',
                        help='fly the runs in-process instead of over the node graph')
-    table.add_argument('--jobs', type=int, default=os.cpu_count() or 1,
+    table.add_argument('--jobs', type=options.JOBS, default=os.cpu_count() or 1,
                        help='runs in parallel (default: the core count)')
     table.add_argument('--out', default=None,
                        help='directory for the runs, their bags and table.md/csv '
                        '(default runs/table); finished runs found there are reused')
     table.add_argument('--scenarios', nargs='+', help='square scenarios (default: all four)')
     table.add_argument('--controllers', nargs='+', help='controllers (default: all three)')
-    table.add_argument('--duration', type=float, default=None,
+    table.add_argument('--duration', type=options.DURATION, default=None,
                        help='seconds per run (default: each trajectory\'s duration)')
     table.add_argument('--no-aggressive', action='store_true',
                        help='skip the aggressive trajectory')
     table.add_argument('--held-out', nargs='+', metavar='TRAJECTORY',
                        help='also fly these trajectories (nominal and wind), e.g. circle helix')
-    table.add_argument('--scheduler', default=None, metavar='tcp://HOST:PORT',
+    table.add_argument('--scheduler', type=options.scheduler_address, default=None,
+                       metavar='tcp://HOST:PORT',
                        help='with --engine: run on this Dask scheduler')
     table.add_argument('--json', action='store_true', help='print the per-run objects as JSON')
     table.set_defaults(func=_cmd_table)

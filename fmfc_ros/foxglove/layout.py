@@ -52,7 +52,7 @@ def layout(bridge: Mapping[str, Any], position_states: Mapping[str, Sequence[str
     command/attitude_thrust, in order."""
     import foxglove.layouts as fl
 
-    ns = '/' + namespace.strip('/')
+    ns = '/' + namespace.strip('/') if namespace.strip('/') else ''   # '': the root
 
     def topic(key: str) -> str:
         return f'{ns}/{bridge[f"topics.{key}"]}'

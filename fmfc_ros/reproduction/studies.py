@@ -18,7 +18,11 @@ from typing import Any, Sequence
 
 from fmfc_ros.graph.run_spec import RunSpec, node_parameters
 from fmfc_ros.engine.batch import mean_and_std, run_specs
+from fmfc_ros.params.spec import Spec
 from fmfc_ros.reproduction.paper import CONTROLLER_TITLES, CONTROLLERS
+
+#: ``run_robustness(seeds)``: a spread needs two runs.
+SEEDS_SPEC = Spec('seeds', 'int', 'seeds per controller', low=2, high=10000)
 
 SWEEPS = {
     'payload': {'values': (0.0, 0.1, 0.2, 0.3, 0.4, 0.5), 'unit': 'kg',
@@ -133,6 +137,7 @@ def sweep_plot(kind: str, rows: Sequence[dict], path: str | Path) -> Path:
 def run_robustness(seeds: int, scheduler: str | None = None, jobs: int | None = None,
                    duration_s: float | None = None, controllers: Sequence[str] = CONTROLLERS,
                    progress=None) -> tuple[list[RunSpec], list[dict], list[dict]]:
+    SEEDS_SPEC.check(seeds, 'run_robustness')
     specs = robustness_specs(seeds, controllers, duration_s=duration_s)
     results = run_specs(specs, scheduler=scheduler, jobs=jobs,
                         on_done=(lambda i, r: progress.finished(
