@@ -23,7 +23,7 @@ os.environ.pop('ROS_STATIC_PEERS', None)
 # only: no test depends on it.
 LONGEST_FIRST = ('test_graph.py', 'test_bag_play.py', 'test_failsafe_graph.py',
                  'test_clean_stop.py', 'test_bags.py', 'test_foxglove.py',
-                 'test_bag_replay.py', 'test_report.py', 'test_reproduction.py',
+                 'test_bag_replay.py', 'test_cli_fuzz.py', 'test_report.py', 'test_reproduction.py',
                  'test_plugins.py', 'test_external_reference.py', 'test_control_loop.py',
                  'test_fuzzy.py', 'test_soak.py', 'test_cdr.py', 'test_bad_config.py',
                  'test_documents.py', 'test_cli_simulate.py', 'test_dds_isolation.py',
@@ -65,3 +65,14 @@ def next_domain_id() -> int:
 
 
 _held = []
+
+
+def pytest_terminal_summary(terminalreporter):
+    """How many generated command lines test_cli_fuzz.py tried (its tests record them as
+    the property ``fuzz_inputs``, which pytest-xdist carries back from its workers)."""
+    reports = terminalreporter.stats.get('passed', []) + terminalreporter.stats.get('failed', [])
+    counts = [value for report in reports if getattr(report, 'when', '') == 'call'
+              for name, value in getattr(report, 'user_properties', ()) if name == 'fuzz_inputs']
+    if counts:
+        terminalreporter.write_line(f'test_cli_fuzz: {sum(counts)} generated command lines '
+                                    f'tried over {len(counts)} commands')
