@@ -74,7 +74,8 @@ def test_a_plugin_controller_flies_the_square_in_the_engine(with_plugin):
 
 def test_an_unknown_controller_lists_the_built_ins_and_the_plugins(with_plugin):
     from fmfc_ros.params.files import ParameterError
-    with pytest.raises(ParameterError, match='valid: fipd, ipd, fuzzy_pid, pd'):
+    with pytest.raises(ParameterError, match=r"'controller_type' = 'lqr' is not one of the valid "
+                                             r'values; accepted: a string in \{fipd, ipd, fuzzy_pid, pd\}'):
         simulate(RunSpec(controller='lqr', duration_s=1.0))
 
 
