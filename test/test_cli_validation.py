@@ -100,6 +100,12 @@ def test_valid_overrides_pass_the_same_checks(tmp_path, monkeypatch):
                      '--set', 'sim_node.scenarios.wind.payload_kg=0.1', '--noise', '--seed', '3'],
                     tmp_path)
     assert code == 0 and 'dry run' in err, err
+    # The bridge runs only with --foxglove: its parameters are known then, and only then.
+    code, err = run(['launch', '--foxglove', '--set', 'foxglove_bridge.port=9000', '--noise',
+                     '--seed', '3'], tmp_path)
+    assert code == 0 and 'dry run' in err, err
+    assert "no node named 'foxglove_bridge'" in refused(tmp_path, 'launch', '--set',
+                                                         'foxglove_bridge.port=9000')
 
 
 @pytest.mark.parametrize('argv, message', [

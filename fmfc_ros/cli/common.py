@@ -54,9 +54,10 @@ def check_run_spec(args: argparse.Namespace, spec, graph) -> None:
     naming a node ``graph`` does not run or a parameter its node does not declare (with
     the closest names), a value out of its Spec's range, ``--seed`` without noise."""
     from fmfc_ros.graph.overrides import check_overrides
-    from fmfc_ros.graph.run_spec import node_parameters
+    from fmfc_ros.graph.run_spec import graph_parameters
     check_overrides(graph, spec.overrides, '--set')
-    if args.seed is not None and not node_parameters(spec)['sim_node']['odometry_noise.enabled']:
+    if args.seed is not None and not graph_parameters(graph, spec)['sim_node'][
+            'odometry_noise.enabled']:
         raise CliError(f'--seed {args.seed} has no effect: odometry noise is off (add --noise, '
                        'or --set sim_node.odometry_noise.enabled=true)')
 

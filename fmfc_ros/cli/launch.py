@@ -74,7 +74,7 @@ def prepare_graph_run(args: argparse.Namespace, out: Path, quiet: bool, keep_lin
 
 
 def _cmd_launch(args: argparse.Namespace) -> int:
-    from fmfc_ros.graph.run_spec import node_parameters, run_names
+    from fmfc_ros.graph.run_spec import graph_parameters, run_names
     from fmfc_ros.runtime.graph_run import GraphRun, GraphRunError, run_graph
     # Everything is checked before any output directory is made or any process starts.
     foxglove_address(args.foxglove)
@@ -85,11 +85,12 @@ def _cmd_launch(args: argparse.Namespace) -> int:
                        'only (lockstep runs as fast as the nodes answer)')
     spec = run_spec_from_args(args)
     graph_options_ = graph_options(args, args.quiet)
-    check_run_spec(args, spec, run_graph(spec, graph_options_))
+    graph = run_graph(spec, graph_options_)
+    check_run_spec(args, spec, graph)
     if args.out:
         out = Path(args.out)
     else:
-        names = run_names(node_parameters(spec))
+        names = run_names(graph_parameters(graph, spec))
         out = default_run_directory(names['controller'], names['trajectory'], names['scenario'])
     check_run_directory(out, args.force)
     if args.bag:

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
-from fmfc_ros.graph.file import load_graph
+from fmfc_ros.graph.file import Graph, load_graph
 from fmfc_ros.graph.overrides import check_overrides
 
 
@@ -61,7 +61,12 @@ def node_parameters(spec: RunSpec) -> dict[str, dict[str, Any]]:
     defaults, the graph file's values, then the run's (checked first: an override naming
     a node or a parameter the graph does not have, or a value out of its range, raises
     ParameterError)."""
-    graph = load_graph(spec.graph_path, spec.graph_args())
+    return graph_parameters(load_graph(spec.graph_path, spec.graph_args()), spec)
+
+
+def graph_parameters(graph: Graph, spec: RunSpec) -> dict[str, dict[str, Any]]:
+    """``node_parameters`` for the nodes of ``graph`` (a graph run's, whose args may add
+    nodes: the Foxglove bridge)."""
     extras = spec.node_overrides()
     check_overrides(graph, extras)
     return {node.executable: node.run_parameters(extras.get(node.name)) for node in graph.nodes}
