@@ -8,7 +8,8 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from fmfc_ros.control.registry import paired_attitude_controller
-from fmfc_ros.graph.file import load_graph
+from fmfc_ros.graph.file import Graph, load_graph
+from fmfc_ros.graph.overrides import check_overrides
 
 
 @dataclass(frozen=True)
@@ -76,9 +77,17 @@ EXTERNAL_TRAJECTORY = 'external'
 
 def node_parameters(spec: RunSpec) -> dict[str, dict[str, Any]]:
     """Parameters of every node of the graph for this run, by executable: each node's own
-    defaults, the graph file's values, then the run's."""
-    graph = load_graph(spec.graph_path, spec.graph_args())
+    defaults, the graph file's values, then the run's (checked first: an override naming
+    a node or a parameter the graph does not have, or a value out of its range, raises
+    ParameterError)."""
+    return graph_parameters(load_graph(spec.graph_path, spec.graph_args()), spec)
+
+
+def graph_parameters(graph: Graph, spec: RunSpec) -> dict[str, dict[str, Any]]:
+    """``node_parameters`` for the nodes of ``graph`` (a graph run's, whose args may add
+    nodes: the Foxglove bridge)."""
     extras = spec.node_overrides()
+    check_overrides(graph, extras)
     return {node.executable: node.run_parameters(extras.get(node.name)) for node in graph.nodes}
 
 
