@@ -229,8 +229,11 @@ def test_every_cell_of_the_airframe_study_on_the_square_is_what_the_code_gives()
     text = (REPO / 'docs' / 'results.md').read_text()
     marker = '<!-- fmfc-airframes: square -->'
     assert marker in text, 'docs/results.md has no airframe study (run fmfc report)'
-    rows = [line for line in text.split(marker, 1)[1].lstrip('\n').splitlines()
-            if line.startswith('|')]
+    rows = []
+    for line in text.split(marker, 1)[1].lstrip('\n').splitlines():
+        if not line.startswith('|'):
+            break
+        rows.append(line)
     header = [c.strip() for c in rows[0].strip('|').split('|')]
     scenarios = [SCENARIO_BY_TITLE[h.split(':')[0]] for h in header[2:]]
     variant_by_title = {v.title: v.key for v in variants()}
