@@ -27,15 +27,11 @@ def fmfc_run(name: str, *ros_args: str) -> subprocess.Popen:
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
-def test_an_independent_plant_flies_the_nodes_with_their_defaults(ros_domain, tmp_path):
-    summary = tmp_path / 'summary.json'
-    nodes = {'trajectory_generator': fmfc_run('trajectory_generator', '-p', 'trajectory:=hover'),
-             'position_controller': fmfc_run('position_controller'),
-             'attitude_controller': fmfc_run('attitude_controller'),
-             'metrics_recorder': fmfc_run('metrics_recorder', '-p', f'summary_path:={summary}')}
+def fly_the_plant(nodes: dict[str, subprocess.Popen], *plant_args: str) -> dict:
+    """Run test/foreign_plant.py against ``nodes``, stop them with SIGINT and check that each
+    ended cleanly; returns the plant's JSON line."""
     try:
-        plant = subprocess.run([sys.executable, str(HERE / 'foreign_plant.py'), NS, '12',
-                                str(LOSE_AT_S)],
+        plant = subprocess.run([sys.executable, str(HERE / 'foreign_plant.py'), NS, *plant_args],
                                capture_output=True, text=True, timeout=300)
         assert plant.returncode == 0, plant.stderr[-3000:]
         flown = json.loads(plant.stdout.strip().splitlines()[-1])
@@ -47,6 +43,16 @@ def test_an_independent_plant_flies_the_nodes_with_their_defaults(ros_domain, tm
     for name, process in nodes.items():
         assert process.returncode == 0, (name, outputs[name][1][-2000:])
         assert 'Traceback' not in outputs[name][1], (name, outputs[name][1][-2000:])
+    return flown
+
+
+def test_an_independent_plant_flies_the_nodes_with_their_defaults(ros_domain, tmp_path):
+    summary = tmp_path / 'summary.json'
+    nodes = {'trajectory_generator': fmfc_run('trajectory_generator', '-p', 'trajectory:=hover'),
+             'position_controller': fmfc_run('position_controller'),
+             'attitude_controller': fmfc_run('attitude_controller'),
+             'metrics_recorder': fmfc_run('metrics_recorder', '-p', f'summary_path:={summary}')}
+    flown = fly_the_plant(nodes, '12', str(LOSE_AT_S))
     heights = flown['heights']            # (t_s, z_m, horizontal distance m), every 0.1 s
     assert flown['samples'] == 1201
     assert flown['lost'] == [round(LOSE_AT_S * 1e9)] and flown['resent'] >= 1
@@ -67,19 +73,7 @@ def test_an_independent_hexacopter_flies_the_nodes_told_its_airframe(ros_domain,
              'attitude_controller': fmfc_run('attitude_controller', *vehicle),
              'metrics_recorder': fmfc_run('metrics_recorder', '-p',
                                           f'summary_path:={tmp_path / "summary.json"}')}
-    try:
-        plant = subprocess.run([sys.executable, str(HERE / 'foreign_plant.py'), NS, '12', '-1',
-                                'hexa'], capture_output=True, text=True, timeout=300)
-        assert plant.returncode == 0, plant.stderr[-3000:]
-        flown = json.loads(plant.stdout.strip().splitlines()[-1])
-    finally:
-        for process in nodes.values():
-            if process.poll() is None:
-                process.send_signal(signal.SIGINT)
-        outputs = {name: p.communicate(timeout=60) for name, p in nodes.items()}
-    for name, process in nodes.items():
-        assert process.returncode == 0, (name, outputs[name][1][-2000:])
-        assert 'Traceback' not in outputs[name][1], (name, outputs[name][1][-2000:])
+    flown = fly_the_plant(nodes, '12', '-1', 'hexa')
     heights = flown['heights']
     assert flown['samples'] == 1201 and flown['wrong_names'] == []
     assert heights[0][1] == pytest.approx(0.08)                      # resting on the floor
