@@ -270,3 +270,28 @@ def test_a_node_whose_teardown_hung_after_its_work_is_a_warning_not_a_failed_run
     for code in (1, 2, -9, -15):   # a failure, a refusal, killed, terminated: the run failed
         other = LaunchResult({'sim_node': 0, 'attitude_controller': code}, 0, False, 1.0)
         assert not other.ok and other.failed == {'attitude_controller': code}
+
+
+SLOW_START = '''
+import sys, time
+from fmfc_ros.runtime import process
+process.START_STACK_DUMP_S = 0.5
+def build_slowly():
+    time.sleep(2.0)   # a start that takes too long (a node stuck before it is ready)
+    return 'built'
+code = process.run_ros_process('slow_start', build_slowly, lambda obj: print(obj, flush=True),
+                               args=[])
+time.sleep(1.0)   # the watch was cancelled: no second dump after the start
+sys.exit(code)
+'''
+
+
+def test_a_process_slow_to_start_prints_where_it_is_once_and_goes_on(ros_domain):
+    """The start watch: a node that has not built its object START_STACK_DUMP_S after it
+    began prints every thread's stack (so a lockstep start that times out says where the
+    missing node was), then starts as usual."""
+    proc = subprocess.run([sys.executable, '-c', SLOW_START], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 0 and proc.stdout == 'built\n', proc.stderr
+    assert proc.stderr.count('Timeout (0:00:00.500000)!') == 1, proc.stderr
+    assert 'build_slowly' in proc.stderr, proc.stderr

@@ -39,6 +39,14 @@ T = TypeVar('T')
 TEARDOWN_TIMEOUT_S = 5.0
 #: Between the stack dump and the end of a process whose teardown hung.
 TEARDOWN_END_AFTER_DUMP_S = 0.5
+#: Wall time a process may take from its start to its participant's object built (rclpy
+#: started, parameters declared, kernels warmed) before every thread's stack is printed,
+#: once, to its stderr (the run's log): it goes on. Below the simulator's lockstep start
+#: timeout (60 s, config/sim.yaml), so that the log of a start that timed out says where
+#: the missing node was. Seen once (a fresh-clone suite run, 2026-12-24): a forked
+#: attitude_controller printed nothing for 60 s and the lockstep start timed out; where
+#: it hung is not known (fork.py names a candidate).
+START_STACK_DUMP_S = 40.0
 
 
 class NodeFailure(RuntimeError):
@@ -90,12 +98,15 @@ def run_ros_process(name: str, build: Callable[[], T], work: Callable[[T], Any],
                 prepare()
             shm_ports.heal(name)
             with_package_profile(os.environ)   # a process started on its own, as launched
+            # The start watch (START_STACK_DUMP_S): faulthandler's own thread, no GIL needed.
+            faulthandler.dump_traceback_later(START_STACK_DUMP_S, exit=False, file=sys.stderr)
             rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
             # Built whole, stops deferred: a stop that lands between the end of the
             # constructor and this assignment would leave an object (and the bag a
             # recorder has begun) that nothing shuts down. The stop raises right after.
             with stop.deferred():
                 obj = build()
+            faulthandler.cancel_dump_traceback_later()
         work(obj)
     except (ParameterError, rclpy_implementation.RCLError, *errors) as exc:
         print(f'[{name}] error: {exc}', file=sys.stderr, flush=True)
@@ -107,6 +118,7 @@ def run_ros_process(name: str, build: Callable[[], T], work: Callable[[T], Any],
     except stop.StopRequested:
         pass
     finally:
+        faulthandler.cancel_dump_traceback_later()   # a start that failed or was stopped
         # Outside stop.raising(): a second signal now only sets the flag, so the files
         # are written in full.
         if obj is not None and finish is not None:
