@@ -28,7 +28,7 @@
       landed_margin_s: 2.0
     limits:
       max_tilt_rad: 0.6              # desired roll and pitch are clipped to +-this
-      thrust_fraction: 1.0           # of the nominal 4 C_f omega_max^2 = 24.0 N
+      thrust_fraction: 1.0           # of the nominal sum C_f omega_max^2 (Hummingbird: 24.0 N)
       # In the air never less than this (1.2 N): with no thrust no rotor gives a torque and
       # the attitude is lost (a hard climb's overshoot commanded 0 N and flipped FiPD). The
       # protocol runs never ask for less in the air (2.2 N at the least, parameter

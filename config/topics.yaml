@@ -7,7 +7,7 @@
       odometry: odometry_sensor1/odometry        # nav_msgs/Odometry, noisy per sim.yaml
       ground_truth: ground_truth/odometry        # nav_msgs/Odometry, exact
       wind_speed: wind_speed                     # geometry_msgs/Vector3Stamped, m/s, world
-      motor_speed: command/motor_speed           # sensor_msgs/JointState rotor_0..3 velocity rad/s
+      motor_speed: command/motor_speed           # sensor_msgs/JointState rotor_0..rotor_{N-1} velocity rad/s
       trajectory: command/trajectory             # trajectory_msgs/MultiDOFJointTrajectory
       pose: command/pose                         # geometry_msgs/PoseStamped set point
       attitude_thrust: command/attitude_thrust   # sensor_msgs/JointState [roll, pitch, yaw, thrust]

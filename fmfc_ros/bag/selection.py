@@ -97,20 +97,19 @@ WAIT_SPEC = Spec('wait_for_subscribers_s', 'float', 'wall time to wait for subsc
                  low=0.0, high=1.0e6)
 
 
-def check_rate(rate: float) -> float:
+def _checked(spec: Spec, value: float, option: str, reason: str) -> float:
     try:
-        return RATE_SPEC.check(rate, '--rate')
+        return spec.check(value, option)
     except ParameterError:
-        raise BagError(f'--rate {rate:g} must be a positive finite number; accepted: '
-                       f'{RATE_SPEC.accepted()}') from None
+        raise BagError(f'{option} {value:g}{reason} accepted: {spec.accepted()}') from None
+
+
+def check_rate(rate: float) -> float:
+    return _checked(RATE_SPEC, rate, '--rate', ' must be a positive finite number;')
 
 
 def check_wait(seconds: float) -> float:
-    try:
-        return WAIT_SPEC.check(seconds, '--wait-for-subscribers')
-    except ParameterError:
-        raise BagError(f'--wait-for-subscribers {seconds:g}: accepted: '
-                       f'{WAIT_SPEC.accepted()}') from None
+    return _checked(WAIT_SPEC, seconds, '--wait-for-subscribers', ':')
 
 
 @dataclass(frozen=True)

@@ -40,9 +40,9 @@ LIMIT_SPECS = (
     Spec('limits.max_tilt_rad', 'float', 'largest desired roll or pitch', 'rad',
          low=0.0, low_open=True, high=1.2),
     Spec('limits.thrust_fraction', 'float', 'largest thrust command as a fraction of the '
-         'nominal 4 C_f omega_max^2', '', low=0.0, low_open=True, high=1.0),
+         "nominal vehicle's sum C_f omega_max^2", '', low=0.0, low_open=True, high=1.0),
     Spec('limits.min_airborne_thrust_fraction', 'float', 'smallest thrust command in the air '
-         '(above the ground-idle height), as a fraction of 4 C_f omega_max^2: at zero thrust '
+         '(above the ground-idle height), as a fraction of sum C_f omega_max^2: at zero thrust '
          'no rotor can give a torque and the attitude is lost', '', low=0.0, high=0.5),
     Spec('ground_idle_margin_m', 'float', 'height above the contact height within which the '
          'vehicle counts as on the ground', 'm', low=0.0, high=1.0),

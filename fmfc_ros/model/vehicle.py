@@ -73,9 +73,12 @@ VEHICLE_SPECS = (
          'when resting on it', 'm', low=0.0, high=10.0),
 )
 
-#: The per-rotor parameters (all of one length: the rotor count).
-ROTOR_FIELDS = ('angle_rad', 'arm_length_m', 'thrust_coefficient_n_s2', 'moment_constant_m',
-                'direction')
+#: The per-rotor parameters (``vehicle.rotors.<field>``, all of one length: the rotor
+#: count) and the VehicleParams attribute each becomes.
+ROTOR_ATTRIBUTES = {'angle_rad': 'rotor_angles_rad', 'arm_length_m': 'rotor_arm_lengths_m',
+                    'thrust_coefficient_n_s2': 'rotor_thrust_coefficients_n_s2',
+                    'moment_constant_m': 'rotor_moment_constants_m',
+                    'direction': 'rotor_directions'}
 
 WORLD_SPECS = (
     Spec('gravity_m_s2', 'float', 'gravitational acceleration along -z (ENU)', 'm/s^2',
@@ -126,24 +129,15 @@ class VehicleParams:
     def from_params(cls, params: Mapping[str, Any], where: str,
                     prefix: str = 'vehicle.') -> 'VehicleParams':
         v = read_params(VEHICLE_SPECS, params, where, prefix, allow_unknown=False)
-        vehicle = cls(
-            mass_kg=v['mass_kg'], inertia_kg_m2=v['inertia_kg_m2'],
-            rotor_height_m=v['rotor_height_m'], rotor_angles_rad=v['rotors.angle_rad'],
-            rotor_arm_lengths_m=v['rotors.arm_length_m'],
-            rotor_thrust_coefficients_n_s2=v['rotors.thrust_coefficient_n_s2'],
-            rotor_moment_constants_m=v['rotors.moment_constant_m'],
-            rotor_directions=v['rotors.direction'],
-            **{s.name: v[s.name] for s in VEHICLE_SPECS if not s.name.startswith('rotors.')
-               and s.name not in ('mass_kg', 'inertia_kg_m2', 'rotor_height_m')})
+        vehicle = cls(**{ROTOR_ATTRIBUTES[name[len('rotors.'):]] if name.startswith('rotors.')
+                         else name: value for name, value in v.items()})
         vehicle.check(where, prefix)
         return vehicle
 
     def check(self, where: str, prefix: str = 'vehicle.') -> None:
         """Refuse a rotor configuration no controller can fly, naming the parameter."""
         name = f'{prefix}rotors'
-        counts = {f: len(getattr(self, a)) for f, a in zip(ROTOR_FIELDS, (
-            'rotor_angles_rad', 'rotor_arm_lengths_m', 'rotor_thrust_coefficients_n_s2',
-            'rotor_moment_constants_m', 'rotor_directions'))}
+        counts = {f: len(getattr(self, a)) for f, a in ROTOR_ATTRIBUTES.items()}
         n = counts['angle_rad']
         if n == 0:
             raise ParameterError(f'{where}: parameter {name}.angle_rad is empty: a vehicle '
@@ -218,16 +212,6 @@ class VehicleParams:
             raise ValueError(f'the rotors differ in {attribute} ({sorted(values)}); this law '
                              'assumes identical rotors')
         return values.pop()
-
-    def parameters(self, prefix: str = 'vehicle.') -> dict[str, Any]:
-        """The vehicle as parameter values (the inverse of ``from_params``)."""
-        out = {f'{prefix}{s.name}': getattr(self, s.name) for s in VEHICLE_SPECS
-               if not s.name.startswith('rotors.')}
-        for field, attribute in zip(ROTOR_FIELDS, (
-                'rotor_angles_rad', 'rotor_arm_lengths_m', 'rotor_thrust_coefficients_n_s2',
-                'rotor_moment_constants_m', 'rotor_directions')):
-            out[f'{prefix}rotors.{field}'] = getattr(self, attribute)
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in out.items()}
 
 
 @dataclass(frozen=True)

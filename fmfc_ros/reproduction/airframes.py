@@ -80,8 +80,9 @@ def airframe_specs(vehicle_list: Sequence[str] | None = None,
     """(what the row is, the run) for every case of the study."""
     out = []
     for vehicle in vehicle_list or vehicles():
+        identity = rescale_is_identity(vehicle)
         for variant in variants():
-            if variant.key.endswith('_rescaled') and rescale_is_identity(vehicle):
+            if variant.key.endswith('_rescaled') and identity:
                 continue
             for trajectory in trajectories:
                 for scenario in scenarios:

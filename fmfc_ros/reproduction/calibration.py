@@ -243,9 +243,7 @@ def calibration_sentences(calibrations: Sequence[dict[str, Any]],
             text += (f'; the robustness ratios move {"toward" if after < before else "away from"} '
                      f'the paper\'s (mean |ln(ours / paper)| {after:.2f}, {before:.2f} as flown '
                      'here)')
-        worst = [(s_, c_) for (s_, c_), (o, p) in ratios.items()
-                 if abs(math.log(o / p)) == max(abs(math.log(o2 / p2)) for o2, p2 in ratios.values())]
-        s_, c_ = worst[0]
+        s_, c_ = max(ratios, key=lambda k: abs(math.log(ratios[k][0] / ratios[k][1])))
         text += (f'; the robustness ratio furthest from the paper\'s: {c_} {s_} '
                  f'{ratios[(s_, c_)][0]:.2f} (paper {ratios[(s_, c_)][1]:.2f})')
         if off:
