@@ -134,49 +134,63 @@ class Engine:
         """The position controller's odometry is lost at ``stamp_ns`` (``odometry_outages``)."""
         return bool(self._outages) and any(start <= stamp_ns < end for start, end in self._outages)
 
-    def run(self) -> RunResult:
-        rows: list[list[float]] | None = [] if self.spec.record else None
-        end_reason, steps = None, self.steps
-        thrust_n = 0.0   # the thrust in force: a controller that sent nothing holds it
+    def start(self) -> None:
+        """Before the first ``step``: the kernels loaded, the series begun."""
+        self._rows: list[list[float]] | None = [] if self.spec.record else None
+        self._thrust_n = 0.0   # the thrust in force: a controller that sent nothing holds it
+        self.end_reason: str | None = None
+        self.steps_flown = 0
         if not self._warm:
             warm_up(self.sim_config)
             self._warm = True
+
+    def step(self, k: int) -> bool:
+        """Fly control period ``k`` (t_k = k T) and the plant to t_{k+1}; False when the
+        state after it left the safety limits (``end_reason`` says why). A fleet
+        (``engine.fleet``) steps its vehicles' engines side by side through this."""
+        stamp = k * self.period_ns
+        truth = self.plant.truth()
+        odom = self.plant.measure()
+        self.position.references([self.trajectory.sample(stamp)])
+        if stamp in self._switches:
+            self.position.swap_to(self._position_params, self._switches[stamp])
+        if self._odometry_cut(stamp):
+            command = self.position.tick(stamp)
+        else:
+            command = self.position.step(odom)
+        if command is not None:
+            self.attitude.take_command(command)
+            self._thrust_n = command.thrust_n
+        motors = self.attitude.step(odom)
+        ref = self.position.queue.at(stamp)
+        self.metrics.add(stamp, truth.position_m, ref.position_m, self._thrust_n)
+        if self._rows is not None:
+            self._rows.append(self._row(truth, ref, self.attitude.command, motors))
+        if motors is not None:
+            self.plant.command(motors.rotor_speed_rad_s, self.plant.stamp_ns + self.command_delay_ns)
+        self.plant.advance_period(self.plant.measure)
+        self.steps_flown = k + 1
+        # The state after the step, checked against the safety limits as sim_node does.
+        self.end_reason = self.plant.violation()
+        return self.end_reason is None
+
+    def result(self, wall_s: float) -> RunResult:
+        """The run so far (``steps_flown`` periods) as a RunResult."""
+        series = None
+        if self._rows is not None:
+            series = dict(zip(self.series_columns(), np.array(self._rows, dtype=np.float64).T))
+        rejected = self.position.events.refused + self.attitude.events.refused
+        return RunResult(self.spec, self.names, self.metrics.result(), wall_s,
+                         self.steps_flown * seconds(self.period_ns), rejected, series,
+                         self._internal_names, self.end_reason)
+
+    def run(self) -> RunResult:
+        self.start()
         start = time.perf_counter()
         for k in range(self.steps):
-            stamp = k * self.period_ns
-            truth = self.plant.truth()
-            odom = self.plant.measure()
-            self.position.references([self.trajectory.sample(stamp)])
-            if stamp in self._switches:
-                self.position.swap_to(self._position_params, self._switches[stamp])
-            if self._odometry_cut(stamp):
-                command = self.position.tick(stamp)
-            else:
-                command = self.position.step(odom)
-            if command is not None:
-                self.attitude.take_command(command)
-                thrust_n = command.thrust_n
-            motors = self.attitude.step(odom)
-            ref = self.position.queue.at(stamp)
-            self.metrics.add(stamp, truth.position_m, ref.position_m, thrust_n)
-            if rows is not None:
-                rows.append(self._row(truth, ref, self.attitude.command, motors))
-            if motors is not None:
-                self.plant.command(motors.rotor_speed_rad_s, self.plant.stamp_ns + self.command_delay_ns)
-            self.plant.advance_period(self.plant.measure)
-            # The state after the step, checked against the safety limits as sim_node does.
-            end_reason = self.plant.violation()
-            if end_reason:
-                steps = k + 1
+            if not self.step(k):
                 break
-        wall = time.perf_counter() - start
-        series = None
-        if rows is not None:
-            series = dict(zip(self.series_columns(), np.array(rows, dtype=np.float64).T))
-        rejected = self.position.events.refused + self.attitude.events.refused
-        return RunResult(self.spec, self.names, self.metrics.result(), wall,
-                         steps * seconds(self.period_ns), rejected, series, self._internal_names,
-                         end_reason)
+        return self.result(time.perf_counter() - start)
 
     def series_columns(self) -> tuple[str, ...]:
         return (('t_s', 'x_m', 'y_m', 'z_m', 'x_ref_m', 'y_ref_m', 'z_ref_m',
