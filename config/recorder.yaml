@@ -20,3 +20,9 @@
     # it within lockstep.recorder_window_s; real time has no such brake).
     record_depth: 10000
     run_config_path: ''            # JSON written by fmfc launch: how the run was made
+    # A fleet (docs/fleet.md): the vehicles whose metrics are computed, each from its own
+    # topics (/<name>/ground_truth/odometry, ...), one status per vehicle on `metrics`;
+    # empty: the one vehicle under this node's namespace. Recording is of every topic
+    # either way (record_include).
+    fleet:
+      vehicles: []

@@ -30,6 +30,19 @@
       geofence_min_m: [-30.0, -30.0, -1.0]
       geofence_max_m: [30.0, 30.0, 30.0]
       max_tilt_rad: 1.4
+      # A fleet (docs/fleet.md): two vehicles closer than this, centre to centre, end the
+      # run (no collision physics): rotor tips touching for the largest packaged airframe,
+      # the Pelican (2 x (arm 0.21 m + rotor radius 0.128 m), config/vehicles/pelican.yaml).
+      min_separation_m: 0.68
+    # A fleet in one world (docs/fleet.md): the vehicles' namespaces, each with its own
+    # topics (/<name>/odometry_sensor1/odometry, /<name>/command/motor_speed, ...), and per
+    # vehicle a parameter file of sim_node's form holding what differs from this node's
+    # own values (vehicle_name, initial_position_m, scenario, ...; '' for none), as
+    # RotorS spawns each vehicle from its own description. Empty: one vehicle, this
+    # node's, under this node's namespace.
+    fleet:
+      vehicles: []
+      vehicle_files: []
     physics_rate_hz: 1000.0        # RK4 step rate; a whole number of ns per step and a
                                    # multiple of loop.control_rate_hz (loop.yaml)
     # Odometry and ground truth messages per control period (RotorS's sensors can run

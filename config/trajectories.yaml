@@ -93,3 +93,6 @@
     # ticks the clock after the instant's motor command (fmfc_ros/nodes/sim.py), up to a period
     # late: five periods ahead leave room for a late tick.
     lookahead_periods: 5
+    # Added to every point (world ENU): a fleet's formation offset (docs/fleet.md), the
+    # vehicle's start shifted by as much.
+    trajectory_offset_m: [0.0, 0.0, 0.0]

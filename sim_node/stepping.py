@@ -26,6 +26,34 @@ RUN_SPECS = (
     Spec('stats_path', 'str', 'JSON file for the run\'s timing statistics (\'\' for none)'),
 )
 
+FLEET_SPECS = (
+    Spec('fleet.vehicles', 'str[]', 'a fleet in one world: the vehicles\' namespaces (empty: '
+         'one vehicle under this node\'s namespace)'),
+    Spec('fleet.vehicle_files', 'str[]', 'per vehicle of fleet.vehicles: a parameter file of '
+         'sim_node\'s form with what differs from this node\'s values (\'\' for none)'),
+)
+
+@dataclass(frozen=True)
+class FleetSettings:
+    """The simulator's vehicles (``FLEET_SPECS``): empty for its one vehicle."""
+
+    vehicles: tuple[str, ...]
+    vehicle_files: tuple[str, ...]
+
+    @classmethod
+    def from_params(cls, params: Mapping[str, Any], where: str) -> 'FleetSettings':
+        from fmfc_ros.params.files import ParameterError
+        v = read_params(FLEET_SPECS, params, where, allow_unknown=True)
+        names, files = tuple(v['fleet.vehicles']), tuple(v['fleet.vehicle_files'])
+        if files and len(files) != len(names):
+            raise ParameterError(f"{where}: parameter 'fleet.vehicle_files' has {len(files)} "
+                                 f"entries; 'fleet.vehicles' has {len(names)}: one file (or '') "
+                                 'per vehicle')
+        if len(set(names)) != len(names):
+            raise ParameterError(f"{where}: parameter 'fleet.vehicles' = {list(names)}: names repeat")
+        return cls(names, files or ('',) * len(names))
+
+
 LOCKSTEP_SPECS = (
     Spec('lockstep.participants', 'str[]', 'nodes that must be ready before t = 0 (both modes)'),
     Spec('lockstep.start_timeout_s', 'float', 'wall time to wait for the participants', 's',

@@ -213,7 +213,7 @@ def test_simulator_accepts_only_motor_commands_of_the_documented_shape_and_range
         if accepted:
             assert list(msg.name) == list(ROTOR_NAMES) and len(msg.velocity) == 4
         if node.command is not None:
-            assert all(math.isfinite(s) and 0.0 <= s <= node._max_speed
+            assert all(math.isfinite(s) and 0.0 <= s <= node.slots[0].max_speed
                        for s in node.command.rotor_speed_rad_s)
             assert node.command.stamp_ns <= node.loop.stamp_ns
 

@@ -32,6 +32,8 @@ RECORDER_SPECS = (
          low=1, high=1_000_000),
     Spec('run_config_path', 'str', 'JSON description of the run to store in the bag '
          '(\'\' for none)'),
+    Spec('fleet.vehicles', 'str[]', 'a fleet: the vehicles whose metrics this node computes, '
+         'each from its own topics under /<name>/ (empty: one vehicle, this node\'s namespace)'),
 )
 
 
@@ -51,6 +53,8 @@ class RecorderSettings:
     record_wait_for: tuple[str, ...]
     record_depth: int
     run_config_path: str
+    #: A fleet's vehicles (``fleet.vehicles``); empty: one vehicle, the node's namespace.
+    vehicles: tuple[str, ...] = ()
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any], where: str) -> 'RecorderSettings':
@@ -60,7 +64,8 @@ class RecorderSettings:
         return cls(v['summary_path'], v['reference_stream'], v['publish_period_s'],
                    v['bag_path'], v['bag_overwrite'], v['bag_compression'],
                    v['bag_chunk_size_bytes'], v['bag_flush_interval_s'], recorded,
-                   tuple(v['record_wait_for']), v['record_depth'], v['run_config_path'])
+                   tuple(v['record_wait_for']), v['record_depth'], v['run_config_path'],
+                   tuple(v['fleet.vehicles']))
 
     def wait_for(self) -> list[str]:
         """``record_wait_for`` (without ``trajectory`` when no generator streams it: the

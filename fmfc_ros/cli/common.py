@@ -111,3 +111,30 @@ def add_run_options(p: argparse.ArgumentParser, engine: bool = True) -> None:
     add_vehicle_options(p)
     p.add_argument('--set', action='append', metavar='NODE.PARAM=VALUE',
                    help='override one node parameter (repeatable); NODE is the node name')
+
+
+def add_fleet_options(p: argparse.ArgumentParser) -> None:
+    """``--fleet FILE`` / ``--vehicles N``: many vehicles in one world (docs/fleet.md)."""
+    fleet = p.add_mutually_exclusive_group()
+    fleet.add_argument('--fleet', metavar='FILE', default=None,
+                       help='fly the vehicles of a fleet file (docs/fleet.md), each under its '
+                            'own namespace with its own controllers')
+    fleet.add_argument('--vehicles', type=options.VEHICLES, default=None, metavar='N',
+                       help='fly N vehicles of the run\'s airframe, <airframe>_0 .. '
+                            '<airframe>_{N-1}, on a grid (config/fleet.yaml)')
+
+
+def fleet_from_args(args: argparse.Namespace, spec):
+    """The fleet ``--fleet`` or ``--vehicles`` names, checked against ``spec`` (CliError
+    naming the entry and the rule), or None for one vehicle."""
+    from fmfc_ros.graph.fleet import check_fleet, load_fleet, shorthand_fleet
+    from fmfc_ros.params.files import ParameterError
+    if args.fleet is None and args.vehicles is None:
+        return None
+    try:
+        fleet = (load_fleet(args.fleet) if args.fleet is not None
+                 else shorthand_fleet(args.vehicles, spec.vehicle))
+        check_fleet(fleet, spec)
+    except ParameterError as exc:
+        raise CliError(str(exc)) from None
+    return fleet

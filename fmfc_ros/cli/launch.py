@@ -9,7 +9,8 @@ import sys
 from pathlib import Path
 
 from fmfc_ros.cli import options
-from fmfc_ros.cli.common import CliError, add_run_options, check_run_spec, run_spec_from_args
+from fmfc_ros.cli.common import (CliError, add_fleet_options, add_run_options, check_run_spec,
+                                 fleet_from_args, run_spec_from_args)
 
 
 def default_run_directory(controller: str, trajectory: str, scenario: str) -> Path:
@@ -87,6 +88,13 @@ def _cmd_launch(args: argparse.Namespace) -> int:
     graph_options_ = graph_options(args, args.quiet)
     graph = run_graph(spec, graph_options_)
     check_run_spec(args, spec, graph)
+    fleet = fleet_from_args(args, spec)
+    if fleet is not None and args.foxglove is not None:
+        raise CliError('--foxglove draws one vehicle; with --fleet or --vehicles fly without it '
+                       '(docs/fleet.md)')
+    if fleet is not None and spec.external_reference:
+        raise CliError('--trajectory external: a fleet flies trajectories of '
+                       'config/trajectories.yaml')
     if args.out:
         out = Path(args.out)
     else:
@@ -100,7 +108,7 @@ def _cmd_launch(args: argparse.Namespace) -> int:
         options.output_directory('--bag', bag)
     options.stop_before_running()
     prepare_run_directory(out, args.force)
-    run = GraphRun(spec, out, graph_options_)
+    run = GraphRun(spec, out, graph_options_, fleet=fleet)
     if run.options.foxglove is not None:
         from fmfc_ros.foxglove.rules import websocket_url
         print(f'fmfc launch: Foxglove: open a connection to {websocket_url(*run.options.foxglove)} '
@@ -116,6 +124,8 @@ def _cmd_launch(args: argparse.Namespace) -> int:
         print(f'fmfc launch: {exc}', file=sys.stderr)
         return 1
     report = summary.as_dict()
+    if fleet is not None:
+        return _report_fleet(summary, args.json, out)
     if report['dropped']:
         print(f'fmfc launch: warning: the recorder missed messages the simulator published: '
               f'{report["dropped"]}', file=sys.stderr)
@@ -134,6 +144,38 @@ def _cmd_launch(args: argparse.Namespace) -> int:
     return 0
 
 
+def _report_fleet(summary, as_json: bool, out: Path) -> int:
+    """A fleet's figures, one line per vehicle (exit 3 when the run ended early)."""
+    report = summary.as_dict()
+    dropped = {t: n for s in report['vehicles'].values() for t, n in s['dropped'].items()}
+    if dropped:
+        print(f'fmfc launch: warning: the recorder missed messages the simulator published: '
+              f'{dropped}', file=sys.stderr)
+    if as_json:
+        print(json.dumps(report))
+    else:
+        print(format_fleet(report, f'node graph, {summary.mode}'))
+        print(f'outputs in {out}' + (f'; bag {summary.bag}' if summary.bag else ''))
+    if summary.end_reason:
+        print(f'fmfc launch: the run ended early: {summary.end_reason}; the figures above '
+              'cover the run up to then', file=sys.stderr)
+        return 3
+    return 0
+
+
+def format_fleet(report: dict, how: str) -> str:
+    """A fleet's summary (``FleetSummary.as_dict()``) as a table, one row per vehicle."""
+    rows = report['vehicles']
+    width = max(len(name) for name in rows)
+    lines = [f'{len(rows)} vehicles ({how}): {report["sim_s"]:.2f} s in {report["wall_s"]:.1f} s wall',
+             f'{"vehicle":<{width}}  {"airframe":<11} {"controller":<10} {"trajectory":<10} '
+             f'{"ISE m^2 s":>10} {"ISCI N^2 s":>11}']
+    for name, s in rows.items():
+        lines.append(f'{name:<{width}}  {s["vehicle"]:<11} {s["controller"]:<10} '
+                     f'{s["trajectory"]:<10} {s["ise"]:>10.4f} {s["isci"]:>11.1f}')
+    return '\n'.join(lines)
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from fmfc_ros.nodes.programs import NODE_EXECUTABLES
     from fmfc_ros.runtime.process import run_program
@@ -146,6 +188,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _add_launch_parser(sub) -> None:
     launch = sub.add_parser('launch', help='run the node graph as separate processes over DDS')
     add_run_options(launch, engine=False)
+    add_fleet_options(launch)
     launch.add_argument('--mode', default='lockstep', choices=('lockstep', 'realtime'),
                         help='lockstep (deterministic, as fast as DDS allows) or real time')
     launch.add_argument('--rt-priority', type=options.RT_PRIORITY, default=20, metavar='N',

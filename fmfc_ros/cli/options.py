@@ -206,6 +206,11 @@ def _rate() -> Spec:
     return RATE_SPEC
 
 
+def _vehicles() -> Spec:
+    from fmfc_ros.graph.fleet import VEHICLES_SPEC
+    return VEHICLES_SPEC
+
+
 def _wait() -> Spec:
     from fmfc_ros.bag.selection import WAIT_SPEC
     return WAIT_SPEC
@@ -221,3 +226,4 @@ RT_PRIORITY = from_spec(_rt_priority)
 DOMAIN_ID = from_spec(_domain_id)
 PLAY_RATE = from_spec(_rate)
 WAIT_S = from_spec(_wait)
+VEHICLES = from_spec(_vehicles)

@@ -8,7 +8,8 @@ from pathlib import Path
 from typing import Any
 
 from fmfc_ros.cli import options
-from fmfc_ros.cli.common import CliError, add_run_options, check_run_spec, run_spec_from_args
+from fmfc_ros.cli.common import (CliError, add_fleet_options, add_run_options, check_run_spec,
+                                 fleet_from_args, run_spec_from_args)
 
 
 def _cmd_plant(args: argparse.Namespace) -> int:
@@ -46,6 +47,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         raise CliError(f'--plot {plot_path}: the file must end in .png')
     spec = run_spec_from_args(args)
     check_run_spec(args, spec, load_graph(spec.graph_path, spec.graph_args()))
+    fleet = fleet_from_args(args, spec)
+    if fleet is not None:
+        return _simulate_fleet(args, fleet, spec)
     spec = replace(spec, record=bool(series_path or plot_path),
                    command_delay_s=args.command_delay_ms / 1e3,
                    odometry_outages=tuple(parse_outage(text) for text in args.odometry_outage or ()))
@@ -68,6 +72,32 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         print(json.dumps(summary))
     else:
         print(format_summary(summary))
+    if result.end_reason:
+        print(f'fmfc simulate: the run ended early: {result.end_reason}; the figures above '
+              'cover the run up to then', file=sys.stderr)
+        return 3
+    return 0
+
+
+def _simulate_fleet(args: argparse.Namespace, fleet, spec) -> int:
+    """``fmfc simulate --fleet/--vehicles``: every vehicle in one process
+    (``fmfc_ros.engine.fleet``), one line of figures per vehicle."""
+    from fmfc_ros.cli.launch import format_fleet
+    from fmfc_ros.engine.fleet import FleetEngine
+    for option, given in (('--series', args.series), ('--plot', args.plot),
+                          ('--odometry-outage', args.odometry_outage),
+                          ('--command-delay-ms', args.command_delay_ms)):
+        if given:
+            raise CliError(f'{option} applies to one vehicle; a fleet (--fleet, --vehicles) '
+                           'flies without it')
+    engine = FleetEngine(fleet, spec)
+    options.stop_before_running()
+    result = engine.run()
+    report = result.summary().as_dict()
+    if args.json:
+        print(json.dumps(report))
+    else:
+        print(format_fleet(report, 'in process'))
     if result.end_reason:
         print(f'fmfc simulate: the run ended early: {result.end_reason}; the figures above '
               'cover the run up to then', file=sys.stderr)
@@ -112,6 +142,7 @@ def add_parsers(sub) -> None:
 
     sim = sub.add_parser('simulate', help='fly one run with the in-process engine')
     add_run_options(sim)
+    add_fleet_options(sim)
     sim.add_argument('--json', action='store_true', help='print one JSON object')
     sim.add_argument('--series', metavar='FILE', help='write the time series (.csv or .parquet)')
     sim.add_argument('--plot', metavar='FILE.png', help='write a figure like the paper\'s 9 and 10')

@@ -32,11 +32,11 @@ from fmfc_ros.graph.run_spec import RunSpec, check_rotor_counts, node_parameters
 from fmfc_ros.loops.attitude import AttitudeLoop
 from fmfc_ros.loops.plant import PlantLoop
 from fmfc_ros.loops.position import PositionLoop
+from fmfc_ros.loops.reference import reference_trajectory
 from fmfc_ros.model.metrics import MetricsResult, TrackingMetrics
 from fmfc_ros.model.rotation import euler_zyx
 from fmfc_ros.model.samples import NS_PER_S, seconds
 from fmfc_ros.model.summary import RunSummary
-from fmfc_ros.model.trajectories import trajectory_from_params
 from fmfc_ros.engine.kernels import warm_up
 from sim_node.config import SimConfig
 
@@ -94,8 +94,7 @@ class Engine:
         self.sim_config = SimConfig.from_params(params['sim_node'], f'{where} (sim_node)')
         self.plant = PlantLoop(self.sim_config)
         traj_params = params['trajectory_generator']
-        self.trajectory = trajectory_from_params(traj_params['trajectory'], traj_params,
-                                                 f'{where} (trajectory_generator)')
+        self.trajectory = reference_trajectory(traj_params, f'{where} (trajectory_generator)')
         self._position_params = params['position_controller']
         self.position = PositionLoop(self._position_params, f'{where} (position_controller)')
         self.attitude = AttitudeLoop(params['attitude_controller'], f'{where} (attitude_controller)')

@@ -49,6 +49,14 @@ class NodeLaunch:
     remaps: tuple[tuple[str, str], ...] = ()
     #: Command words the executable runs under (``launch-prefix``, e.g. ``chrt --fifo 20``).
     launch_prefix: tuple[str, ...] = ()
+    #: A fleet's vehicle node (``<vehicle>/<node>``, ``fmfc_ros.graph.fleet``): names repeat
+    #: across namespaces there, so runs key nodes by ``key``.
+    label: str = ''
+
+    @property
+    def key(self) -> str:
+        """The node's key in a run (its params file, its log lines): the label or the name."""
+        return self.label or self.name
 
     @property
     def fqn(self) -> str:
@@ -105,9 +113,9 @@ class NodeLaunch:
 
     def write_inline_parameters(self, directory: Path,
                                 extra: Mapping[str, Any] | None = None) -> Path:
-        """Write this node's inline values as ``<directory>/<name>.params.yaml``."""
-        directory.mkdir(parents=True, exist_ok=True)
-        path = directory / f'{self.name}.params.yaml'
+        """Write this node's inline values as ``<directory>/<key>.params.yaml``."""
+        path = directory / f'{self.key}.params.yaml'
+        path.parent.mkdir(parents=True, exist_ok=True)
         body = {self.fqn: {'ros__parameters': _nest(self.inline_parameters(extra))}}
         path.write_text(yaml.safe_dump(body, default_flow_style=None, sort_keys=False))
         return path

@@ -180,9 +180,11 @@ def _sim_node_specs() -> dict[str, Spec]:
     from fmfc_ros.model.control_period import CONTROL_RATE_SPEC
     from sim_node.config import SIM_SPECS
     from sim_node.sensors import NOISE_SPECS
-    from sim_node.stepping import LOCKSTEP_SPECS, RUN_SPECS
+    from sim_node.separation import SEPARATION_SPECS
+    from sim_node.stepping import FLEET_SPECS, LOCKSTEP_SPECS, RUN_SPECS
     return {**_common(), **_vehicle_world(),
-            **spec_table(RUN_SPECS, LOCKSTEP_SPECS, SIM_SPECS, (CONTROL_RATE_SPEC,)),
+            **spec_table(RUN_SPECS, LOCKSTEP_SPECS, SIM_SPECS, SEPARATION_SPECS, FLEET_SPECS,
+                         (CONTROL_RATE_SPEC,)),
             **spec_table(NOISE_SPECS, prefix='odometry_noise.')}
 
 

@@ -14,14 +14,24 @@ from typing import Any, Mapping
 
 from fmfc_ros.model.control_period import control_period_ns
 from fmfc_ros.model.samples import ReferenceSample
-from fmfc_ros.model.trajectories import trajectory_from_params
+from fmfc_ros.model.trajectories import Trajectory, shifted, trajectory_from_params
 from fmfc_ros.params.spec import Spec, read_params
 
 REFERENCE_LOOP_SPECS = (
     Spec('trajectory', 'str', 'trajectory to fly, from trajectories.names'),
     Spec('lookahead_periods', 'int', 'control periods published ahead of /clock', '',
          low=0, high=1000),
+    Spec('trajectory_offset_m', 'float[]', 'added to every point of the trajectory (a fleet\'s '
+         'formation offset)', 'm', low=-1e4, high=1e4, length=3),
 )
+
+
+def reference_trajectory(params: Mapping[str, Any], where: str, name: str | None = None) -> Trajectory:
+    """The trajectory a trajectory generator's parameters give (``name`` or its
+    ``trajectory``), moved by ``trajectory_offset_m``: the generator and the engine alike."""
+    values = read_params(REFERENCE_LOOP_SPECS, params, where, allow_unknown=True)
+    return shifted(trajectory_from_params(name or values['trajectory'], params, where),
+                   values['trajectory_offset_m'])
 
 
 class ReferenceLoop:
@@ -31,7 +41,7 @@ class ReferenceLoop:
         self.where = where
         self.period_ns = control_period_ns(params, where)
         values = read_params(REFERENCE_LOOP_SPECS, params, where, allow_unknown=True)
-        self.trajectory = trajectory_from_params(values['trajectory'], params, where)
+        self.trajectory = reference_trajectory(params, where)
         self.lookahead = values['lookahead_periods']
         self._next_tick = 0          # first control instant not given yet
         self._tick = 0               # the control instant of the last clock tick
@@ -56,4 +66,4 @@ class ReferenceLoop:
     def reconfigure(self, params: Mapping[str, Any]) -> None:
         """Fly the trajectory ``params`` name from the next tick on (checked first)."""
         name = read_params(REFERENCE_LOOP_SPECS, params, self.where, allow_unknown=True)['trajectory']
-        self.trajectory = trajectory_from_params(name, params, self.where)
+        self.trajectory = reference_trajectory(params, self.where, name)

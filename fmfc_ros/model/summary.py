@@ -55,3 +55,27 @@ class RunSummary:
 
 #: The keys of ``RunSummary.as_dict()``, in order.
 SUMMARY_KEYS = tuple(f.name for f in fields(RunSummary)) + ('real_time_factor',)
+
+
+@dataclass(frozen=True)
+class FleetSummary:
+    """A fleet's run (``fmfc_ros.graph.fleet``): each vehicle's summary by its name, and why
+    the whole run ended early (a vehicle out of its limits, two too close), or None."""
+
+    vehicles: Mapping[str, RunSummary]
+    end_reason: str | None
+    sim_s: float
+    wall_s: float
+    mode: str = ''
+    out: str | None = None
+    bag: str | None = None
+
+    @property
+    def real_time_factor(self) -> float | None:
+        return self.sim_s / self.wall_s if self.wall_s > 0 else None
+
+    def as_dict(self) -> dict[str, Any]:
+        return {'vehicles': {name: s.as_dict() for name, s in self.vehicles.items()},
+                'end_reason': self.end_reason, 'sim_s': self.sim_s, 'wall_s': self.wall_s,
+                'mode': self.mode, 'out': self.out, 'bag': self.bag,
+                'real_time_factor': self.real_time_factor}

@@ -16,6 +16,8 @@ carried as a quaternion, as MultiDOFJointTrajectoryPoint carries it.
 """
 from __future__ import annotations
 
+import dataclasses
+
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -344,6 +346,35 @@ def trajectory_from_params(name: str, params: Mapping[str, Any], where: str) -> 
     if kind == 'hover':
         return Hover(v['position_m'], v['yaw_rad'], v['duration_s'], name=name)
     return Circle(name=name, **v)
+
+
+@dataclass(frozen=True)
+class Shifted(Trajectory):
+    """``base`` with every point moved by ``offset_m`` (a fleet's formation offset)."""
+
+    base: Trajectory
+    offset_m: tuple[float, float, float]
+
+    @property
+    def name(self) -> str:
+        return self.base.name
+
+    @property
+    def duration_s(self) -> float:
+        return self.base.duration_s
+
+    def sample(self, stamp_ns: int) -> ReferenceSample:
+        point = self.base.sample(stamp_ns)
+        x, y, z = point.position_m
+        ox, oy, oz = self.offset_m
+        return dataclasses.replace(point, position_m=(x + ox, y + oy, z + oz))
+
+
+def shifted(trajectory: Trajectory, offset_m) -> Trajectory:
+    """``trajectory`` moved by ``offset_m``; itself when the offset is zero (so that a
+    vehicle without one flies exactly the same numbers, the signs of zeros included)."""
+    offset = tuple(float(o) for o in offset_m)
+    return Shifted(trajectory, offset) if any(offset) else trajectory
 
 
 def load_trajectory(name: str, files: Sequence[str | Path] | None = None,

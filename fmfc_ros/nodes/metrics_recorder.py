@@ -67,11 +67,17 @@ class MetricsRecorderNode(FmfcNode):
         params = self.parameter_values()
         self.settings = settings = RecorderSettings.from_params(params, self.where)
         self.period_ns = control_period_ns(params, self.where)
-        self.stamped = StampedMetrics(seconds(self.period_ns), settings.reference_stream)
+        #: Each vehicle's metrics, by its name ('' for the one vehicle of this namespace).
+        self.vehicles = {name: StampedMetrics(seconds(self.period_ns), settings.reference_stream)
+                         for name in (settings.vehicles or ('',))}
+        self.stamped = next(iter(self.vehicles.values()))
         self.summary_path = settings.summary_path
         self.publish_every = max(1, int(round(settings.publish_period_s * NS_PER_S / self.period_ns)))
         self.received: dict[str, int] = {}
-        self._consumed = 0
+        #: Stamps taken per vehicle; ``metrics`` goes out when the slowest has taken
+        #: another ``publish_every``.
+        self._consumed = dict.fromkeys(self.vehicles, 0)
+        self._published_at = 0
         self.recorded: dict[str, int] = {}
         self.refused = {'trajectory': 0, 'attitude_thrust': 0}
         #: How the drain after a stop ended (spin_and_drain); None without a stop.
@@ -96,12 +102,11 @@ class MetricsRecorderNode(FmfcNode):
         self._message_types: dict[str, type] = {}
         # Each metrics input's handler takes the raw bytes: ground truth, the command and
         # the trajectory are decoded by fmfc_ros.messages.cdr (the fields used), a pose deserialised.
-        self._handlers = {
-            self.resolve_topic_name(self.topic('ground_truth')): self._on_truth_cdr,
-            self.resolve_topic_name(self.topic('trajectory')): self._on_trajectory_cdr,
-            self.resolve_topic_name(self.topic('pose')): self._on_pose_cdr,
-            self.resolve_topic_name(self.topic('attitude_thrust')): self._on_command_cdr,
-        }
+        handlers = {'ground_truth': self._on_truth_cdr, 'trajectory': self._on_trajectory_cdr,
+                    'pose': self._on_pose_cdr, 'attitude_thrust': self._on_command_cdr}
+        #: Topic -> (handler, the vehicle it belongs to).
+        self._handlers = {self._vehicle_topic(vehicle, key): (handler, vehicle)
+                          for vehicle in self.vehicles for key, handler in handlers.items()}
         self.publisher = self.latched_publisher(DiagnosticArray, 'metrics')
         # The metrics inputs are subscribed from the start, reliable and volatile, so any
         # reliable publisher (a user's set points included) is heard from its first
@@ -113,8 +118,8 @@ class MetricsRecorderNode(FmfcNode):
         depth = settings.record_depth
         for key, msg_type in (('ground_truth', Odometry), ('trajectory', MultiDOFJointTrajectory),
                               ('pose', PoseStamped), ('attitude_thrust', JointState)):
-            self._subscribe(self.resolve_topic_name(self.topic(key)), msg_type,
-                            self.input_qos(depth))
+            for vehicle in self.vehicles:
+                self._subscribe(self._vehicle_topic(vehicle, key), msg_type, self.input_qos(depth))
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.bag is not None:
             self._discover()
@@ -125,15 +130,36 @@ class MetricsRecorderNode(FmfcNode):
         # Without a reference stream (no trajectory generator in the graph) there is no
         # trajectory publisher to wait for: the references come when a user sends them.
         self._wait_for = settings.wait_for()
-        inputs = [self.topic(k) for k in self._metrics_inputs]
+        inputs = [self._vehicle_topic(v, k) for v in self.vehicles for k in self._metrics_inputs]
         if self.bag is not None:
-            inputs += [self._wait_topic(key) for key in self._wait_for]
+            inputs += self._wait_topics()
         self.start_handshake(inputs, also=self._recording_ready,
                              also_name="the bag's channels and subscriptions")
 
     # -- configuration -----------------------------------------------------------------
-    def _wait_topic(self, key: str) -> str:
-        return key if key.startswith('/') else self.topic(key)
+    def _vehicle_topic(self, vehicle: str, key: str) -> str:
+        """Topic ``key`` of ``vehicle`` (its full name): under ``/<vehicle>/`` in a fleet,
+        this node's namespace for its one vehicle."""
+        topic = self.topic(key)
+        if vehicle and not topic.startswith('/'):
+            return f'/{vehicle}/{topic}'
+        return self.resolve_topic_name(topic)
+
+    #: Of ``record_wait_for``, the topics this node publishes itself (the world's in a fleet).
+    OWN_TOPICS = ('metrics',)
+
+    def _wait_topics(self) -> list[str]:
+        """The full names of the topics to wait for (``record_wait_for``): absolute names as
+        they are, this node's own outputs, and every other key once per vehicle."""
+        out = []
+        for key in self._wait_for:
+            if key.startswith('/'):
+                out.append(key)
+            elif key in self.OWN_TOPICS:
+                out.append(self.resolve_topic_name(self.topic(key)))
+            else:
+                out += [self._vehicle_topic(v, key) for v in self.vehicles]
+        return out
 
     def _open_bag(self) -> BagWriter:
         settings = self.settings
@@ -197,13 +223,12 @@ class MetricsRecorderNode(FmfcNode):
     def _recording_ready(self) -> bool:
         """The metrics inputs are subscribed, and every topic to wait for has a channel in
         the bag and a subscription."""
-        inputs = [self.resolve_topic_name(self.topic(k)) for k in self._metrics_inputs]
+        inputs = [self._vehicle_topic(v, k) for v in self.vehicles for k in self._metrics_inputs]
         if not all(n in self._subscribed for n in inputs):
             return False
         if self.bag is None:
             return True
-        names = [self.resolve_topic_name(self._wait_topic(k)) for k in self._wait_for]
-        return all(n in self._channels and n in self._subscribed for n in names)
+        return all(n in self._channels and n in self._subscribed for n in self._wait_topics())
 
     # -- messages --------------------------------------------------------------------------
     def _on_raw(self, topic: str, data: bytes) -> None:
@@ -214,7 +239,7 @@ class MetricsRecorderNode(FmfcNode):
             self.recorded[topic] += 1
         handler = self._handlers.get(topic)
         if handler is not None:
-            handler(topic, data)
+            handler[0](handler[1], data)
 
     def _bag_call(self, action):
         try:
@@ -224,41 +249,46 @@ class MetricsRecorderNode(FmfcNode):
             self._close_bag()
             raise NodeFailure(str(exc)) from exc
 
-    def _on_truth_cdr(self, topic: str, data: bytes) -> None:
+    def _on_truth_cdr(self, vehicle: str, data: bytes) -> None:
         # Bytes that rclpy would refuse raise here as deserialize_message raised.
         odom = cdr.decode_odometry(data)
-        self._added(self.stamped.ground_truth(odom.stamp_ns, odom.position_m))
+        self._added(vehicle, self.vehicles[vehicle].ground_truth(odom.stamp_ns, odom.position_m))
 
-    def _on_trajectory_cdr(self, topic: str, data: bytes) -> None:
+    def _on_trajectory_cdr(self, vehicle: str, data: bytes) -> None:
         try:
             samples = cdr.decode_trajectory(data, self.get_clock().now().nanoseconds)
         except MessageError:
             self.refused['trajectory'] += 1
             return
-        self._added(self.stamped.references(samples))
+        self._added(vehicle, self.vehicles[vehicle].references(samples))
 
-    def _on_pose_cdr(self, topic: str, data: bytes) -> None:
+    def _on_pose_cdr(self, vehicle: str, data: bytes) -> None:
         msg = deserialize_message(data, PoseStamped)
-        self._added(self.stamped.references([pose_reference(msg, self.get_clock().now().nanoseconds)]))
+        self._added(vehicle, self.vehicles[vehicle].references(
+            [pose_reference(msg, self.get_clock().now().nanoseconds)]))
 
-    def _on_command_cdr(self, topic: str, data: bytes) -> None:
+    def _on_command_cdr(self, vehicle: str, data: bytes) -> None:
         try:
             command = cdr.decode_attitude_thrust(data)
         except MessageError:
             self.refused['attitude_thrust'] += 1
             return
-        self._added(self.stamped.thrust(command.stamp_ns, command.thrust_n))
+        self._added(vehicle, self.vehicles[vehicle].thrust(command.stamp_ns, command.thrust_n))
 
-    def _added(self, stamps: list[int]) -> None:
+    def _added(self, vehicle: str, stamps: list[int]) -> None:
         """Every ``publish_every`` stamps taken, the figures so far, stamped with the last
         stamp taken (how far the recorder has got: sim_node's lockstep window). Not after
         a stop: that report is what lets a lockstep simulator fly on, and a recorder
         stopped alone takes what was sent before the stop, not the rest of the flight (it
-        did, for its whole 10 s drain, when the flight was fast enough)."""
-        for stamp in stamps:
-            self._consumed += 1
-            if self._consumed % self.publish_every == 0 and not stop.requested():
-                self._publish(stamp)
+        did, for its whole 10 s drain, when the flight was fast enough). In a fleet the
+        stamp is the slowest vehicle's, once every vehicle has taken as many."""
+        if not stamps:
+            return
+        self._consumed[vehicle] += len(stamps)
+        slowest = min(self._consumed.values())
+        if slowest - self._published_at >= self.publish_every and not stop.requested():
+            self._published_at = slowest - slowest % self.publish_every
+            self._publish(min(m.consumed_stamp_ns for m in self.vehicles.values()))
 
     def activity(self) -> int:
         """Messages received so far (the drain at shutdown waits for this to settle)."""
@@ -266,11 +296,19 @@ class MetricsRecorderNode(FmfcNode):
 
     # -- output ----------------------------------------------------------------------------
     def _publish(self, stamp: int) -> None:
-        r = self.stamped.metrics.result()
-        self.publisher.publish(metrics_message(stamp, 'fmfc_ros/tracking', {
-            'ise': r.ise, 'isci': r.isci, 'samples': r.samples,
-            'rms_error_x_m': r.rms_error_m[0], 'rms_error_y_m': r.rms_error_m[1],
-            'rms_error_z_m': r.rms_error_m[2]}))
+        """The figures so far: one status per vehicle (``fmfc_ros/tracking``, or
+        ``fmfc_ros/tracking/<vehicle>`` in a fleet)."""
+        statuses = []
+        for vehicle, stamped in self.vehicles.items():
+            r = stamped.metrics.result()
+            name = f'fmfc_ros/tracking/{vehicle}' if vehicle else 'fmfc_ros/tracking'
+            statuses += metrics_message(stamp, name, {
+                'ise': r.ise, 'isci': r.isci, 'samples': r.samples,
+                'rms_error_x_m': r.rms_error_m[0], 'rms_error_y_m': r.rms_error_m[1],
+                'rms_error_z_m': r.rms_error_m[2]}).status
+        msg = metrics_message(stamp, '', {})
+        msg.status = statuses
+        self.publisher.publish(msg)
 
     def _flush(self) -> None:
         if self.bag is not None and not self.bag.closed:
@@ -287,13 +325,16 @@ class MetricsRecorderNode(FmfcNode):
     def summary(self) -> dict:
         topics = {t: {'received': n, 'recorded': self.recorded.get(t, 0)}
                   for t, n in sorted(self.received.items())}
-        return {**self.stamped.summary(), 'refused': dict(self.refused), 'topics': topics,
+        fleet = self.settings.vehicles
+        figures = ({'vehicles': {v: m.summary() for v, m in self.vehicles.items()}} if fleet
+                   else self.stamped.summary())
+        return {**figures, 'refused': dict(self.refused), 'topics': topics,
                 'bag': str(self.bag.path) if self.bag is not None else None,
                 'drain': self.drain}
 
     def shutdown(self) -> None:
-        if self._consumed:
-            self._publish(self.stamped.consumed_stamp_ns)
+        if any(self._consumed.values()):
+            self._publish(min(m.consumed_stamp_ns for m in self.vehicles.values()))
         self._close_bag()
         if self.summary_path:
             path = Path(self.summary_path)

@@ -53,10 +53,129 @@ from fmfc_ros.runtime.executor import Spinner, running
 from fmfc_ros.runtime.lockstep import LockstepCoordinator
 from fmfc_ros.runtime.node import FmfcNode
 from fmfc_ros.runtime.process import run_node
+from fmfc_ros.graph.fleet import vehicle_sim_parameters
+from fmfc_ros.params.files import ParameterError, params_for_node
 from sim_node.config import SimConfig
+from sim_node.separation import SeparationMonitor
 from sim_node.pacing import WallClockPacer
-from sim_node.stepping import LockstepSettings, RunSettings
+from sim_node.stepping import FleetSettings, LockstepSettings, RunSettings
 from sim_node.timing import PeriodJitter, StepTimes
+
+
+class VehicleSlot:
+    """One vehicle of the simulator's world: its plant loop (the engine's), its topics
+    (``prefix`` + the ``topics.*`` names: the node's own namespace for one vehicle,
+    ``/<name>/`` in a fleet), the motor command in force and its refusals."""
+
+    def __init__(self, node: 'SimNode', name: str, config: SimConfig, prefix: str) -> None:
+        self.node = node
+        self.name = name
+        self.config = config
+        self.loop = PlantLoop(config)
+        vehicle = config.plant_vehicle()
+        self.max_speed = vehicle.max_rotor_speed_rad_s
+        self.rotor_count = vehicle.rotor_count
+        self.motor_topic = prefix + node.topic('motor_speed') if prefix else node.topic('motor_speed')
+        self._topic(node, prefix, 'motor_speed')   # refused when absolute in a fleet
+        # The odometry topics carry odometry_rate_multiplier messages per control period:
+        # their histories scale with it, so they cover the same time as the others (the
+        # recorder's lockstep window is in time).
+        fast = node.period_ns // config.odometry_period_ns
+        self.odometry_publisher = node.latched_publisher(
+            Odometry, self._topic(node, prefix, 'odometry'), fast)
+        self.truth_publisher = node.latched_publisher(
+            Odometry, self._topic(node, prefix, 'ground_truth'), fast)
+        self.wind_publisher = node.latched_publisher(
+            Vector3Stamped, self._topic(node, prefix, 'wind_speed'))
+        # Outputs as CDR bytes (fmfc_ros.messages.cdr: the bytes publish(msg) sends, without
+        # building the message), inputs decoded from raw bytes.
+        frame = name or node.get_namespace().strip('/') or node.get_name()
+        self.odometry_encoder = cdr.OdometryEncoder(f'{frame}/odometry_sensor1')
+        self.truth_encoder = cdr.OdometryEncoder(f'{frame}/base_link')
+        self.command: MotorSpeedCommand | None = None
+        self.refused = 0
+        self.odometry = b''
+        node.create_subscription(JointState, self.motor_topic, self.on_motor_speed_cdr,
+                                 node.input_qos(), raw=True)
+
+    @staticmethod
+    def _topic(node: 'SimNode', prefix: str, key: str) -> str:
+        """Topic ``key``'s full name in a fleet; for one vehicle the key itself (the
+        node's own topic, relative to its namespace)."""
+        topic = node.topic(key)
+        if not prefix:
+            return key
+        if topic.startswith('/'):
+            raise ParameterError(f'{node.where}: topics.{key} = {topic!r} is absolute: a fleet '
+                                 "needs each vehicle's topics under its namespace (a relative name)")
+        return prefix + topic
+
+    @property
+    def outputs(self):
+        return (self.odometry_publisher, self.truth_publisher, self.wind_publisher)
+
+    # -- the motor command -----------------------------------------------------------------
+    def on_motor_speed_cdr(self, data: bytes) -> None:
+        try:
+            command = cdr.decode_motor_speed(data, self.rotor_count)
+        except MessageError as exc:
+            return self._refuse(f'motor command on {self.motor_topic} refused: {exc} '
+                                f'(vehicle {self.config.vehicle_name!r} has {self.rotor_count} '
+                                'rotors: one entry per rotor)')
+        if command == self.command:
+            return   # a latched repeat of the command in force
+        speeds = command.rotor_speed_rad_s
+        if not all(math.isfinite(s) and 0.0 <= s <= self.max_speed for s in speeds):
+            return self._refuse(f'motor command on {self.motor_topic} refused: speeds '
+                                f'{list(speeds)} are not all in [0, {self.max_speed:g}] rad/s')
+        if self.command is not None and command.stamp_ns <= self.command.stamp_ns:
+            return self._refuse(f'motor command on {self.motor_topic} refused: stamp '
+                                f'{command.stamp_ns} ns is not after {self.command.stamp_ns} ns')
+        if command.stamp_ns > self.loop.stamp_ns:
+            return self._refuse(f'motor command on {self.motor_topic} refused: stamp '
+                                f'{command.stamp_ns} ns is in the future (sim time '
+                                f'{self.loop.stamp_ns} ns)')
+        node = self.node
+        if node._pacer is not None:
+            # Real time: the plant flies the held command up to now; this one applies
+            # from here (never past the next instant still to be published).
+            self.loop.advance_to(min(node._pacer.sim_now_ns(time.monotonic()), node._hold_until_ns))
+            node.realtime.command_applied(self.loop.stamp_ns - command.stamp_ns)
+        self.command = command
+        self.loop.command(speeds)
+        node.realtime.command_arrived(time.perf_counter_ns())
+
+    def _refuse(self, message: str) -> None:
+        self.refused += 1
+        self.node.stats['commands_refused'] += 1
+        self.node.rejections(f'motor {self.name}' if self.name else 'motor', message)
+
+    def has_command_of(self, stamp_ns: int) -> bool:
+        """The motor command of ``stamp_ns`` has arrived."""
+        return self.command is not None and self.command.stamp_ns == stamp_ns
+
+    # -- outputs -----------------------------------------------------------------------------
+    def publish_odometry(self) -> None:
+        self.odometry = self.odometry_encoder.encode(self.loop.measure())
+        self.odometry_publisher.publish(self.odometry)
+
+    def resend_odometry(self) -> None:
+        self.odometry_publisher.publish(self.odometry)
+
+    def publish_truth(self) -> None:
+        """Ground truth of the instant of the last odometry."""
+        self.truth_publisher.publish(self.truth_encoder.encode(self.loop.measured_truth))
+
+    def publish_truth_and_wind(self) -> None:
+        """Ground truth and wind of the instant of the last odometry."""
+        self.publish_truth()
+        stamp = self.loop.measured_truth.stamp_ns
+        self.wind_publisher.publish(cdr.encode_wind(stamp, self.loop.air_velocity_m_s(stamp)))
+
+    def at_sub_instant(self) -> None:
+        """Lockstep, odometry faster than the control rate: an instant in between."""
+        self.publish_odometry()
+        self.publish_truth()
 
 
 class SimNode(FmfcNode):
@@ -65,84 +184,77 @@ class SimNode(FmfcNode):
     def __init__(self) -> None:
         super().__init__()
         params = self.parameter_values()
-        self.config = SimConfig.from_params(params, self.where)
-        self.config.warm_up()
         self.settings = RunSettings.from_params(params, self.where)
         self.lockstep_settings = LockstepSettings.from_params(params, self.where)
-        self.loop = PlantLoop(self.config)
+        self.separation = SeparationMonitor.from_params(params, self.where)
+        self.fleet = FleetSettings.from_params(params, self.where)
+        configs = self._vehicle_configs(params)
+        self.config = configs[0][1]
         self.period_ns = self.config.control_period_ns
         self.steps = self.settings.steps(self.period_ns)
-        self._max_speed = self.config.plant_vehicle().max_rotor_speed_rad_s
-        self._rotor_count = self.config.plant_vehicle().rotor_count
-        name = self.get_name()
-        # The odometry topics carry odometry_rate_multiplier messages per control period:
-        # their histories scale with it, so they cover the same time as the others (the
-        # recorder's lockstep window is in time).
-        fast = self.period_ns // self.config.odometry_period_ns
         self.clock_publisher = self.latched_publisher(Clock, '/clock')
-        self.odometry_publisher = self.latched_publisher(Odometry, 'odometry', fast)
-        self.truth_publisher = self.latched_publisher(Odometry, 'ground_truth', fast)
-        self.wind_publisher = self.latched_publisher(Vector3Stamped, 'wind_speed')
-        self._outputs = (self.clock_publisher, self.odometry_publisher, self.truth_publisher,
-                         self.wind_publisher)
-        # Outputs as CDR bytes (fmfc_ros.messages.cdr: the bytes publish(msg) sends, without
-        # building the message), inputs decoded from raw bytes.
-        self._odometry_encoder = cdr.OdometryEncoder(
-            f'{self.get_namespace().strip("/") or name}/odometry_sensor1')
-        self._truth_encoder = cdr.OdometryEncoder(
-            f'{self.get_namespace().strip("/") or name}/base_link')
-        self.command: MotorSpeedCommand | None = None
-        self.create_subscription(JointState, self.topic('motor_speed'), self._on_motor_speed_cdr,
-                                 self.input_qos(), raw=True)
         self.stats = {'steps': 0, 'commands_refused': 0, 'command_timeouts': 0, 'overruns': 0,
                       'odometry_resent': 0, 'end_reason': None, 'stopped_by': None}
-        self.spinner = Spinner(self)
-        self.lockstep = LockstepCoordinator(self, self.lockstep_settings, self.spinner, self.stats)
-        self.round_trips = StepTimes()
         self.realtime = PeriodJitter(round(self.period_ns / self.settings.real_time_factor))
         self._pacer: WallClockPacer | None = None   # real-time mode only
         self._hold_until_ns = 0
+        fleet = bool(self.fleet.vehicles)
+        self.slots = [VehicleSlot(self, name, config, f'/{name}/' if fleet else '')
+                      for name, config in configs]
+        self._names = [slot.name for slot in self.slots]
+        self._outputs = (self.clock_publisher,) + tuple(p for s in self.slots for p in s.outputs)
+        self.spinner = Spinner(self)
+        self.lockstep = LockstepCoordinator(self, self.lockstep_settings, self.spinner, self.stats)
+        self.round_trips = StepTimes()
         duration = self.settings.duration_s
+        vehicles = f'{len(self.slots)} vehicles ({", ".join(self._names)}), ' if fleet else ''
         self.get_logger().info(
-            f'scenario {self.config.scenario.name!r}, mode {self.settings.mode}, '
+            f'{vehicles}scenario {self.config.scenario.name!r}, mode {self.settings.mode}, '
             f'{"until stopped" if self.steps is None else f"{duration:g} s"}')
+
+    def _vehicle_configs(self, params) -> list[tuple[str, SimConfig]]:
+        """Each vehicle's plant configuration: this node's for one vehicle; in a fleet
+        (``fleet.vehicles``), this node's values with each vehicle file over them
+        (``fmfc_ros.graph.fleet.vehicle_sim_parameters``). One world has one clock: every
+        vehicle's control and odometry periods must be this node's."""
+        fleet = self.fleet
+        if not fleet.vehicles:
+            config = SimConfig.from_params(params, self.where)
+            config.warm_up()
+            return [('', config)]
+        world = SimConfig.from_params(params, self.where)
+        out = []
+        for name, path in zip(fleet.vehicles, fleet.vehicle_files):
+            where = f"{self.where}: fleet vehicle {name!r}" + (f' ({path})' if path else '')
+            own = params_for_node([path], self.get_fully_qualified_name()) if path else {}
+            config = SimConfig.from_params(vehicle_sim_parameters(params, own, where), where)
+            if (config.control_period_ns, config.odometry_period_ns) != (
+                    world.control_period_ns, world.odometry_period_ns):
+                raise ParameterError(f'{where}: its control or odometry rate differs from the '
+                                     "simulator's: one world has one clock")
+            config.warm_up()
+            out.append((name, config))
+        return out
+
+    # -- the single vehicle's view (one vehicle: the node's own topics) ---------------------
+    @property
+    def loop(self) -> PlantLoop:
+        return self.slots[0].loop
+
+    @property
+    def command(self) -> MotorSpeedCommand | None:
+        return self.slots[0].command
+
+    @property
+    def odometry_publisher(self):
+        return self.slots[0].odometry_publisher
+
+    def _on_motor_speed_cdr(self, data: bytes) -> None:
+        self.slots[0].on_motor_speed_cdr(data)
 
     @property
     def published(self) -> dict[str, int]:
         return {p.topic_name: p.count for p in self._outputs}
-
-    # -- inputs --------------------------------------------------------------------------
-    def _on_motor_speed_cdr(self, data: bytes) -> None:
-        try:
-            command = cdr.decode_motor_speed(data, self._rotor_count)
-        except MessageError as exc:
-            return self._refuse(f'motor command on {self.topic("motor_speed")} refused: {exc} '
-                                f'(vehicle {self.config.vehicle_name!r} has {self._rotor_count} '
-                                'rotors: one entry per rotor)')
-        if command == self.command:
-            return   # a latched repeat of the command in force
-        speeds = command.rotor_speed_rad_s
-        if not all(math.isfinite(s) and 0.0 <= s <= self._max_speed for s in speeds):
-            return self._refuse(f'motor command refused: speeds {list(speeds)} are not all in '
-                                f'[0, {self._max_speed:g}] rad/s')
-        if self.command is not None and command.stamp_ns <= self.command.stamp_ns:
-            return self._refuse(f'motor command refused: stamp {command.stamp_ns} ns is not after '
-                                f'{self.command.stamp_ns} ns')
-        if command.stamp_ns > self.loop.stamp_ns:
-            return self._refuse(f'motor command refused: stamp {command.stamp_ns} ns is in the '
-                                f'future (sim time {self.loop.stamp_ns} ns)')
-        if self._pacer is not None:
-            # Real time: the plant flies the held command up to now; this one applies
-            # from here (never past the next instant still to be published).
-            self.loop.advance_to(min(self._pacer.sim_now_ns(time.monotonic()), self._hold_until_ns))
-            self.realtime.command_applied(self.loop.stamp_ns - command.stamp_ns)
-        self.command = command
-        self.loop.command(speeds)
-        self.realtime.command_arrived(time.perf_counter_ns())
-
-    def _refuse(self, message: str) -> None:
-        self.stats['commands_refused'] += 1
-        self.rejections('motor', message)
 
     # -- outputs -------------------------------------------------------------------------
     # The controllers' step is the loop's critical path: each instant's odometry goes out
@@ -157,23 +269,9 @@ class SimNode(FmfcNode):
                                                       else stamp_ns))
 
     def _publish_odometry(self) -> None:
-        self._odometry = self._odometry_encoder.encode(self.loop.measure())
-        self.odometry_publisher.publish(self._odometry)
-
-    def _publish_truth(self) -> None:
-        """Ground truth of the instant of the last odometry."""
-        self.truth_publisher.publish(self._truth_encoder.encode(self.loop.measured_truth))
-
-    def _publish_truth_and_wind(self) -> None:
-        """Ground truth and wind of the instant of the last odometry."""
-        self._publish_truth()
-        stamp = self.loop.measured_truth.stamp_ns
-        self.wind_publisher.publish(cdr.encode_wind(stamp, self.loop.air_velocity_m_s(stamp)))
-
-    def _at_sub_instant(self) -> None:
-        """Lockstep, odometry faster than the control rate: an instant in between."""
-        self._publish_odometry()
-        self._publish_truth()
+        """Every vehicle's odometry of the instant."""
+        for slot in self.slots:
+            slot.publish_odometry()
 
     # -- the loops -----------------------------------------------------------------------
     def run(self) -> None:
@@ -195,7 +293,10 @@ class SimNode(FmfcNode):
     def _write_stats(self) -> None:
         path = self.settings.stats_path
         if path:
-            stats = {**self.stats, 'sim_s': seconds(self.loop.stamp_ns), 'mode': self.settings.mode,
+            by_vehicle = ({'commands_refused_by_vehicle': {s.name: s.refused for s in self.slots}}
+                          if self.slots[0].name else {})
+            stats = {**self.stats, **by_vehicle, 'sim_s': seconds(self.loop.stamp_ns),
+                     'mode': self.settings.mode,
                      'published': self.published,
                      'lockstep': self.round_trips.summary(), 'realtime': self.realtime.summary()}
             with open(path, 'w') as f:
@@ -220,12 +321,14 @@ class SimNode(FmfcNode):
             if not running():
                 return  # stopped (SIGINT / SIGTERM) while waiting
             if not got:
-                self.lockstep.command_missing(stamp, self.rejections)
-            self._publish_truth_and_wind()
+                self.lockstep.command_missing(stamp, self.rejections, self._late(stamp))
+            for slot in self.slots:
+                slot.publish_truth_and_wind()
             self.lockstep.keep_recorder_within_window(stamp)
             if not running():
                 return
-            self.loop.advance_period(self._at_sub_instant)
+            for slot in self.slots:
+                slot.loop.advance_period(slot.at_sub_instant)
             self.stats['steps'] += 1
             if self._outside_limits():
                 break
@@ -233,16 +336,36 @@ class SimNode(FmfcNode):
         self.lockstep.wait_for_recorder_to_catch_up(self.loop.stamp_ns - self.period_ns)
 
     def _command_of(self, stamp_ns: int) -> bool:
-        """The motor command of ``stamp_ns`` has arrived."""
-        return self.command is not None and self.command.stamp_ns == stamp_ns
+        """The motor command of ``stamp_ns`` has arrived for every vehicle."""
+        return all(slot.has_command_of(stamp_ns) for slot in self.slots)
+
+    def _late(self, stamp_ns: int) -> list[str]:
+        """The vehicles (a fleet's names) whose command of ``stamp_ns`` is missing."""
+        return [slot.name for slot in self.slots if slot.name and not slot.has_command_of(stamp_ns)]
 
     def _resend_odometry(self) -> None:
-        """The instant's odometry again (its command is late: a message may be lost)."""
-        self.odometry_publisher.publish(self._odometry)
+        """The instant's odometry again to every vehicle whose command is late (a message
+        may be lost)."""
+        stamp = self.loop.stamp_ns
+        for slot in self.slots:
+            if not slot.has_command_of(stamp):
+                slot.resend_odometry()
+
+    def _violation(self) -> str | None:
+        """Why the run must end after this period: a vehicle out of its safety limits, two
+        vehicles too close (``sim_node.separation``), or None."""
+        for slot in self.slots:
+            reason = slot.loop.violation()
+            if reason is not None:
+                return f'{slot.name}: {reason}' if slot.name else reason
+        if len(self.slots) < 2:
+            return None
+        return self.separation.violation(
+            self._names, [slot.loop.truth().position_m for slot in self.slots], self.loop.stamp_ns)
 
     def _outside_limits(self) -> bool:
         """End the run if the true state left the safety limits (one error line)."""
-        reason = self.loop.violation()
+        reason = self._violation()
         if reason is None:
             return False
         self.stats['end_reason'] = reason
@@ -272,11 +395,14 @@ class SimNode(FmfcNode):
                     self._wait_for_realtime_command(instant, self._pacer.deadline_s(
                         instant + self.COMMAND_WAIT_FRACTION * odometry_ns))
                     self._publish_clock(instant)
-                    self._publish_truth_and_wind()
+                    for slot in self.slots:
+                        slot.publish_truth_and_wind()
                 else:
-                    self._publish_truth()
+                    for slot in self.slots:
+                        slot.publish_truth()
                 self._wait_until_due(self._hold_until_ns)
-                self.loop.advance_to(self._hold_until_ns)
+                for slot in self.slots:
+                    slot.loop.advance_to(self._hold_until_ns)
                 if self._hold_until_ns % self.period_ns == 0:
                     self.stats['steps'] += 1
                     if self._outside_limits():
@@ -290,8 +416,8 @@ class SimNode(FmfcNode):
         """Real time: spin until the motor command of ``stamp_ns`` is in or the wall clock
         reaches ``until_wall_s``."""
         def done() -> bool:
-            return ((self.command is not None and self.command.stamp_ns >= stamp_ns)
-                    or time.monotonic() >= until_wall_s)
+            return (all(slot.command is not None and slot.command.stamp_ns >= stamp_ns
+                        for slot in self.slots) or time.monotonic() >= until_wall_s)
         self.spinner.spin_until(done, max(0.0, until_wall_s - time.monotonic()))
 
     def _wait_until_due(self, stamp_ns: int) -> None:
@@ -303,7 +429,7 @@ class SimNode(FmfcNode):
         if now >= deadline:
             self.stats['overruns'] += 1
             self._pacer.slip_if_late(stamp_ns, now)
-            self.spinner.spin_ready(self.READY_CALLBACKS)
+            self.spinner.spin_ready(self._ready_callbacks())
             return
         self.spinner.spin_until(lambda: time.monotonic() >= deadline, deadline - now)
 
@@ -313,8 +439,11 @@ class SimNode(FmfcNode):
     COMMAND_WAIT_FRACTION = 0.75
 
     #: How many ready callbacks a late step takes before going on (the motor command,
-    #: the recorder's metrics and a ready announcement can all be waiting).
+    #: the recorder's metrics and a ready announcement can all be waiting), per vehicle.
     READY_CALLBACKS = 3
+
+    def _ready_callbacks(self) -> int:
+        return self.READY_CALLBACKS * len(self.slots)
 
 
 def main(args=None) -> int:

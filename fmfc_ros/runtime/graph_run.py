@@ -17,7 +17,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Mapping, TextIO
 
-from fmfc_ros.graph.run_spec import RunSpec, check_rotor_counts, run_names
+from fmfc_ros.graph.fleet import (Fleet, check_fleet, fleet_graph, is_vehicle_sim_parameter,
+                                  vehicle_sim_parameters)
+from fmfc_ros.graph.run_spec import RunSpec, check_rotor_counts, node_parameters, run_names
 from fmfc_ros.graph.file import Graph, load_graph
 from fmfc_ros.graph.overrides import check_overrides
 from fmfc_ros.runtime.domains import checked_domain_id
@@ -25,10 +27,12 @@ from fmfc_ros.runtime.launcher import GraphProcesses, LaunchResult, fifo_priorit
 from fmfc_ros.runtime.programs import Programs
 from fmfc_ros.params.files import ParameterError
 from fmfc_ros.params.spec import Spec
-from fmfc_ros.model.summary import RunSummary
+from fmfc_ros.model.summary import FleetSummary, RunSummary
 from fmfc_ros.model.trajectories import trajectory_from_params
 
 MODES = ('lockstep', 'realtime')
+#: A fleet's start handshake topic: every node's report reaches the one simulator.
+FLEET_READY_TOPIC = '/lockstep/ready'
 #: Real time: a controller goes on with the partner input it has at the next message
 #: (1 ms) instead of waiting, which would add the wait to its loop's delay
 #: (docs/graph.md, "Time"). Lockstep keeps the nodes' own (long) default.
@@ -119,7 +123,9 @@ class GraphRun:
     """The processes and files of one graph run (see the module docstring)."""
 
     def __init__(self, spec: RunSpec, out: Path, options: GraphOptions = GraphOptions(),
-                 warn: Callable[[str], None] = _stderr) -> None:
+                 warn: Callable[[str], None] = _stderr, fleet: Fleet | None = None) -> None:
+        """``fleet``: fly every vehicle of it in one world (``fmfc_ros.graph.fleet``), each
+        with ``spec``'s choices where its entry makes none."""
         if options.mode not in MODES:
             raise ParameterError(f'mode {options.mode!r}; accepted: {", ".join(MODES)}')
         if spec.graph_path is not None and not Path(spec.graph_path).is_file():
@@ -136,14 +142,23 @@ class GraphRun:
         self.bag_path = (None if not options.record else
                          Path(options.bag_path) if options.bag_path else self.out / 'bag')
         graph_args = graph_arguments(spec, options, warn)
-        self.graph: Graph = load_graph(spec.graph_path, graph_args)
+        self.fleet = fleet
+        single: Graph = load_graph(spec.graph_path, graph_args)
+        #: Each vehicle's own run, by its name (one vehicle: the run's, under '').
+        self.vehicle_specs = ({'': spec} if fleet is None
+                              else dict(zip(fleet.names, check_fleet(fleet, spec))))
+        self.graph: Graph = single if fleet is None else fleet_graph(single, fleet)
         self.extra = self._run_values()
-        self.parameters = {node.name: node.run_parameters(self.extra.get(node.name))
+        self.parameters = {node.key: node.run_parameters(self.extra.get(node.key))
                            for node in self.graph.nodes}
-        by_executable = {n.executable: self.parameters[n.name] for n in self.graph.nodes}
-        check_rotor_counts(by_executable)
-        self.names = run_names(by_executable)
-        self.duration_s = self.parameters[self._sim().name]['duration_s']
+        #: Each vehicle's parameters by executable (its nodes', and the simulator's for it).
+        self.vehicle_parameters = {name: self._vehicle_parameters(name) for name in self.vehicle_specs}
+        for params in self.vehicle_parameters.values():
+            check_rotor_counts(params)
+        self.vehicle_names = {name: run_names(params)
+                              for name, params in self.vehicle_parameters.items()}
+        self.names = next(iter(self.vehicle_names.values()))
+        self.duration_s = self.parameters[self._sim().key]['duration_s']
         self._write_run_config(graph_args)
         self.processes = GraphProcesses(self.graph, self.out / 'params', self.extra,
                                         domain_id=options.domain_id, output=options.output,
@@ -154,19 +169,58 @@ class GraphRun:
     def _sim(self):
         return self.graph.node_by_executable('sim_node')
 
+    def _vehicle_parameters(self, vehicle: str) -> dict[str, dict[str, Any]]:
+        """One vehicle's parameters by executable: its own nodes' and, for sim_node, the
+        simulator's values for it (what the engine's would hold)."""
+        out = {}
+        for node in self.graph.nodes:
+            if node.namespace == vehicle or self.fleet is None:
+                out[node.executable] = self.parameters[node.key]
+            elif node.executable == 'sim_node':
+                out[node.executable] = vehicle_sim_parameters(
+                    self.parameters[node.key], self._vehicle_sim_values(vehicle), vehicle)
+        return out
+
+    def _vehicle_sim_values(self, vehicle: str) -> dict[str, Any]:
+        """A fleet vehicle's own plant parameters (its vehicle file): those of its run's
+        simulator that are a vehicle's."""
+        params = node_parameters(self.vehicle_specs[vehicle])['sim_node']
+        return {k: v for k, v in params.items() if is_vehicle_sim_parameter(k)}
+
+    def _write_vehicle_files(self) -> list[str]:
+        """A fleet: each vehicle's file of ``fleet.vehicle_files`` (``<out>/vehicles/``)."""
+        import yaml
+        directory = self.out / 'vehicles'
+        directory.mkdir(parents=True, exist_ok=True)
+        paths = []
+        for vehicle in self.vehicle_specs:
+            path = directory / f'{vehicle}.sim.yaml'
+            body = {'/**/sim_node': {'ros__parameters': self._vehicle_sim_values(vehicle)}}
+            path.write_text(yaml.safe_dump(body, default_flow_style=None, sort_keys=False))
+            paths.append(str(path.resolve()))
+        return paths
+
     def _run_values(self) -> dict[str, dict[str, Any]]:
         """Each node's values for this run, by node name: the run's files and mode, then
         the spec's choices and overrides (``--set``), which win."""
         spec, options = self.spec, self.options
         sim = self._sim()
         recorder = self.graph.node_by_executable('metrics_recorder')
-        chosen = spec.node_overrides()
-        extra: dict[str, dict[str, Any]] = {node.name: {} for node in self.graph.nodes}
+        extra: dict[str, dict[str, Any]] = {node.key: {} for node in self.graph.nodes}
         from fmfc_ros.graph.node_types import node_type
-        extra[sim.name].update({
+        participants = [n for n in self.graph.nodes if n is not sim
+                        and node_type(n.executable).lockstep_participant]
+        extra[sim.key].update({
             'mode': options.mode, 'stats_path': str(self.stats_path.resolve()),
-            'lockstep.participants': [n.name for n in self.graph.nodes if n is not sim
-                                      and node_type(n.executable).lockstep_participant]})
+            'lockstep.participants': [n.fqn if self.fleet else n.name for n in participants]})
+        if self.fleet is not None:
+            # One world: the simulator in the root namespace hears every node's start
+            # report on one topic, and steps every vehicle of the fleet.
+            for node in self.graph.nodes:
+                extra[node.key]['topics.lockstep_ready'] = FLEET_READY_TOPIC
+            extra[sim.key].update({'fleet.vehicles': list(self.fleet.names),
+                                   'fleet.vehicle_files': self._write_vehicle_files()})
+            extra[recorder.key]['fleet.vehicles'] = list(self.fleet.names)
         if options.foxglove is not None:
             bridge = self.graph.node_by_executable('foxglove_bridge')
             extra[bridge.name].update({'host': options.foxglove[0], 'port': options.foxglove[1]})
@@ -176,21 +230,34 @@ class GraphRun:
                 extra[bridge.name]['client_control'] = 'allow'
         if options.real_time_factor is not None:
             extra[sim.name]['real_time_factor'] = options.real_time_factor
-        extra[recorder.name].update({
+        extra[recorder.key].update({
             'summary_path': str(self.summary_path.resolve()),
             'bag_path': str(self.bag_path.resolve()) if self.bag_path else '',
             'run_config_path': str(self.config_path.resolve())})
         if options.force and self.bag_path is not None:
-            extra[recorder.name]['bag_overwrite'] = True
+            extra[recorder.key]['bag_overwrite'] = True
         if options.mode == 'realtime':
             for node in self.graph.nodes:
                 if node.executable in ('position_controller', 'attitude_controller'):
-                    extra[node.name]['input_timeout_s'] = REALTIME_INPUT_TIMEOUT_S
-        check_overrides(self.graph, chosen)
-        for name, values in chosen.items():
-            extra[name].update(values)
-        if 'duration_s' not in extra[sim.name]:
-            extra[sim.name]['duration_s'] = self._default_duration(extra)
+                    extra[node.key]['input_timeout_s'] = REALTIME_INPUT_TIMEOUT_S
+        if self.fleet is None:
+            chosen = spec.node_overrides()
+            check_overrides(self.graph, chosen)
+        else:
+            # Each vehicle's nodes take its run's values (checked by check_fleet); the
+            # world's nodes the run's (the simulator's vehicle values come from the files).
+            chosen = {}
+            for node in self.graph.nodes:
+                own = self.vehicle_specs.get(node.namespace)
+                values = (own or spec).node_overrides().get(node.name, {})
+                if own is None and node.executable == 'sim_node':
+                    values = {k: v for k, v in values.items() if not is_vehicle_sim_parameter(k)}
+                    values['duration_s'] = next(iter(self.vehicle_specs.values())).duration_s
+                chosen[node.key] = values
+        for key, values in chosen.items():
+            extra[key].update(values)
+        if extra[sim.key].get('duration_s') is None:
+            extra[sim.key]['duration_s'] = self._default_duration(extra)
         return extra
 
     def _default_duration(self, extra) -> float:
@@ -200,21 +267,23 @@ class GraphRun:
         if self.spec.external_reference:
             return 0.0
         node = self.graph.node_by_executable('trajectory_generator')
-        params = node.run_parameters(extra.get(node.name))
+        params = node.run_parameters(extra.get(node.key))
         return trajectory_from_params(params['trajectory'], params, str(self.graph.path)).duration_s
 
     def _write_run_config(self, graph_args: Mapping[str, str]) -> None:
         """What the bag stores about how the run was made: the run, and every node's
         parameters as the graph gives them (the recorder adds its own live values)."""
         from fmfc_ros.model.provenance import provenance
-        config: dict[str, Any] = {'run': {**self.names, 'mode': self.options.mode,
+        fleet = ({} if self.fleet is None else
+                 {'fleet': {name: names for name, names in self.vehicle_names.items()}})
+        config: dict[str, Any] = {'run': {**self.names, **fleet, 'mode': self.options.mode,
                                           'namespace': self.options.namespace,
                                           'duration_s': self.duration_s,
                                           'graph': str(self.graph.path),
                                           **{k: v for k, v in graph_args.items()},
                                           **provenance()}}
         for node in self.graph.nodes:
-            config[f'parameters{node.fqn}'] = self.parameters[node.name]
+            config[f'parameters{node.fqn}'] = self.parameters[node.key]
         self.out.mkdir(parents=True, exist_ok=True)
         self.config_path.write_text(json.dumps(config, indent=2, default=str) + '\n')
 
@@ -247,14 +316,35 @@ class GraphRun:
                                 result)
         recorded = json.loads(self.summary_path.read_text())
         stats = json.loads(self.stats_path.read_text()) if self.stats_path.is_file() else {}
+        if self.fleet is None:
+            return self._vehicle_summary('', recorded, recorded, stats, result)
+        vehicles = {name: self._vehicle_summary(name, recorded['vehicles'][name], recorded,
+                                                stats, result)
+                    for name in self.fleet.names}
+        return FleetSummary(vehicles, stats.get('end_reason'),
+                            stats.get('sim_s', 0.0), result.wall_s, self.options.mode,
+                            str(self.out), recorded.get('bag'))
+
+    def _vehicle_summary(self, vehicle: str, figures: Mapping[str, Any],
+                         recorded: Mapping[str, Any], stats: Mapping[str, Any],
+                         result: LaunchResult) -> RunSummary:
+        """One vehicle's summary: its figures (the recorder's), the simulator's counts for
+        it (a fleet's ``/<vehicle>/`` topics) and the run's end."""
+        dropped = dropped_messages(recorded, stats)
+        refused = sum(recorded.get('refused', {}).values())
+        if vehicle:
+            dropped = {t: n for t, n in dropped.items() if t.startswith(f'/{vehicle}/')}
+            refused = stats.get('commands_refused_by_vehicle', {}).get(vehicle, 0)
+        else:
+            refused += stats.get('commands_refused', 0)
         return RunSummary(
-            ise=recorded['ise'], isci=recorded['isci'],
-            rms_error_m=tuple(recorded['rms_error_m']),
-            max_abs_error_m=tuple(recorded['max_abs_error_m']), samples=recorded['samples'],
-            sim_s=stats.get('sim_s', recorded['duration_s']), wall_s=result.wall_s,
-            rejected_inputs=stats.get('commands_refused', 0) + sum(recorded.get('refused', {}).values()),
-            end_reason=stats.get('end_reason'), mode=self.options.mode, out=str(self.out),
-            bag=recorded.get('bag'), dropped=dropped_messages(recorded, stats), **self.names)
+            ise=figures['ise'], isci=figures['isci'],
+            rms_error_m=tuple(figures['rms_error_m']),
+            max_abs_error_m=tuple(figures['max_abs_error_m']), samples=figures['samples'],
+            sim_s=stats.get('sim_s', figures['duration_s']), wall_s=result.wall_s,
+            rejected_inputs=refused, end_reason=stats.get('end_reason'), mode=self.options.mode,
+            out=str(self.out), bag=recorded.get('bag'), dropped=dropped,
+            **self.vehicle_names[vehicle])
 
     def fly(self, timeout_s: float | None = None) -> RunSummary:
         """Start, wait for the end, and summarise."""

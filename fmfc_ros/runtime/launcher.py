@@ -97,7 +97,7 @@ class RunningNode:
 
     @property
     def name(self) -> str:
-        return self.launch.name
+        return self.launch.key
 
 
 @dataclass
@@ -159,7 +159,7 @@ class GraphProcesses:
         self._interrupted = False
 
     def command(self, node: NodeLaunch) -> list[str]:
-        inline = node.write_inline_parameters(self.params_dir, self.extra.get(node.name))
+        inline = node.write_inline_parameters(self.params_dir, self.extra.get(node.key))
         return [*node.launch_prefix, resolve_executable(node.executable),
                 *node.ros_arguments(inline)]
 
@@ -197,10 +197,10 @@ class GraphProcesses:
             return zygote.fork_node(self.programs, node.executable, command, self.env, others)
 
     def _watch(self, node: NodeLaunch, process) -> RunningNode:
-        pump = threading.Thread(target=self._pump, args=(node.name, process.stdout), daemon=True)
+        pump = threading.Thread(target=self._pump, args=(node.key, process.stdout), daemon=True)
         pump.start()
         running = RunningNode(node, process, pump)
-        self.nodes[node.name] = running
+        self.nodes[node.key] = running
         return running
 
     def forkable(self, node: NodeLaunch) -> bool:
@@ -223,7 +223,7 @@ class GraphProcesses:
         for node, process in started:
             self._watch(node, process)
             how = 'forked' if isinstance(process, zygote.ForkedProcess) else 'exec'
-            self._emit(f'[launch] started {node.name} (pid {process.pid}, {how})')
+            self._emit(f'[launch] started {node.key} (pid {process.pid}, {how})')
 
     def required(self) -> RunningNode | None:
         return next((n for n in self.nodes.values()

@@ -158,8 +158,12 @@ class LockstepCoordinator:
         return set(gone)
 
     def absent_nodes(self) -> list[str]:
-        """Participants not in the graph at this check."""
-        alive = {name for name, _ in self._node.get_node_names_and_namespaces()}
+        """Participants not in the graph at this check (by name, or by full name for a
+        fleet's ``/<vehicle>/<node>``)."""
+        alive = set()
+        for name, namespace in self._node.get_node_names_and_namespaces():
+            alive.add(name)
+            alive.add(f'{namespace.rstrip("/")}/{name}')
         return [p for p in self.settings.participants if p not in alive]
 
     # -- each step ---------------------------------------------------------------------------
@@ -191,15 +195,18 @@ class LockstepCoordinator:
                 last_sent = time.monotonic_ns()
         return True
 
-    def command_missing(self, stamp_ns: int, rejections) -> None:
+    def command_missing(self, stamp_ns: int, rejections, vehicles: list[str] | None = None) -> None:
         """No command within the timeout: stop the run (``on_timeout: error``) naming who
-        left the graph, or hold the last command and warn."""
+        left the graph (and, in a fleet, the ``vehicles`` whose command is missing), or
+        hold the last command and warn."""
         self._stats['command_timeouts'] += 1
         absent = self.absent_nodes()
         who = (f'node(s) gone from the graph: {", ".join(absent)}' if absent
                else 'every participant is still in the graph')
         timeout = self.settings.command_timeout_s
-        message = f'no motor command for t = {seconds(stamp_ns):.3f} s within {timeout:g} s; {who}'
+        of = f' of {", ".join(vehicles)}' if vehicles else ''
+        message = (f'no motor command{of} for t = {seconds(stamp_ns):.3f} s within {timeout:g} s; '
+                   f'{who}')
         if self.settings.on_timeout == 'error':
             raise NodeFailure(message)
         rejections('timeout', message + '; holding the last command')
