@@ -9,6 +9,7 @@ from pathlib import Path
 
 from fmfc_ros.bag.writer import BagError
 from fmfc_ros.cli import options
+from fmfc_ros.cli.options import CliError
 
 
 def _open(path: str):
@@ -54,9 +55,15 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 
 def _cmd_metrics(args: argparse.Namespace) -> int:
-    from fmfc_ros.offline.analysis import offline_metrics
+    from fmfc_ros.offline.analysis import fleet_vehicles, offline_metrics
     with _open(args.bag) as reader:
-        result, run = offline_metrics(reader)
+        vehicles = fleet_vehicles(reader)
+        if vehicles and args.vehicle is None:
+            return _fleet_metrics(args, reader, vehicles)
+        try:
+            result, run = offline_metrics(reader, args.vehicle or '')
+        except BagError as exc:
+            raise CliError(str(exc)) from None
     out = {'bag': args.bag, 'controller': run.get('controller'), 'trajectory': run.get('trajectory'),
            'scenario': run.get('scenario'), **result.as_dict()}
     if args.json:
@@ -70,6 +77,27 @@ def _cmd_metrics(args: argparse.Namespace) -> int:
         print(f'ISCI                   {result.isci:.1f} N^2 s')
         print(f'RMS error (x y z)      {rms} m')
         print(f'max |error| (x y z)    {worst} m')
+    return 0
+
+
+def _fleet_metrics(args: argparse.Namespace, reader, vehicles) -> int:
+    """A fleet's bag: every vehicle's figures, one row each."""
+    from fmfc_ros.offline.analysis import offline_metrics
+    rows = {}
+    for vehicle in vehicles:
+        result, run = offline_metrics(reader, vehicle)
+        rows[vehicle] = {'vehicle': run.get('vehicle'), 'controller': run.get('controller'),
+                         'trajectory': run.get('trajectory'), 'scenario': run.get('scenario'),
+                         **result.as_dict()}
+    if args.json:
+        print(json.dumps({'bag': args.bag, 'vehicles': rows}))
+        return 0
+    width = max(len(v) for v in vehicles)
+    print(f'{len(vehicles)} vehicles, from {args.bag}')
+    print(f'{"vehicle":<{width}}  {"controller":<10} {"samples":>7} {"ISE m^2 s":>10} {"ISCI N^2 s":>11}')
+    for vehicle, row in rows.items():
+        print(f'{vehicle:<{width}}  {str(row["controller"]):<10} {row["samples"]:>7} '
+              f'{row["ise"]:>10.4f} {row["isci"]:>11.1f}')
     return 0
 
 
@@ -264,6 +292,8 @@ def add_bag_commands(sub) -> None:
 
     p = bag_sub.add_parser('metrics', help='ISE, ISCI, RMS and max errors recomputed offline')
     p.add_argument('bag')
+    p.add_argument('--vehicle', default=None, metavar='NAME',
+                   help="a fleet's bag: this vehicle's figures only (default: every vehicle's)")
     p.add_argument('--json', action='store_true')
     p.set_defaults(func=_cmd_metrics)
 

@@ -71,7 +71,9 @@ def graph_options(args: argparse.Namespace, quiet: bool, keep_lines: bool = Fals
 def prepare_graph_run(args: argparse.Namespace, out: Path, quiet: bool, keep_lines: bool = False):
     """The graph run for ``args`` (not started)."""
     from fmfc_ros.runtime.graph_run import GraphRun
-    return GraphRun(run_spec_from_args(args), out, graph_options(args, quiet, keep_lines))
+    spec = run_spec_from_args(args)
+    return GraphRun(spec, out, graph_options(args, quiet, keep_lines),
+                    fleet=fleet_from_args(args, spec))
 
 
 def _cmd_launch(args: argparse.Namespace) -> int:

@@ -389,6 +389,7 @@ class SimNode(FmfcNode):
             while running() and (self.steps is None or self.stats['steps'] < self.steps):
                 instant = self.loop.stamp_ns
                 self._hold_until_ns = instant + odometry_ns
+                self.lockstep.watch_clock()
                 self._publish_odometry()
                 if instant % self.period_ns == 0:
                     self.realtime.step_started(time.perf_counter_ns())

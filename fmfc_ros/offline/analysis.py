@@ -44,19 +44,38 @@ def recorder_parameters(reader: BagReader) -> dict[str, Any]:
     return {}
 
 
-def layout(reader: BagReader) -> BagLayout:
+def fleet_vehicles(reader: BagReader) -> tuple[str, ...]:
+    """A fleet's bag: its vehicles' names (the recorder's ``fleet.vehicles``); () for one
+    vehicle."""
+    return tuple(recorder_parameters(reader).get('fleet.vehicles', ()) or ())
+
+
+def layout(reader: BagReader, vehicle: str = '') -> BagLayout:
+    """Where the metrics' inputs are in the bag: the one vehicle's, or a fleet's
+    ``vehicle``'s (its topics under ``/<vehicle>/``)."""
     present = reader.topics()
     params = recorder_parameters(reader)
     run = reader.run_configuration().get('run', {})
+    vehicles = fleet_vehicles(reader)
+    if vehicles and vehicle not in vehicles:
+        raise BagError(f'{reader.path} holds a fleet: name one of its vehicles '
+                       f'({", ".join(vehicles)})' + (f', not {vehicle!r}' if vehicle else ''))
+    if not vehicles and vehicle:
+        raise BagError(f'{reader.path} holds one vehicle, not a fleet: no vehicle {vehicle!r}')
     namespace = ''
     for name in reader.run_configuration():
         if name.startswith('parameters') and name.endswith('/metrics_recorder'):
             namespace = name.removeprefix('parameters').rsplit('/', 1)[0]
+    if vehicle:
+        namespace = f'/{vehicle}'
+        run = {**{k: v for k, v in run.items() if k != 'fleet'},
+               **run.get('fleet', {}).get(vehicle, {}), 'vehicle_namespace': vehicle}
     topics = {}
     for key, default in DEFAULT_TOPICS.items():
         relative = params.get(f'topics.{key}', default)
         candidates = [f'{namespace}/{relative}'] if namespace else []
-        candidates += [t for t in present if t.endswith('/' + relative) or t == relative]
+        if not vehicle:
+            candidates += [t for t in present if t.endswith('/' + relative) or t == relative]
         found = next((c for c in candidates if c in present), None)
         if found is not None:
             topics[key] = found
@@ -69,10 +88,11 @@ def layout(reader: BagReader) -> BagLayout:
     return BagLayout(topics, 1.0 / rate, bool(params.get('reference_stream', True)), run)
 
 
-def offline_metrics(reader: BagReader) -> tuple[MetricsResult, dict[str, Any]]:
-    """ISE, ISCI, RMS and max errors from the bag, exactly as the online recorder made them."""
+def offline_metrics(reader: BagReader, vehicle: str = '') -> tuple[MetricsResult, dict[str, Any]]:
+    """ISE, ISCI, RMS and max errors from the bag, exactly as the online recorder made them
+    (a fleet's: of ``vehicle``)."""
     from fmfc_ros.messages.wire import attitude_thrust_command, from_time, pose_reference, reference_samples
-    lay = layout(reader)
+    lay = layout(reader, vehicle)
     stamped = StampedMetrics(lay.period_s, lay.reference_stream)
     by_topic = {v: k for k, v in lay.topics.items()}
     wanted = {lay.topics[k] for k in ('ground_truth', 'trajectory', 'pose', 'attitude_thrust')

@@ -28,6 +28,8 @@ from sim_node.stepping import LockstepSettings
 
 #: How often a participant looks at its inputs and writers until the run starts.
 REPORT_PERIOD_S = 0.02
+#: How often (wall time) the simulator looks for another publisher of /clock in a run.
+CLOCK_CHECK_PERIOD_S = 1.0
 
 
 def handshake_report(node, ready: bool, waiting: tuple[str, ...] = ()) -> Report:
@@ -89,6 +91,7 @@ class LockstepCoordinator:
         self._stats = stats
         self._reports: dict[str, Report] = {}
         self.recorder_stamp_ns = -1
+        self._next_clock_check_s = 0.0
         node.create_subscription(String, node.topic('lockstep_ready'), self._on_report,
                                  node.input_qos(50))
         node.create_subscription(DiagnosticArray, node.topic('metrics'), self._on_metrics,
@@ -123,8 +126,11 @@ class LockstepCoordinator:
         who and what is missing after ``start_timeout_s``)."""
         participants = self.settings.participants
         timeout = self.settings.start_timeout_s
-        ok = self._spinner.spin_until(lambda: not self._missing(participants)
-                                      and not self._blocked(participants), timeout)
+
+        def ready() -> bool:
+            self.refuse_another_clock()
+            return not self._missing(participants) and not self._blocked(participants)
+        ok = self._spinner.spin_until(ready, timeout)
         if not running():
             return
         if not ok:
@@ -140,6 +146,27 @@ class LockstepCoordinator:
             raise NodeFailure(f'lockstep start: within {timeout:g} s these publishers did not '
                               f'match their subscribers: {"; ".join(self._blocked(participants))}')
         self._node.get_logger().info(f'participants ready: {", ".join(participants) or "(none)"}')
+
+    def refuse_another_clock(self) -> None:
+        """One world has one clock: NodeFailure naming any other node that publishes
+        ``/clock`` on this domain (a second simulator, a bag player), before t = 0."""
+        me = self._node.get_fully_qualified_name()
+        others = sorted({f'{i.node_namespace.rstrip("/")}/{i.node_name}'
+                         for i in self._node.get_publishers_info_by_topic('/clock')} - {me})
+        if others:
+            raise NodeFailure(f'another node publishes /clock on this domain: {", ".join(others)}; '
+                              'one world has one simulator (fly many vehicles in one with '
+                              '--fleet or --vehicles, or give each graph its own ROS_DOMAIN_ID, '
+                              'fmfc launch --domain-id)')
+
+    def watch_clock(self) -> None:
+        """During the run, every ``CLOCK_CHECK_PERIOD_S`` of wall time:
+        ``refuse_another_clock`` (discovery may show another simulator only after the start
+        handshake is through: its /clock reaches every node of the graph)."""
+        now = time.monotonic()
+        if now >= self._next_clock_check_s:
+            self._next_clock_check_s = now + CLOCK_CHECK_PERIOD_S
+            self.refuse_another_clock()
 
     def _absent_after_a_span(self, names: list[str]) -> set[str]:
         """Those of ``names`` missing from every graph check for ``absent_for_s``
@@ -175,6 +202,7 @@ class LockstepCoordinator:
         missing from every check for ``absent_for_s`` is gone (``runtime.liveness``: a
         live node starved past its DDS lease is missing for a moment, then back)."""
         s = self.settings
+        self.watch_clock()
         check = min(s.liveness_check_s, s.resend_after_s)
         absence = AbsenceWatch(s.absent_for_s)
         resend_ns = int(s.resend_after_s * NS_PER_S)
@@ -189,6 +217,7 @@ class LockstepCoordinator:
                 raise NodeFailure(f'no motor command for t = {seconds(stamp_ns):.3f} s: node(s) '
                                   f'gone from the graph for {absence.absent_for_s:g} s: '
                                   f'{", ".join(gone)}')
+            self.watch_clock()
             if time.monotonic_ns() - last_sent >= resend_ns:
                 resend()
                 self._stats['odometry_resent'] += 1
