@@ -128,6 +128,17 @@ class BagReader:
             config[name.removeprefix('fmfc_ros/')] = decoded
         return config
 
+    def publishers(self) -> dict[str, list[dict[str, Any]]]:
+        """Every publisher the recorder saw, by topic (node, offered QoS, when it was first
+        seen), in the order it saw them; bags of recorders before this record have none."""
+        out: dict[str, list[dict[str, Any]]] = {}
+        entries = [(int(name.rsplit('/', 1)[1]), values) for name, values in
+                   self.run_configuration().items()
+                   if name.startswith('publisher/') and name.rsplit('/', 1)[1].isdigit()]
+        for _, values in sorted(entries, key=lambda e: e[0]):
+            out.setdefault(values['topic'], []).append(values)
+        return out
+
     def rosbag2_metadata(self) -> dict[str, Any] | None:
         path = self.path / 'metadata.yaml' if self.path.is_dir() else None
         if path is None or not path.is_file():

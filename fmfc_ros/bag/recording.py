@@ -71,3 +71,30 @@ class RecorderSettings:
         """``record_wait_for`` (without ``trajectory`` when no generator streams it: the
         references then come when a user sends them)."""
         return [k for k in self.record_wait_for if self.reference_stream or k != 'trajectory']
+
+
+class RecentMessages:
+    """A topic recorded through several subscriptions (one added for a publisher the first
+    could not match) gets the messages of a publisher they all match once per
+    subscription: the first copy is the message, a copy of the same bytes from another
+    subscription is a duplicate, and the same bytes again from a subscription that
+    delivered them already are a new message (a publisher may repeat itself). The last
+    ``size`` messages are remembered, with the subscriptions that delivered each."""
+
+    def __init__(self, size: int = 4096) -> None:
+        from collections import OrderedDict
+        self._size = size
+        self._delivered: 'OrderedDict[bytes, set[int]]' = OrderedDict()
+
+    def first(self, data: bytes, subscription: int) -> bool:
+        """Whether ``data`` from ``subscription`` is a message (True) or another
+        subscription's copy of one (False)."""
+        delivered = self._delivered.get(data)
+        if delivered is not None and subscription not in delivered:
+            delivered.add(subscription)
+            return False
+        self._delivered[data] = {subscription}
+        self._delivered.move_to_end(data)
+        if len(self._delivered) > self._size:
+            self._delivered.popitem(last=False)
+        return True

@@ -28,7 +28,10 @@ def _cmd_info(args: argparse.Namespace) -> int:
                               'start_ns': reader.start_ns, 'messages': reader.message_count,
                               'topics': {t.name: {'type': t.type, 'count': t.count}
                                          for t in topics.values()},
-                              'configuration': config}, default=str))
+                              'publishers': reader.publishers(),
+                              'configuration': {k: v for k, v in config.items()
+                                                if not k.startswith('publisher/')}},
+                             default=str))
             return 0
         print(f'bag:       {reader.path}')
         print(f'file:      {reader.file_path.name} ({reader.file_path.stat().st_size / 1e6:.2f} MB)')
@@ -39,6 +42,15 @@ def _cmd_info(args: argparse.Namespace) -> int:
         for t in sorted(topics.values(), key=lambda t: t.name):
             rate = t.count / duration if duration > 0 else 0.0
             print(f'{t.name:<{width}}  {t.type:<42} {t.count:>7} {rate:>8.1f}')
+        publishers = reader.publishers()
+        if publishers:
+            # (Discovery does not carry a writer's history depth: --json has all it carries.)
+            print('\npublishers (node: reliability, durability):')
+            for topic in sorted(publishers):
+                described = '; '.join(
+                    f"{p['node']}: {p['qos'].get('reliability')}, {p['qos'].get('durability')}"
+                    for p in publishers[topic])
+                print(f'  {topic:<{width}}  {described}')
         run = config.get('run')
         if run:
             print('\nrecorded configuration:')

@@ -11,7 +11,9 @@ the class ``fmfc bag metrics`` uses offline. The running figures go out on ``met
 Bag (``bag_path``): every topic of the graph by default (``record_include`` /
 ``record_exclude`` regular expressions on full topic names), discovered as publishers
 appear and subscribed raw, so the bag holds the exact CDR bytes received, with the
-publishers' QoS (``fmfc_ros.bag.writer``). The run's configuration (``run_config_path``,
+publishers' QoS (``fmfc_ros.bag.writer``); a publisher that joins later with QoS the
+topic's subscription cannot match gets a subscription of its own (copies that two
+subscriptions both receive are recorded once), and every publisher is listed in the bag. The run's configuration (``run_config_path``,
 written by ``fmfc launch``) and this node's parameters become MCAP metadata records.
 The bag is flushed every ``bag_flush_interval_s`` of wall time; SIGINT or SIGTERM
 finalise it after the messages in flight have been processed; after a SIGKILL what
@@ -38,14 +40,14 @@ from fmfc_ros.messages import cdr
 
 from fmfc_ros.runtime import stop
 from fmfc_ros.messages.types import message_class
-from fmfc_ros.bag.recording import RecorderSettings
+from fmfc_ros.bag.recording import RecentMessages, RecorderSettings
 from fmfc_ros.bag.writer import BagError, BagWriter, TopicInfo, qos_dict
 from fmfc_ros.model.control_period import control_period_ns
 from fmfc_ros.model.metrics import StampedMetrics
 from fmfc_ros.runtime.executor import make_executor
 from fmfc_ros.runtime.node import FmfcNode
 from fmfc_ros.runtime.process import NodeFailure, run_node
-from fmfc_ros.runtime.qos import recording_qos
+from fmfc_ros.runtime.qos import covering_qos, recording_qos, serves
 from fmfc_ros.params.files import ParameterError
 from fmfc_ros.model.samples import NS_PER_S, seconds
 from fmfc_ros.messages.wire import MessageError, metrics_message, pose_reference
@@ -99,6 +101,15 @@ class MetricsRecorderNode(FmfcNode):
         """Subscriptions, timers and the start handshake, once the bag is open."""
         self._channels: dict[str, int] = {}
         self._subscribed: set[str] = set()
+        #: Per topic, the QoS of each of its subscriptions; the publishers seen (by topic
+        #: and endpoint GID: node name) and how many each topic had at the last look.
+        self._subscription_qos: dict[str, list[QoSProfile]] = {}
+        self._recent: dict[str, RecentMessages] = {}
+        self._seen_publishers: dict[tuple, str] = {}
+        self._covered: set[tuple] = set()
+        self._unnamed: set[str] = set()
+        self._publisher_counts: dict[str, int] = {}
+        self._discoveries = 0
         self._message_types: dict[str, type] = {}
         # Each metrics input's handler takes the raw bytes: ground truth, the command and
         # the trajectory are decoded by fmfc_ros.messages.cdr (the fields used), a pose deserialised.
@@ -189,29 +200,83 @@ class MetricsRecorderNode(FmfcNode):
 
     # -- subscriptions ---------------------------------------------------------------------
     def _subscribe(self, topic: str, msg_type, qos: QoSProfile) -> None:
+        """The topic's first subscription (later ones: ``_cover``)."""
         if topic in self._subscribed:
             return
         self._subscribed.add(topic)
         self.received.setdefault(topic, 0)
         self._message_types[topic] = msg_type
-        self.create_subscription(msg_type, topic, lambda data, t=topic: self._on_raw(t, data),
+        self._add_subscription(topic, qos)
+
+    def _add_subscription(self, topic: str, qos: QoSProfile) -> None:
+        index = len(self._subscription_qos.setdefault(topic, []))
+        self._subscription_qos[topic].append(qos)
+        if index:
+            self._recent.setdefault(topic, RecentMessages())
+        self.create_subscription(self._message_types[topic], topic,
+                                 lambda data, t=topic, i=index: self._on_raw(t, data, i),
                                  qos, raw=True)
 
     def _discover(self) -> None:
+        """New topics to record, and new publishers of every recorded topic: each is
+        written down (``fmfc bag info`` lists them) and, if none of the topic's
+        subscriptions can match it (a volatile or best-effort newcomer beside
+        transient-local publishers), given a subscription that does (rosbag2 would miss
+        it: its one subscription is incompatible)."""
         if self.bag is None:
             return
+        self._discoveries += 1
+        full = self._discoveries % self.FULL_CHECK_EVERY == 0
         for topic, types in self.get_topic_names_and_types():
-            if topic in self._channels and topic in self._subscribed:
-                continue   # recording already (the publisher query costs ~1/8 of the node)
             if not self._wanted(topic) or len(types) != 1:
                 continue
+            if (topic in self._channels and topic in self._subscribed and not full
+                    and topic not in self._unnamed):
+                # The publisher query costs ~1/8 of the node: only when their number moved.
+                if self.count_publishers(topic) == self._publisher_counts.get(topic):
+                    continue
             publishers = self.get_publishers_info_by_topic(topic)
+            self._publisher_counts[topic] = len(publishers)
+            self._unnamed.discard(topic)
             if not publishers:
                 continue
             if topic not in self._channels:
                 self._add_channel(topic, types[0], publishers)
             if topic not in self._subscribed:
                 self._subscribe(topic, message_class(types[0]), recording_qos(publishers, self.settings.record_depth))
+            for publisher in publishers:
+                self._cover(topic, publisher)
+
+    #: Every this many discoveries (0.1 s apart), every topic's publishers are read again,
+    #: their number unchanged or not (one left as another came).
+    FULL_CHECK_EVERY = 10
+
+    def _cover(self, topic: str, publisher) -> None:
+        """A publisher of a recorded topic seen for the first time: a subscription that
+        matches it if none does, and its record in the bag once discovery has named its
+        node (ROS's node names arrive apart from DDS's endpoints, so a new endpoint can show
+        as ``_NODE_NAME_UNKNOWN_`` for a while: the topic is looked at again until named)."""
+        key = (topic, tuple(publisher.endpoint_gid))
+        if key not in self._covered:
+            self._covered.add(key)
+            offered = publisher.qos_profile
+            if not any(serves(qos, offered) for qos in self._subscription_qos.get(topic, [])):
+                self._add_subscription(topic, covering_qos(offered, self.settings.record_depth))
+                self.get_logger().info(
+                    f'{topic}: a publisher joined offering {offered.reliability.name.lower()} '
+                    f'{offered.durability.name.lower()}, which no subscription matched: '
+                    'recording it through one of its own')
+        if key in self._seen_publishers:
+            return
+        if publisher.node_name.startswith('_NODE_NAME_UNKNOWN'):
+            self._unnamed.add(topic)
+            return
+        node = f'{publisher.node_namespace.rstrip("/")}/{publisher.node_name}'
+        self._seen_publishers[key] = node
+        record = {'topic': topic, 'node': node, 'qos': offered_qos(publisher),
+                  'first_seen_ns': self.get_clock().now().nanoseconds}
+        self._bag_call(lambda: self.bag.add_metadata(
+            f'fmfc_ros/publisher/{len(self._seen_publishers) - 1}', record))
 
     def _add_channel(self, topic: str, type_name: str, publishers) -> None:
         type_hash = str(getattr(publishers[0], 'topic_type_hash', '') or '')
@@ -231,7 +296,10 @@ class MetricsRecorderNode(FmfcNode):
         return all(n in self._channels and n in self._subscribed for n in self._wait_topics())
 
     # -- messages --------------------------------------------------------------------------
-    def _on_raw(self, topic: str, data: bytes) -> None:
+    def _on_raw(self, topic: str, data: bytes, subscription: int = 0) -> None:
+        recent = self._recent.get(topic)
+        if recent is not None and not recent.first(data, subscription):
+            return   # the same message through the topic's other subscription
         self.received[topic] += 1
         if self.bag is not None and topic in self._channels:
             stamp = self.get_clock().now().nanoseconds

@@ -69,6 +69,23 @@ def recording_qos(publishers, depth: int) -> QoSProfile:
     return _profile(reliable, durable, depth)
 
 
+def serves(subscription: QoSProfile, offered) -> bool:
+    """A subscription of this QoS matches a publisher offering ``offered`` (its QoSProfile):
+    a reliable reader needs a reliable writer, a transient-local reader a transient-local one."""
+    return ((subscription.reliability != ReliabilityPolicy.RELIABLE
+             or offered.reliability == ReliabilityPolicy.RELIABLE)
+            and (subscription.durability != DurabilityPolicy.TRANSIENT_LOCAL
+                 or offered.durability == DurabilityPolicy.TRANSIENT_LOCAL))
+
+
+def covering_qos(offered, depth: int) -> QoSProfile:
+    """What a recorder asks of a publisher that joined later and that none of its
+    subscriptions matches: what the publisher offers (best effort, volatile, ...), so that it
+    is recorded from its first matched message (and its history, if transient-local)."""
+    return _profile(offered.reliability == ReliabilityPolicy.RELIABLE,
+                    offered.durability == DurabilityPolicy.TRANSIENT_LOCAL, depth)
+
+
 def replay_qos(offered_profiles: str, depth: int = 1000) -> QoSProfile:
     """What a player offers on a recorded topic: reliability and durability as the
     original publishers offered them (``offered_qos_profiles`` of rosbag2's metadata)."""
