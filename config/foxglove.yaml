@@ -23,6 +23,12 @@
     discovery_period_s: 0.2        # wall time between looks for new topics and viewers
     service_timeout_s: 5.0         # wait for a node's parameter services
     flood_requests_per_s: 50.0     # subscribe/unsubscribe requests a second that count as a flood
+    # A fleet (docs/fleet.md): the vehicles drawn, each from its topics under /<name>/, its
+    # airframe (vehicle_name) per vehicle; the parameter nodes and client topics are each
+    # vehicle's. Empty: the one vehicle of this node's namespace.
+    fleet:
+      vehicles: []
+      airframes: []
     scene:
       period_s: 0.05               # sim time between updates of the 3D view
       path_spacing_m: 0.02         # one point of the flown path per 2 cm of travel

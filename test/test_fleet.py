@@ -288,3 +288,44 @@ def test_lockstep_a_vehicle_whose_controller_dies_stops_the_run_naming_it(ros_do
     errors = lines_of(processes, 'sim_node', 'gone from the graph')
     assert errors and errors[-1].rsplit(': ', 1)[-1] == '/hummingbird_1/position_controller', \
         processes.lines[-10:]
+
+
+# -- Foxglove ------------------------------------------------------------------------------
+def test_foxglove_draws_every_vehicle_of_the_fleet_with_its_reference(ros_domain, tmp_path):
+    """One bridge for the world: the 3D view holds each vehicle (ids under its name), its
+    reference and its path ahead, where the vehicle is; its parameters are served per
+    vehicle; the figures are the engine's."""
+    from foxglove_client import decode, double, message_fields
+    from test_foxglove import SCENE, Launch
+    launch = Launch(tmp_path / 'run', '--vehicles', '2', '--duration', '12')
+    client = launch.client()
+    try:
+        client.wait_channel('/hummingbird_1/odometry_sensor1/odometry')
+        scene = client.subscribe(SCENE)
+
+        def both_drawn() -> bool:
+            if not client.messages[scene]:
+                return False
+            update = decode(client.messages[scene][-1].payload, 'foxglove.SceneUpdate',
+                            message_fields(client.channel(SCENE)['schema']))
+            ids = {e['id'][0].decode() for e in update.get('entities', [])}
+            return {'hummingbird_0/vehicle', 'hummingbird_1/vehicle',
+                    'hummingbird_1/path_ahead'} <= ids
+        assert client.pump(both_drawn, 240.0)
+        update = decode(client.messages[scene][-1].payload, 'foxglove.SceneUpdate',
+                        message_fields(client.channel(SCENE)['schema']))
+    finally:
+        client.close()
+    report = launch.finish()
+    entities = {e['id'][0].decode(): e for e in update['entities']}
+
+    def x_of(point) -> float:   # protobuf leaves a field at 0 out
+        return double(point['x'][0]) if 'x' in point else 0.0
+    x = {name: x_of(entities[f'{name}/vehicle']['cubes'][0]['pose'][0]['position'][0])
+         for name in ('hummingbird_0', 'hummingbird_1')}
+    spacing = shorthand_fleet(2, None).vehicles[1].offset_m[0]
+    assert x['hummingbird_1'] - x['hummingbird_0'] == pytest.approx(spacing, abs=0.05)
+    ahead = entities['hummingbird_1/path_ahead']['lines'][0]['points']
+    assert all(x_of(p) >= spacing - 0.05 for p in ahead)   # its own path, moved
+    engine = _engine_fleet(shorthand_fleet(2, None), RunSpec(duration_s=12.0))
+    assert {n: (v['ise'], v['isci'], v['samples']) for n, v in report['vehicles'].items()} == engine

@@ -91,9 +91,6 @@ def _cmd_launch(args: argparse.Namespace) -> int:
     graph = run_graph(spec, graph_options_)
     check_run_spec(args, spec, graph)
     fleet = fleet_from_args(args, spec)
-    if fleet is not None and args.foxglove is not None:
-        raise CliError('--foxglove draws one vehicle; with --fleet or --vehicles fly without it '
-                       '(docs/fleet.md)')
     if fleet is not None and spec.external_reference:
         raise CliError('--trajectory external: a fleet flies trajectories of '
                        'config/trajectories.yaml')

@@ -11,6 +11,7 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Any, Iterable, Mapping
 
+from fmfc_ros.params.files import ParameterError
 from fmfc_ros.params.patterns import TopicFilter
 from fmfc_ros.params.spec import Spec, read_params
 
@@ -42,6 +43,11 @@ BRIDGE_SPECS = (
          'the parameters of parameter_nodes): auto only on a loopback address, allow always '
          '(fmfc launch --foxglove-control), refuse never; reads are always served',
          choices=('auto', 'allow', 'refuse')),
+    Spec('fleet.vehicles', 'str[]', 'a fleet: the vehicles drawn, each from its own topics under '
+         '/<name>/, with its own nodes\' parameters and client topics (empty: one vehicle, '
+         'this node\'s namespace)'),
+    Spec('fleet.airframes', 'str[]', 'a fleet: per vehicle, its vehicle_name (what the view '
+         'draws; empty: this node\'s vehicle_name for all)'),
 )
 
 
@@ -63,6 +69,9 @@ class BridgeSettings:
     #: What clients may change (``control_policy``), and the parameter that said so.
     control: 'ControlPolicy'
     client_control_setting: str
+    #: A fleet's vehicles and their airframes (empty: one vehicle, the node's namespace).
+    vehicles: tuple[str, ...] = ()
+    airframes: tuple[str, ...] = ()
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any], where: str) -> 'BridgeSettings':
@@ -71,7 +80,16 @@ class BridgeSettings:
                    v['scene_topic'], tuple(v['parameter_nodes']), tuple(v['client_topics']),
                    v['subscription_linger_s'], v['discovery_period_s'], v['service_timeout_s'],
                    v['client_pose_height_m'], v['flood_requests_per_s'],
-                   control_policy(v['host'], v['client_control']), v['client_control'])
+                   control_policy(v['host'], v['client_control']), v['client_control'],
+                   tuple(v['fleet.vehicles']), _airframes(v, where))
+
+
+def _airframes(v: Mapping[str, Any], where: str) -> tuple[str, ...]:
+    names, airframes = tuple(v['fleet.vehicles']), tuple(v['fleet.airframes'])
+    if airframes and len(airframes) != len(names):
+        raise ParameterError(f"{where}: parameter 'fleet.airframes' has {len(airframes)} entries; "
+                             f"'fleet.vehicles' has {len(names)}: one per vehicle (or none)")
+    return airframes
 
 
 # -- who may steer ---------------------------------------------------------------------------

@@ -194,8 +194,10 @@ def _finite(values) -> bool:
 class FlightScene:
     """The state the view is drawn from, fed with the graph's samples."""
 
-    def __init__(self, settings: SceneSettings) -> None:
+    def __init__(self, settings: SceneSettings, name: str = '') -> None:
+        """``name``: a fleet's vehicle; its entities' ids start with ``<name>/``."""
         self.settings = settings
+        self.name = name
         self.period_ns = max(1, int(round(settings.period_s * NS_PER_S)))
         self.queue = ReferenceQueue()
         self._trajectory: Callable[[int], ReferenceSample] | None = None
@@ -288,7 +290,11 @@ class FlightScene:
             self._first_chunk += 1
 
     def _chunk_id(self, absolute: int) -> str:
-        return f'flown_path/{absolute}'
+        return self.entity_id(f'flown_path/{absolute}')
+
+    def entity_id(self, base: str) -> str:
+        """An entity's id: ``base``, under the vehicle's name in a fleet."""
+        return f'{self.name}/{base}' if self.name else base
 
     def _chunk_entity(self, index: int, now_ns: int) -> Entity:
         points = self._chunks[index]
@@ -306,11 +312,11 @@ class FlightScene:
                 out.append(wind)
         reference = self.queue.at(now_ns)
         if reference is not None:
-            out.append(Entity('reference', now_ns,
+            out.append(Entity(self.entity_id('reference'), now_ns,
                               (Sphere(reference.position_m, 0.06, REFERENCE_COLOR),)))
         ahead = self._ahead(now_ns, reference)
         if len(ahead) >= 2:
-            out.append(Entity('path_ahead', now_ns, (Line(tuple(ahead), 0.015,
+            out.append(Entity(self.entity_id('path_ahead'), now_ns, (Line(tuple(ahead), 0.015,
                                                           REFERENCE_COLOR),)))
         return out
 
@@ -338,7 +344,7 @@ class FlightScene:
             parts.append(Cylinder(_add(position, rotate(q, _add(axis, (0.0, 0.0, 0.03)))), q,
                                   s.rotor_diameter_m, 0.005, ROTOR_COLOR))
         parts.append(Arrow(position, q, 1.2 * arm, 0.015, 0.06, 0.04, HEADING_COLOR))
-        return Entity('vehicle', now_ns, tuple(parts))
+        return Entity(self.entity_id('vehicle'), now_ns, tuple(parts))
 
     def _wind_entity(self, now_ns: int) -> Entity | None:
         speed = math.sqrt(sum(c * c for c in self._wind_m_s))
@@ -347,5 +353,5 @@ class FlightScene:
         length = speed * self.settings.wind_arrow_s
         head = min(0.1, 0.3 * length)
         _, position, _ = self._pose
-        return Entity('wind', now_ns, (Arrow(position, quat_from_x_axis(self._wind_m_s),
+        return Entity(self.entity_id('wind'), now_ns, (Arrow(position, quat_from_x_axis(self._wind_m_s),
                                              length - head, 0.02, head, 0.06, WIND_COLOR),))

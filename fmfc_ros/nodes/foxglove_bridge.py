@@ -69,7 +69,7 @@ from fmfc_ros.runtime.node import FmfcNode
 from fmfc_ros.runtime.process import run_node
 from fmfc_ros.runtime.qos import viewer_qos
 from fmfc_ros.params.files import ParameterError
-from fmfc_ros.model.trajectories import trajectory_from_params
+from fmfc_ros.loops.reference import reference_trajectory
 from fmfc_ros.messages.wire import MessageError, from_time, pose_reference, reference_samples, to_time
 
 #: Wall time between two looks at the work handed over by the SDK's threads.
@@ -202,7 +202,11 @@ class FoxgloveBridgeNode(FmfcNode):
         self.params = params
         self.settings = settings = BridgeSettings.from_params(params, self.where)
         self.serves = settings.serves
-        self.scene = core.FlightScene(core.SceneSettings.from_params(params, self.where))
+        #: The vehicles drawn: '' for this namespace's one, a fleet's names otherwise.
+        self.vehicles = settings.vehicles or ('',)
+        self.scenes = {v: core.FlightScene(core.SceneSettings.from_params(
+            self._airframe_params(params, i), self.where), v) for i, v in enumerate(self.vehicles)}
+        self.scene = self.scenes[self.vehicles[0]]
         self._stamp_lead = StampLead.from_params(params, self.where)
         self._timeout_s = settings.service_timeout_s
         self._now_ns = 0
@@ -220,7 +224,9 @@ class FoxgloveBridgeNode(FmfcNode):
         self._handlers: dict[str, Callable[[bytes], None]] = {'/clock': self._on_clock}
         for key, handler in (('ground_truth', self._on_truth), ('wind_speed', self._on_wind),
                              ('trajectory', self._on_trajectory), ('pose', self._on_pose)):
-            self._handlers[self.resolve_topic_name(self.topic(key))] = handler
+            for vehicle in self.vehicles:
+                self._handlers[self._vehicle_topic(vehicle, key)] = (
+                    lambda data, h=handler, v=vehicle: h(self.scenes[v], data))
 
         # Client publishing: the publishers exist from the start, so they are matched
         # before a client's first message (a writer's first samples before a match are lost).
@@ -229,20 +235,23 @@ class FoxgloveBridgeNode(FmfcNode):
                 raise ParameterError(f'parameter \'client_topics\': {key!r}; accepted: '
                                      f'{", ".join(CLIENT_TYPES)}')
         self._client_publishers = {
-            self.resolve_topic_name(self.topic(key)): (CLIENT_TYPES[key], self.create_publisher(
-                CLIENT_TYPES[key], self.topic(key), self.output_qos()))
-            for key in settings.client_topics}
+            self._vehicle_topic(v, key): (CLIENT_TYPES[key], self.create_publisher(
+                CLIENT_TYPES[key], self._vehicle_topic(v, key), self.output_qos()))
+            for key in settings.client_topics for v in self.vehicles}
         self._client_allowed = {t: f'{c.__module__.split(".")[0]}/msg/{c.__name__}'
                                 for t, (c, _) in self._client_publishers.items()}
         self._client_channels: dict[tuple[int, int], tuple[str, str]] = {}
         self._client_lock = threading.Lock()
 
         # Parameters of the served nodes, and the trajectory generator's for the path ahead.
-        ns = self.get_namespace().rstrip('/')
+        own = self.get_namespace().rstrip('/')
+        spaces = {v: f'/{v}' if v else own for v in self.vehicles}
         self.remote = {f'{ns}/{name}': RemoteParameters(self, f'{ns}/{name}', self._changed)
-                       for name in settings.parameter_nodes}
-        self._generator = RemoteParameters(self, f'{ns}/trajectory_generator',
-                                           self._generator_changed)
+                       for ns in spaces.values() for name in settings.parameter_nodes}
+        self._generators = {v: RemoteParameters(
+            self, f'{ns}/trajectory_generator',
+            lambda fqn, names, v=v: self._generator_changed(v, fqn, names))
+            for v, ns in spaces.items()}
         self.create_subscription(ParameterEvent, '/parameter_events', self._on_parameter_event,
                                  qos_profile_parameter_events)
 
@@ -305,7 +314,7 @@ class FoxgloveBridgeNode(FmfcNode):
             self.channels[topic] = foxglove.Channel(
                 topic, message_encoding='cdr', context=self._fg_context,
                 schema=Schema(name=types[0], encoding='ros2msg', data=schema.encode()))
-        for remote in (*self.remote.values(), self._generator):
+        for remote in (*self.remote.values(), *self._generators.values()):
             remote.poll()
         self._reconcile()
 
@@ -356,32 +365,48 @@ class FoxgloveBridgeNode(FmfcNode):
         self._now_ns = now
         self.server.broadcast_time(now)
         if self.scene_channel.has_sinks() and self.scene.due(now):
-            if self._scene_full.is_set():
-                self._scene_full.clear()
-                update = self.scene.all_entities(now)
-            else:
-                update = self.scene.update(now)
+            full = self._scene_full.is_set()
+            self._scene_full.clear()
+            updates = [scene.all_entities(now) if full else scene.update(now)
+                       for scene in self.scenes.values()]
+            update = core.SceneUpdate(tuple(e for u in updates for e in u.entities),
+                                      tuple(d for u in updates for d in u.deletions))
             self.scene_channel.log(scene_message(update), log_time=now)
 
-    def _on_truth(self, data: bytes) -> None:
+    def _vehicle_topic(self, vehicle: str, key: str) -> str:
+        """Topic ``key`` of ``vehicle`` (a fleet's, under ``/<vehicle>/``), full name."""
+        topic = self.topic(key)
+        return f'/{vehicle}/{topic}' if vehicle and not topic.startswith('/') else \
+            self.resolve_topic_name(topic)
+
+    def _airframe_params(self, params, index: int):
+        """The parameters the view of vehicle ``index`` is drawn from: this node's, with the
+        fleet's airframe for it (``fleet.airframes``)."""
+        airframes = self.settings.airframes
+        if not airframes:
+            return params
+        from fmfc_ros.graph.node_types import merged_parameters
+        drawn = merged_parameters('foxglove_bridge', '', {'vehicle_name': airframes[index]})
+        return {**params, **{k: v for k, v in drawn.items() if k.startswith('vehicle')}}
+
+    def _on_truth(self, scene, data: bytes) -> None:
         odom = cdr.decode_odometry(data)
-        self.scene.truth(odom.stamp_ns, odom.position_m, odom.orientation_wxyz)
+        scene.truth(odom.stamp_ns, odom.position_m, odom.orientation_wxyz)
 
-    def _on_wind(self, data: bytes) -> None:
+    def _on_wind(self, scene, data: bytes) -> None:
         v = deserialize_message(data, Vector3Stamped).vector
-        self.scene.wind((v.x, v.y, v.z))
+        scene.wind((v.x, v.y, v.z))
 
-    def _on_trajectory(self, data: bytes) -> None:
+    def _on_trajectory(self, scene, data: bytes) -> None:
         msg = deserialize_message(data, MultiDOFJointTrajectory)
-        self.scene.references(reference_samples(msg, self._now_ns))
+        scene.references(reference_samples(msg, self._now_ns))
 
-    def _on_pose(self, data: bytes) -> None:
-        self.scene.references([pose_reference(deserialize_message(data, PoseStamped),
-                                              self._now_ns)])
+    def _on_pose(self, scene, data: bytes) -> None:
+        scene.references([pose_reference(deserialize_message(data, PoseStamped), self._now_ns)])
 
     # -- parameters --------------------------------------------------------------------------
     def _on_parameter_event(self, msg: ParameterEvent) -> None:
-        for remote in (*self.remote.values(), self._generator):
+        for remote in (*self.remote.values(), *self._generators.values()):
             remote.event(msg)
 
     def _changed(self, fqn: str, names: list[str]) -> None:
@@ -390,17 +415,19 @@ class FoxgloveBridgeNode(FmfcNode):
             foxglove_parameter(foxglove_parameter_name(fqn, n), *values[n])
             for n in names if n in values and values[n][0] is not None])
 
-    def _generator_changed(self, fqn: str, names: list[str]) -> None:
-        if not any(n == 'trajectory' or n.startswith('trajectories.') for n in names):
+    def _generator_changed(self, vehicle: str, fqn: str, names: list[str]) -> None:
+        if not any(n == 'trajectory' or n.startswith('trajectories.') or
+                   n == 'trajectory_offset_m' for n in names):
             return
-        params = {n: v for n, (_, v) in self._generator.values().items()}
+        params = {n: v for n, (_, v) in self._generators[vehicle].values().items()}
+        scene = self.scenes[vehicle]
         try:
-            trajectory = trajectory_from_params(params['trajectory'], params, fqn)
+            trajectory = reference_trajectory(params, fqn)
         except (KeyError, ParameterError, ValueError) as exc:
             self.get_logger().warning(f'path ahead from the queued references only: {exc}')
-            self.scene.follow(None)
+            scene.follow(None)
             return
-        self.scene.follow(trajectory.sample)
+        scene.follow(trajectory.sample)
 
     # Listener callbacks run on the SDK's threads.
     def on_get_parameters(self, client, param_names: list[str], request_id=None) -> list:

@@ -221,6 +221,12 @@ class GraphRun:
             extra[sim.key].update({'fleet.vehicles': list(self.fleet.names),
                                    'fleet.vehicle_files': self._write_vehicle_files()})
             extra[recorder.key]['fleet.vehicles'] = list(self.fleet.names)
+            if options.foxglove is not None:
+                bridge = self.graph.node_by_executable('foxglove_bridge')
+                extra[bridge.key].update({
+                    'fleet.vehicles': list(self.fleet.names),
+                    'fleet.airframes': [self._vehicle_sim_values(v)['vehicle_name']
+                                        for v in self.fleet.names]})
         if options.foxglove is not None:
             bridge = self.graph.node_by_executable('foxglove_bridge')
             extra[bridge.name].update({'host': options.foxglove[0], 'port': options.foxglove[1]})
