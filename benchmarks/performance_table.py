@@ -286,6 +286,13 @@ def render(results: dict[str, Any]) -> str:
              f"{meta['load_end']:.1f} at the end. Old-against-new ratios ran both trees in "
              f"that run (old: {ISSUE_15_BASELINE}, the commit issue 15 measured). Figures "
              'from other runs do not compare: speed moves from hour to hour here.', '']
+    later = meta.get('runs', {})
+    if later:
+        lines[0] += (' Run again since, each alone (`run_all.py --only`), so their rows are '
+                     'from these runs: ' + '; '.join(
+                         f"`{name}` of {r['commit']} on {r['started']} (UTC), {r['minutes']:.0f} "
+                         f"min, load {r['load_start']:.1f} to {r['load_end']:.1f}"
+                         for name, r in later.items()) + '.')
     lines += _issue_15_rows(results)
     lines += ['', '| benchmark | measured | target |', '|---|---|---|']
     for name, render_one in RENDERERS.items():
@@ -295,7 +302,44 @@ def render(results: dict[str, Any]) -> str:
             continue
         for bench, measured, target in render_one(figures):
             lines.append(f'| {bench} | {measured} | {target} |')
+    fleet = results['benchmarks'].get('bench_fleet')
+    if fleet is not None:
+        lines += ['', *_fleet_table(fleet)]
     return '\n'.join(lines)
+
+
+_COMPOSE_LABELS = {'none': 'graph, a process per node', 'vehicle': 'graph, a process per vehicle',
+                   'all': 'graph, one process'}
+
+
+def _fleet(f: dict) -> list[tuple[str, str, str]]:
+    graph = ', '.join(f"{_COMPOSE_LABELS.get(c, c)} N = {max(rows, key=int)}: "
+                      f"{rows[max(rows, key=int)]['against_one']:.2f}" for c, rows in f['graph'].items())
+    engine = f['engine'][max(f['engine'], key=int)]
+    return [('a fleet\'s cost per vehicle-step against one vehicle (`bench_fleet.py`, the table '
+             'below)', f"{graph}; engine N = {max(f['engine'], key=int)}: "
+             f"{engine['against_one']:.2f}; every vehicle over the graph flew the engine's ISE "
+             f"and ISCI: {_yes(f['graph_equals_engine'])}", '')]
+
+
+def _fleet_table(f: dict) -> list[str]:
+    """The scaling table: ms per vehicle-step and its ratio to N = 1, per way of flying."""
+    columns = [(_COMPOSE_LABELS.get(c, c), rows) for c, rows in f['graph'].items()]
+    columns.append(('engine', f['engine']))
+    sizes = sorted({int(n) for _, rows in columns for n in rows})
+    lines = [f"A fleet's lockstep square (`bench_fleet.py`: {f['graph_duration_s']:g} s of sim "
+             f"time over the graph, {f['engine_duration_s']:g} s in the engine): wall time per "
+             'vehicle-step, and against one vehicle flown the same way.', '',
+             '| vehicles | ' + ' | '.join(name for name, _ in columns) + ' |',
+             '|---|' + '---|' * len(columns)]
+    for n in sizes:
+        cells = []
+        for _, rows in columns:
+            row = rows.get(str(n))
+            cells.append(f"{row['per_vehicle_step_ms']:.3f} ms ({row['against_one']:.2f})"
+                         if row else '-')
+        lines.append(f'| {n} | ' + ' | '.join(cells) + ' |')
+    return lines
 
 
 def replace_block(text: str, block: str) -> str:
@@ -310,3 +354,6 @@ def current_block(text: str) -> str:
     if not match:
         raise ValueError(f'README has no generated performance block ({BEGIN})')
     return match.group(1)
+
+
+RENDERERS['bench_fleet'] = _fleet

@@ -9,6 +9,12 @@ Timings vary with the load of these shared machines; compare ratios measured in 
 run, never absolute times across runs. No timing is ever a test assertion.
 
     python benchmarks/run_all.py [--rotorpy-python PATH] [--no-soak] [--render]
+    python benchmarks/run_all.py --only bench_fleet [...]   # those again, the rest kept
+
+``--only`` runs the named benchmarks and replaces their figures in ``results.json``,
+keeping every other benchmark's from its own run; each benchmark's commit, time and load
+are kept beside its figures (``meta.runs``), and README says which rows came from which
+run. A ratio is always one run's: a benchmark compares within itself.
 """
 from __future__ import annotations
 
@@ -33,7 +39,8 @@ RESULTS = HERE / 'results.json'
 README = REPO / 'README.md'
 BENCHMARKS = ('bench_fuzzy', 'bench_control_step', 'bench_cdr', 'bench_engine',
               'bench_graph_lockstep', 'bench_startup', 'bench_realtime_jitter', 'bench_recorder',
-              'bench_foxglove', 'delay_margin', 'bench_table', 'bench_studies', 'bench_first_run')
+              'bench_foxglove', 'delay_margin', 'bench_table', 'bench_studies', 'bench_first_run',
+              'bench_fleet')
 
 
 def _commit() -> str:
@@ -59,6 +66,35 @@ def write_readme(results: dict) -> None:
     README.write_text(performance_table.replace_block(text, performance_table.render(results)))
 
 
+def _run_one(name: str, rotorpy_python: str | None) -> dict:
+    print(f'== {name} ==', flush=True)
+    if name == 'soak':
+        return _soak(600.0)
+    argv_one = ['--rotorpy-python', rotorpy_python] if (
+        name == 'bench_engine' and rotorpy_python) else []
+    figures = importlib.import_module(name).main(argv_one)
+    print(flush=True)
+    return figures
+
+
+def _run_only(args) -> int:
+    """``--only``: the named benchmarks again, each with its own provenance."""
+    results = json.loads(RESULTS.read_text())
+    runs = results['meta'].setdefault('runs', {})
+    for name in args.only:
+        started = datetime.datetime.now(datetime.timezone.utc)
+        load_start, t0 = os.getloadavg()[0], time.monotonic()
+        results['benchmarks'][name] = _run_one(name, args.rotorpy_python)
+        runs[name] = {'commit': _commit(), 'started': started.strftime('%Y-%m-%d %H:%M'),
+                      'load_start': load_start, 'load_end': os.getloadavg()[0],
+                      'minutes': (time.monotonic() - t0) / 60.0}
+    RESULTS.write_text(json.dumps(results, indent=1, default=str) + '\n')
+    write_readme(results)
+    print(f'written: {RESULTS.relative_to(REPO)} ({", ".join(args.only)}) and README.md\'s '
+          'performance section')
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--rotorpy-python', default=os.environ.get('ROTORPY_PYTHON'),
@@ -66,23 +102,23 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--no-soak', action='store_true', help='skip the 10-minute soak')
     parser.add_argument('--render', action='store_true',
                         help='only re-render README from benchmarks/results.json')
+    parser.add_argument('--only', nargs='+', metavar='NAME', choices=BENCHMARKS + ('soak',),
+                        help='run only these benchmarks; keep the others\' recorded figures')
     args = parser.parse_args(argv)
     if args.render:
         write_readme(json.loads(RESULTS.read_text()))
         return 0
+    if args.only:
+        return _run_only(args)
     started = datetime.datetime.now(datetime.timezone.utc)
     clock = time.monotonic()
     meta = {'commit': _commit(), 'started': started.strftime('%Y-%m-%d %H:%M'),
             'load_start': os.getloadavg()[0], 'seconds': {}}
     figures: dict[str, dict] = {}
     for name in BENCHMARKS:
-        print(f'== {name} ==', flush=True)
-        argv_one = ['--rotorpy-python', args.rotorpy_python] if (
-            name == 'bench_engine' and args.rotorpy_python) else []
         t0 = time.monotonic()
-        figures[name] = importlib.import_module(name).main(argv_one)
+        figures[name] = _run_one(name, args.rotorpy_python)
         meta['seconds'][name] = time.monotonic() - t0
-        print(flush=True)
     if not args.no_soak:
         print('== soak ==', flush=True)
         t0 = time.monotonic()
