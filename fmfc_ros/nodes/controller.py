@@ -53,6 +53,7 @@ class ControllerNode(FmfcNode):
         # Staleness is judged in sim time, at every tick of /clock.
         self.create_subscription(ClockMessage, '/clock', self._on_clock_cdr, self.clock_qos(),
                                  raw=True)
+        self.own_the_clock()
 
     # -- what a controller node provides ---------------------------------------------------
     command_type: type = JointState
@@ -99,6 +100,7 @@ class ControllerNode(FmfcNode):
         except MessageError as exc:
             self.rejections('clock-shape', f'/clock tick refused: {exc}')
             return
+        self.take_sim_time(now_ns)
         command = self.loop.tick(now_ns)
         self.log_events(self.loop.events.drain())
         if command is not None:

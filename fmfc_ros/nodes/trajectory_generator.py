@@ -31,6 +31,7 @@ class TrajectoryGeneratorNode(FmfcNode):
         self.publisher = self.latched_publisher(MultiDOFJointTrajectory, 'trajectory',
                                                 snapshot=self._window)
         self.create_subscription(Clock, '/clock', self._on_clock_cdr, self.clock_qos(), raw=True)
+        self.own_the_clock()
         self.start_handshake(['/clock'])
 
     def _on_clock_cdr(self, data: bytes) -> None:
@@ -41,6 +42,7 @@ class TrajectoryGeneratorNode(FmfcNode):
         except MessageError as exc:
             self.rejections('clock-shape', f'/clock tick refused: {exc}')
             return
+        self.take_sim_time(now)
         for sample in self.loop.tick(now):
             self.publisher.publish(cdr.encode_trajectory([sample]))
 

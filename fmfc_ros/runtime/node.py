@@ -14,7 +14,9 @@ from __future__ import annotations
 
 from typing import Any, Callable, Iterable
 
+from rclpy.clock import ClockType
 from rclpy.node import Node
+from rclpy.time import Time
 from rclpy.qos import QoSProfile
 
 from fmfc_ros.graph.node_types import NodeType, node_type
@@ -48,6 +50,7 @@ class FmfcNode(Node):
             if 'loop.max_stamp_lead_s' in values else None
         self.rejections = RateLimitedLog(self.get_logger())
         self.participant: LockstepParticipant | None = None
+        self._owns_clock = False
 
     # -- parameters ------------------------------------------------------------------
     def parameter_values(self) -> dict[str, Any]:
@@ -90,6 +93,34 @@ class FmfcNode(Node):
         """Why an input stamped ``stamp_ns`` is refused as from the future, or None
         (``loop.max_stamp_lead_s``; not checked before the clock has started)."""
         return self._stamp_lead.refusal(stamp_ns, self.get_clock().now().nanoseconds)
+
+    # -- sim time ------------------------------------------------------------------------
+    def own_the_clock(self) -> None:
+        """This node subscribes /clock itself (raw, for its loop): with ``use_sim_time``,
+        its ROS clock is set from those ticks (``take_sim_time``) and rclpy's time source
+        does not subscribe /clock a second time, which had every tick delivered to the
+        node twice (a lockstep step's DDS deliveries: 3 of them, one per such node, were
+        these copies). Without ``use_sim_time`` nothing changes."""
+        source = self._time_source
+        if not self.get_parameter('use_sim_time').value:
+            return
+        if source._clock_sub is not None:
+            self.destroy_subscription(source._clock_sub)
+            source._clock_sub = None
+        # rclpy would subscribe again when use_sim_time is set at run time.
+        source._subscribe_to_clock_topic = lambda: None
+        self._owns_clock = True
+
+    def take_sim_time(self, now_ns: int) -> None:
+        """A /clock tick this node took: its ROS clock reads ``now_ns`` from here on (as
+        rclpy's time source would have set it from its own copy)."""
+        if not self._owns_clock:
+            return
+        source = self._time_source
+        now = Time(nanoseconds=now_ns, clock_type=ClockType.ROS_TIME)
+        source._last_time_set = now
+        for clock in source._associated_clocks:
+            clock.set_ros_time_override(now)
 
     # -- logging -------------------------------------------------------------------------
     def log_events(self, events: Iterable[LoopEvent]) -> None:
