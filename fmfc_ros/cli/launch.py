@@ -10,6 +10,7 @@ from pathlib import Path
 
 from fmfc_ros.cli import options
 from fmfc_ros.cli.common import CliError, add_run_options, check_run_spec, run_spec_from_args
+from fmfc_ros.graph.composition import COMPOSE_MODES
 
 
 def default_run_directory(controller: str, trajectory: str, scenario: str) -> Path:
@@ -64,6 +65,7 @@ def graph_options(args: argparse.Namespace, quiet: bool, keep_lines: bool = Fals
                         record=not args.no_bag, bag_path=Path(args.bag) if args.bag else None,
                         force=args.force, rt_priority=args.rt_priority,
                         spawn=getattr(args, 'spawn', 'fork'), programs=Programs(NODE_EXECUTABLES),
+                        compose=getattr(args, 'compose', 'none'),
                         output=None if quiet else sys.stdout, keep_lines=keep_lines)
 
 
@@ -180,6 +182,11 @@ def _add_launch_parser(sub) -> None:
                              'imported rclpy and numba (the default: start-up costs a '
                              'fraction of the CPU); exec: each node started as its own '
                              'executable')
+    launch.add_argument('--compose', default='none', choices=COMPOSE_MODES,
+                        help='none: each node its own process (the default); vehicle: each '
+                             "vehicle's trajectory generator and controllers in one process "
+                             'per namespace; all: every node in one process, one executor '
+                             '(fmfc_container; docs/graph.md, "Composition")')
     launch.set_defaults(func=_cmd_launch)
 
 

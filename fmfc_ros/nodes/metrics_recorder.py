@@ -321,6 +321,14 @@ def spin_and_drain(node: MetricsRecorderNode, quiet_s: float = 0.3, limit_s: flo
     executor.add_node(node)
     while not stop.requested():
         executor.spin_once(timeout_sec=0.1)
+    drain(node, executor, quiet_s, limit_s)
+    executor.remove_node(node)
+
+
+def drain(node: MetricsRecorderNode, executor, quiet_s: float = 0.3, limit_s: float = 10.0) -> None:
+    """``spin_and_drain``'s second half: spin ``executor`` until it has found nothing for
+    the recorder to take for ``quiet_s`` (``limit_s`` at most); also what a container runs
+    after the simulator's loop or a stop (``fmfc_ros.nodes.container``)."""
     deadline = time.monotonic() + limit_s
     wait_s = 0.05
     empty_returns_needed = max(1, math.ceil(quiet_s / wait_s))
@@ -343,7 +351,6 @@ def spin_and_drain(node: MetricsRecorderNode, quiet_s: float = 0.3, limit_s: flo
         node.get_logger().warning(
             f'messages still arriving {limit_s:g} s after the stop '
             f"({node.drain['messages']} taken meanwhile): the bag ends there")
-    executor.remove_node(node)
 
 
 def main(args=None) -> int:

@@ -5,12 +5,17 @@ round trip here (docs/graph.md, "Executors and speed"); it is driven by ``spin_o
 its ``spin()`` busy-loops without delivering messages across processes in this build of
 the wheels (docs/graph.md). ``single``: the SingleThreadedExecutor. The
 MultiThreadedExecutor is far too slow for lockstep here (under 10 round trips/s).
+
+A process that runs several nodes (``runtime.container``) has one executor for them all
+(``for_the_process``): a ``Spinner`` spins that one, so the simulator's loop, waiting in
+it, takes every composed node's callbacks too.
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import time
-from typing import Callable
+from typing import Callable, Iterator
 
 import rclpy
 
@@ -32,6 +37,20 @@ def make_executor():
     return SingleThreadedExecutor()
 
 
+#: The executor of a container's nodes while it runs (``for_the_process``), else None.
+_process_executor: list = []
+
+
+@contextlib.contextmanager
+def for_the_process(executor) -> Iterator[None]:
+    """Within this block every ``Spinner`` spins ``executor`` (a container's one)."""
+    _process_executor.append(executor)
+    try:
+        yield
+    finally:
+        _process_executor.remove(executor)
+
+
 def running() -> bool:
     """No stop requested and rclpy still up."""
     return not stop.requested() and rclpy.ok()
@@ -49,13 +68,14 @@ def spin_until_stopped(node) -> None:
 
 
 class Spinner:
-    """One node's executor, spun until a condition holds (the simulator's loops)."""
+    """One node's executor, spun until a condition holds (the simulator's loops); in a
+    container, the process's executor (``for_the_process``), which holds every node."""
 
     #: Longest single wait, so that a stop is seen within it.
     POLL_S = 0.1
 
     def __init__(self, node) -> None:
-        self.executor = make_executor()
+        self.executor = _process_executor[-1] if _process_executor else make_executor()
         self.executor.add_node(node)
 
     def spin_until(self, done: Callable[[], bool], timeout_s: float) -> bool:

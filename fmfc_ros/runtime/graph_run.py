@@ -60,6 +60,8 @@ class GraphOptions:
     spawn: str = 'exec'
     #: The programs that may be forked (``Programs(fmfc_ros.nodes.programs.NODE_EXECUTABLES)``).
     programs: Programs | None = None
+    #: Which nodes share a process (``fmfc_ros.graph.composition``: none, vehicle, all).
+    compose: str = 'none'
     output: TextIO | None = None          # where the nodes' logs go (None: nowhere)
     keep_lines: bool = False              # keep the logs in LaunchResult.lines
 
@@ -149,7 +151,8 @@ class GraphRun:
                                         domain_id=options.domain_id, output=options.output,
                                         keep_lines=options.keep_lines,
                                         log_path=self.log_path, spawn=options.spawn,
-                                        programs=options.programs)
+                                        programs=options.programs,
+                                        compose=options.compose)
 
     def _sim(self):
         return self.graph.node_by_executable('sim_node')
@@ -209,6 +212,7 @@ class GraphRun:
         from fmfc_ros.model.provenance import provenance
         config: dict[str, Any] = {'run': {**self.names, 'mode': self.options.mode,
                                           'namespace': self.options.namespace,
+                                          'compose': self.options.compose,
                                           'duration_s': self.duration_s,
                                           'graph': str(self.graph.path),
                                           **{k: v for k, v in graph_args.items()},

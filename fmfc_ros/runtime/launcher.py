@@ -19,6 +19,10 @@ has imported what they run (``fmfc_ros.runtime.fork``: the same entry points, ea
 process of its own, at a fraction of the start-up CPU). Even then a node with a launch
 prefix (``chrt``), another package's executable, a restart, or a launcher that already
 runs threads of its own (``fmfc table``'s parallel runs) is exec'd.
+
+Composition (``compose``, ``fmfc_ros.graph.composition``): ``vehicle`` or ``all`` run some
+nodes together in one container process (``fmfc_container``); a container is started,
+watched and stopped as one node, the simulator's rules applying to the one that runs it.
 """
 from __future__ import annotations
 
@@ -33,6 +37,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, TextIO
 
+from fmfc_ros.graph.composition import Container, compose as composed, executables_of
 from fmfc_ros.graph.file import Graph, NodeLaunch
 from fmfc_ros.runtime import fork as zygote
 from fmfc_ros.runtime import stop
@@ -91,7 +96,7 @@ def launch_environment(domain_id: int | None = None) -> dict[str, str]:
 
 @dataclass
 class RunningNode:
-    launch: NodeLaunch
+    launch: NodeLaunch | Container
     process: subprocess.Popen | zygote.ForkedProcess
     pump: threading.Thread
 
@@ -135,12 +140,15 @@ class GraphProcesses:
                  extra_params: Mapping[str, Mapping[str, Any]] | None = None,
                  domain_id: int | None = None, output: TextIO | None = sys.stdout,
                  keep_lines: bool = False, log_path: Path | None = None,
-                 spawn: str = 'exec', programs: Programs | None = None) -> None:
+                 spawn: str = 'exec', programs: Programs | None = None,
+                 compose: str = 'none') -> None:
         if spawn not in SPAWN_MODES:
             raise ValueError(f'spawn {spawn!r}; accepted: {", ".join(SPAWN_MODES)}')
         if spawn == 'fork' and programs is None:
             raise ValueError("spawn 'fork' needs the programs to fork (runtime.programs)")
         self.graph = graph
+        #: The processes: the graph's nodes, some composed into containers.
+        self.launches = composed(graph.nodes, compose)
         self.spawn = spawn
         #: The package's programs: forked (``fork``) and asked for their stacks on a stop
         #: they ignore (``stop.STACK_SIGNAL``; another program's default action would end it).
@@ -158,7 +166,10 @@ class GraphProcesses:
         self.nodes: dict[str, RunningNode] = {}
         self._interrupted = False
 
-    def command(self, node: NodeLaunch) -> list[str]:
+    def command(self, node: NodeLaunch | Container) -> list[str]:
+        if isinstance(node, Container):
+            return [*node.launch_prefix, resolve_executable(node.executable),
+                    *node.arguments(self.params_dir, self.extra)]
         inline = node.write_inline_parameters(self.params_dir, self.extra.get(node.name))
         return [*node.launch_prefix, resolve_executable(node.executable),
                 *node.ros_arguments(inline)]
@@ -209,7 +220,7 @@ class GraphProcesses:
     def start(self) -> None:
         """Start every node: the forkable ones forked (while this process has no thread
         but its own), then the pumps that stream their output."""
-        ordered = sorted(self.graph.nodes, key=lambda n: n.executable == REQUIRED_EXECUTABLE)
+        ordered = sorted(self.launches, key=lambda n: REQUIRED_EXECUTABLE in executables_of(n))
         forked = [n for n in ordered if self.forkable(n)]
         if forked and zygote.fork_safe():
             zygote.warm(self.programs, [n.executable for n in forked])
@@ -227,7 +238,7 @@ class GraphProcesses:
 
     def required(self) -> RunningNode | None:
         return next((n for n in self.nodes.values()
-                     if n.launch.executable == REQUIRED_EXECUTABLE), None)
+                     if REQUIRED_EXECUTABLE in executables_of(n.launch)), None)
 
     def wait(self, timeout_s: float | None = None) -> LaunchResult:
         """Until the simulator exits (or Ctrl-C, or ``timeout_s``), then stop the rest."""
@@ -276,7 +287,8 @@ class GraphProcesses:
     def stop(self, grace_s: float = 15.0) -> None:
         """SIGINT each group of STOP_ORDER and wait for it, then the others; escalate if
         they linger."""
-        groups = [[n for n in self.nodes.values() if n.launch.executable in executables]
+        groups = [[n for n in self.nodes.values()
+                   if set(executables_of(n.launch)) & set(executables)]
                   for executables in STOP_ORDER]
         grouped = {id(n) for group in groups for n in group}
         groups.append([n for n in self.nodes.values() if id(n) not in grouped])

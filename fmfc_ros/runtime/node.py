@@ -8,11 +8,14 @@ declares its node type, converts messages, calls its loop core and publishes.
 - Outputs are latched (``runtime.publishers``).
 - Lockstep: ``start_handshake`` makes the node a participant (``runtime.lockstep``).
 - Life: ``runtime.process.run_node`` builds, spins and tears it down; ``shutdown`` is the
-  hook to flush files first.
+  hook to flush files first. In a container (``runtime.container``) several nodes share
+  one process: each is built within ``built_with`` its own arguments.
 """
 from __future__ import annotations
 
-from typing import Any, Callable, Iterable
+import contextlib
+import threading
+from typing import Any, Callable, Iterable, Iterator
 
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
@@ -28,13 +31,31 @@ from fmfc_ros.runtime.parameters import NodeParameters
 from fmfc_ros.runtime.publishers import LatchedPublisher
 
 
+#: The rclpy ``Node`` options of the nodes being built in this thread (``built_with``).
+_building = threading.local()
+
+
+@contextlib.contextmanager
+def built_with(**options: Any) -> Iterator[None]:
+    """The package's nodes built within this block get these rclpy ``Node`` options
+    (``cli_args``, ``use_global_arguments``): how a container gives each of its nodes its
+    own name, namespace, params files and remaps in one context, as a ROS 2 component
+    container does; a node's constructor takes no arguments of its own."""
+    previous = getattr(_building, 'options', {})
+    _building.options = options
+    try:
+        yield
+    finally:
+        _building.options = previous
+
+
 class FmfcNode(Node):
     """Base of the package's nodes (see the module docstring)."""
 
     executable = ''
 
     def __init__(self, default_name: str | None = None) -> None:
-        super().__init__(default_name or self.executable)
+        super().__init__(default_name or self.executable, **getattr(_building, 'options', {}))
         self.latched: list[LatchedPublisher] = []
         self.node_type: NodeType = node_type(self.executable)
         self.where = f'node {self.get_fully_qualified_name()}'
