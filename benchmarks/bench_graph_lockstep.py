@@ -1,7 +1,8 @@
 """Lockstep speed of the full node graph on the paper's 50 s square (FiPD, nominal): an
 older commit's code (``--baseline``, default issue 15's commit, run from a ``git archive`` of it)
 against this tree, alternately in one run, as separate processes (``--composed`` adds this
-tree in one process, for a tree whose ``fmfc launch`` has that option); then the nodes' CPU in real time at 100 Hz, old against new.
+tree with every node in one process, ``fmfc launch --compose all``; bench_compose.py
+compares the ways to compose); then the nodes' CPU in real time at 100 Hz, old against new.
 
 Figures per variant (median over ``--rounds``): the command's wall time (what ``make
 run`` waits for: interpreter start-up, five node processes, the flight, the stop), the
@@ -35,7 +36,7 @@ NODES = ('sim_node', 'trajectory_generator', 'position_controller', 'attitude_co
 
 
 def _lockstep(source: Path, composed: bool) -> dict:
-    report, stats = launch(*SQUARE, *(['--composed'] if composed else []), source=source,
+    report, stats = launch(*SQUARE, *(['--compose', 'all'] if composed else []), source=source,
                            cpu=True)
     t = stats['lockstep']
     steps = stats['steps']
@@ -52,7 +53,7 @@ def _lockstep(source: Path, composed: bool) -> dict:
 
 def _realtime(source: Path, seconds: float, composed: bool = False) -> dict:
     report, stats = launch('--mode', 'realtime', '--trajectory', 'hover', '--duration',
-                           f'{seconds:g}', *(['--composed'] if composed else []),
+                           f'{seconds:g}', *(['--compose', 'all'] if composed else []),
                            source=source, cpu=True)
     flight = report['cpu'].get('flight_s', {})
     wall = report['cpu']['flight_wall_s']
@@ -71,7 +72,7 @@ def main(argv: Sequence[str] | None = None) -> dict:
     ap.add_argument('--rounds', type=int, default=2)
     ap.add_argument('--realtime-s', type=float, default=10.0, help='0: skip real time')
     ap.add_argument('--composed', action='store_true',
-                    help='also fly this tree with fmfc launch --composed (a tree that has it)')
+                    help='also fly this tree with fmfc launch --compose all')
     args = ap.parse_args(argv)
     old_tree = baseline_tree(args.baseline, REPO)
     variants = {'old': (old_tree, False), 'new': (REPO, False)}

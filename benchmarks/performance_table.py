@@ -241,12 +241,32 @@ def _soak(f: dict) -> list[tuple[str, str, str]]:
              + ('met' if all(checks.values()) else 'not met'))]
 
 
+def _compose(f: dict) -> list[tuple[str, str, str]]:
+    runs, ratios = f['lockstep'], f['ratios']
+    parts = []
+    for name in ('none', 'vehicle', 'all'):
+        rs = runs[name]
+        parts.append(f"{name} {_lockstep_median(rs, 'wall_s'):.1f} s, "
+                     f"{_lockstep_median(rs, 'steps_per_s'):.0f} steps/s, "
+                     f"{_lockstep_median(rs, 'cpu_s'):.1f} CPU-s")
+    measured = ('; '.join(parts) + '; over none: ' + ', '.join(
+        f"{k} wall {r['wall_s']:.2f}, steps/s {r['steps_per_s']:.2f}, CPU {r['cpu_s']:.2f}"
+        for k, r in ratios.items()) + f"; ISE/ISCI identical in every run: {_yes(f['identical'])}")
+    rt = f.get('realtime')
+    if rt:
+        measured += '; real time, 100 Hz hover: ' + ', '.join(
+            f"{k} {r['cpu_percent']:.0f} %" for k, r in rt.items()) + ' of one core'
+    return [('nodes in one process, lockstep 50 s square, FiPD: `--compose none / vehicle / '
+             'all` (`bench_compose.py`)', measured, '')]
+
+
 RENDERERS: dict[str, Callable[[dict], list[tuple[str, str, str]]]] = {
     'bench_fuzzy': _fuzzy, 'bench_control_step': _control_step, 'bench_cdr': _cdr,
     'bench_engine': _engine, 'bench_graph_lockstep': _graph, 'bench_startup': _startup,
     'bench_realtime_jitter': _realtime_jitter, 'bench_recorder': _recorder,
     'bench_foxglove': _foxglove, 'delay_margin': _delay_margin, 'bench_table': _table,
-    'bench_studies': _studies, 'bench_first_run': _first_run, 'soak': _soak,
+    'bench_studies': _studies, 'bench_first_run': _first_run, 'bench_compose': _compose,
+    'soak': _soak,
 }
 
 
@@ -293,7 +313,11 @@ def render(results: dict[str, Any]) -> str:
         if figures is None:
             lines.append(f'| `{name}` | not run in this run | |')
             continue
+        alone = meta.get('run_alone', {}).get(name)
         for bench, measured, target in render_one(figures):
+            if alone:   # added to the file by ``run_all.py --only``, not in the run above
+                measured = (f"run on its own ({alone['commit']}, {alone['started']} UTC, load "
+                            f"{alone['load_start']:.1f}): {measured}")
             lines.append(f'| {bench} | {measured} | {target} |')
     return '\n'.join(lines)
 

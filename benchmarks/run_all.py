@@ -3,12 +3,14 @@
 Each benchmark prints its figures and its targets (``targets.py``); this script keeps them
 all in ``benchmarks/results.json`` (with the commit, the time and the machine's load) and
 renders README's performance section from that file (``performance_table.py``), so the
-section is always one run's. ``--render`` re-renders README from the file without running.
+section is always one run's. ``--render`` re-renders README from the file without running;
+``--only NAME`` runs one benchmark and puts its figures into the file beside the last
+run's, marked as run on its own (with its commit, time and load: README's row says so).
 
 Timings vary with the load of these shared machines; compare ratios measured in the same
 run, never absolute times across runs. No timing is ever a test assertion.
 
-    python benchmarks/run_all.py [--rotorpy-python PATH] [--no-soak] [--render]
+    python benchmarks/run_all.py [--rotorpy-python PATH] [--no-soak] [--render] [--only NAME]
 """
 from __future__ import annotations
 
@@ -33,7 +35,8 @@ RESULTS = HERE / 'results.json'
 README = REPO / 'README.md'
 BENCHMARKS = ('bench_fuzzy', 'bench_control_step', 'bench_cdr', 'bench_engine',
               'bench_graph_lockstep', 'bench_startup', 'bench_realtime_jitter', 'bench_recorder',
-              'bench_foxglove', 'delay_margin', 'bench_table', 'bench_studies', 'bench_first_run')
+              'bench_foxglove', 'delay_margin', 'bench_table', 'bench_studies', 'bench_first_run',
+              'bench_compose')
 
 
 def _commit() -> str:
@@ -54,6 +57,21 @@ def _soak(seconds: float) -> dict:
     return result
 
 
+def _run_alone(name: str) -> int:
+    """One benchmark, its figures put into the last run's file, marked as run on its own."""
+    results = json.loads(RESULTS.read_text())
+    started = datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M')
+    alone = {'commit': _commit(), 'started': started, 'load_start': os.getloadavg()[0]}
+    print(f'== {name} ==', flush=True)
+    results['benchmarks'][name] = importlib.import_module(name).main([])
+    alone['load_end'] = os.getloadavg()[0]
+    results['meta'].setdefault('run_alone', {})[name] = alone
+    RESULTS.write_text(json.dumps(results, indent=1, default=str) + '\n')
+    write_readme(results)
+    print(f'written: {RESULTS.relative_to(REPO)} and README.md\'s performance section')
+    return 0
+
+
 def write_readme(results: dict) -> None:
     text = README.read_text()
     README.write_text(performance_table.replace_block(text, performance_table.render(results)))
@@ -66,10 +84,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--no-soak', action='store_true', help='skip the 10-minute soak')
     parser.add_argument('--render', action='store_true',
                         help='only re-render README from benchmarks/results.json')
+    parser.add_argument('--only', choices=BENCHMARKS, default=None,
+                        help='run this benchmark alone and add its figures to the last run\'s')
     args = parser.parse_args(argv)
     if args.render:
         write_readme(json.loads(RESULTS.read_text()))
         return 0
+    if args.only:
+        return _run_alone(args.only)
     started = datetime.datetime.now(datetime.timezone.utc)
     clock = time.monotonic()
     meta = {'commit': _commit(), 'started': started.strftime('%Y-%m-%d %H:%M'),

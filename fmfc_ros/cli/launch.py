@@ -195,6 +195,7 @@ def add_parsers(sub) -> None:
     _add_launch_parser(sub)
     run = sub.add_parser('run', help='run one node: fmfc run NAME [--ros-args ...]')
     run.add_argument('name', help='sim_node, trajectory_generator, position_controller, '
-                     'attitude_controller, metrics_recorder or foxglove_bridge')
+                     'attitude_controller, metrics_recorder or foxglove_bridge; '
+                     'fmfc_container runs several in one process (docs/graph.md, "Composition")')
     run.add_argument('ros_args', nargs=argparse.REMAINDER, help='arguments for the node')
     run.set_defaults(func=_cmd_run)
