@@ -7,6 +7,7 @@ import json
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -210,3 +211,54 @@ def test_composed_graphs_show_the_same_nodes_topics_and_parameters_and_stop_clea
         assert comparable(seen[mode]['parameters']) == comparable(separate['parameters']), mode
         assert all(seen[mode]['received'].values()), mode
     assert set(started_processes(tmp_path / 'all')) == {'graph_container'}
+
+
+@pytest.mark.dds
+def test_a_container_of_every_node_stops_cleanly_at_any_moment(ros_domain, tmp_path):
+    """SIGINT or SIGTERM while the container starts (its nodes half built), waits for its
+    peers or flies: exit 0, no traceback, and a bag begun is readable."""
+    from fmfc_ros.bag.reader import BagReader
+    for k, (delay_s, sig) in enumerate(((0.05, signal.SIGINT), (0.6, signal.SIGTERM),
+                                        (2.5, signal.SIGINT), (6.0, signal.SIGTERM))):
+        bag = tmp_path / f'bag{k}'
+        argv = []
+        for name in NODES:
+            extra = ['-p', f'bag_path:={bag}'] if name == 'metrics_recorder' else []
+            extra += ['-p', 'duration_s:=600.0'] if name == 'sim_node' else []
+            argv += [name, '--ros-args', '-r', '__ns:=/hummingbird', *extra, '--']
+        with blocked_in_children():
+            process = subprocess.Popen([sys.executable, '-m', 'fmfc_ros.cli', 'run',
+                                        CONTAINER_EXECUTABLE, *argv], stdout=subprocess.PIPE,
+                                       stderr=subprocess.PIPE, text=True)
+        time.sleep(delay_s)
+        process.send_signal(sig)
+        try:
+            out, err = process.communicate(timeout=60)
+        finally:
+            if process.poll() is None:
+                process.kill()
+        assert process.returncode == 0, (delay_s, err[-3000:])
+        assert 'Traceback' not in out + err, (delay_s, (out + err)[-3000:])
+        if bag.exists():
+            with BagReader(bag) as reader:
+                reader.topics()
+
+
+@pytest.mark.dds
+def test_a_member_that_refuses_its_configuration_ends_the_container_with_exit_2(
+        ros_domain, tmp_path):
+    """A node built after the recorder refuses its parameters: one line naming it, exit 2,
+    and the recorder's bag, already begun, is closed readable."""
+    from fmfc_ros.bag.reader import BagReader
+    bag = tmp_path / 'bag'
+    done = subprocess.run(
+        [sys.executable, '-m', 'fmfc_ros.cli', 'run', CONTAINER_EXECUTABLE,
+         'metrics_recorder', '--ros-args', '-r', '__ns:=/hummingbird', '-p', f'bag_path:={bag}',
+         '--', 'position_controller', '--ros-args', '-r', '__ns:=/hummingbird', '-p',
+         'controller_type:=bogus', '--'], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2, done.stderr[-3000:]
+    errors = [line for line in done.stderr.splitlines() if 'error:' in line]
+    assert len(errors) == 1 and "controller_type" in errors[0] and 'bogus' in errors[0], errors
+    assert 'Traceback' not in done.stdout + done.stderr
+    with BagReader(bag) as reader:
+        reader.topics()

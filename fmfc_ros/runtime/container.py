@@ -68,8 +68,10 @@ class Composed:
         except BaseException:
             # A member refused its configuration: those built are finished and destroyed
             # (a recorder's bag begun is closed), as a process that failed would be.
-            self.finish()
-            self.destroy()
+            try:
+                self.finish()
+            finally:
+                self.destroy()
             raise
         return self
 
