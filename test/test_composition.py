@@ -109,7 +109,8 @@ def test_a_malformed_container_command_line_is_one_line(argv, message):
 
 @pytest.mark.parametrize('argv, message', [
     (['bag_player', '--'], "unknown node executable 'bag_player'; accepted: sim_node"),
-    (['sim_node', '--', 'sim_node', '--'], 'at most one simulator per container'),
+    (['sim_node', '--', 'sim_node', '--'],
+     "one loop per container (the simulator's), got 2: sim_node, sim_node"),
 ])
 def test_the_container_refuses_what_it_cannot_run_with_exit_2(argv, message):
     done = subprocess.run([sys.executable, '-m', 'fmfc_ros.cli', 'run', CONTAINER_EXECUTABLE,

@@ -14,12 +14,12 @@ process runs (a node launch runs one).
 """
 from __future__ import annotations
 
-from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 from fmfc_ros.graph.file import NodeLaunch
+from fmfc_ros.params.files import ParameterError
 
 COMPOSE_MODES = ('none', 'vehicle', 'all')
 #: The nodes that belong to one vehicle (under its namespace), composed by ``vehicle``.
@@ -49,9 +49,8 @@ class Container:
     def launch_prefix(self) -> tuple[str, ...]:
         """The launch-prefix most of its members have (a tie: the earliest member's), so
         that a container of the control loop's nodes runs under the loop's scheduling."""
-        counts = Counter(m.launch_prefix for m in self.members)
-        return max(counts, key=lambda p: (counts[p], -[m.launch_prefix for m in
-                                                        self.members].index(p)))
+        prefixes = [m.launch_prefix for m in self.members]
+        return max(prefixes, key=lambda p: (prefixes.count(p), -prefixes.index(p)))
 
     def arguments(self, params_dir: Path,
                   extra: Mapping[str, Mapping[str, Any]]) -> list[str]:
@@ -72,7 +71,6 @@ def executables_of(launch: NodeLaunch | Container) -> tuple[str, ...]:
 
 def check_compose_mode(mode: str) -> str:
     if mode not in COMPOSE_MODES:
-        from fmfc_ros.params.files import ParameterError
         raise ParameterError(f'compose {mode!r}; accepted: {", ".join(COMPOSE_MODES)}')
     return mode
 

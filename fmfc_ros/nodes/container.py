@@ -20,7 +20,7 @@ from fmfc_ros.nodes.metrics_recorder import MetricsRecorderNode, drain
 from fmfc_ros.nodes.position_controller import PositionControllerNode
 from fmfc_ros.nodes.sim import SimNode
 from fmfc_ros.nodes.trajectory_generator import TrajectoryGeneratorNode
-from fmfc_ros.runtime.container import Member, run_container
+from fmfc_ros.runtime.container import Member, check_members, run_container
 
 #: What each node executable is in a container: its class, its loop, its drain.
 COMPOSABLE = {
@@ -41,9 +41,7 @@ def members_from_arguments(argv: list[str]) -> list[Member]:
             raise ValueError(f'unknown node executable {executable!r}; accepted: '
                              f'{", ".join(COMPOSABLE)}')
         members.append(Member(executable, ros_args=tuple(ros_args), **COMPOSABLE[executable]))
-    loops = [m.executable for m in members if m.loop is not None]
-    if len(loops) > 1:
-        raise ValueError(f'at most one simulator per container, got {len(loops)}')
+    check_members(members)
     return members
 
 

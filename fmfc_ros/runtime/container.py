@@ -116,14 +116,22 @@ class Composed:
         self.nodes = []
 
 
+def check_members(members: list[Member]) -> None:
+    """At least one member, and at most one with a loop (ValueError: one line)."""
+    if not members:
+        raise ValueError('no node to run')
+    loops = [m.executable for m in members if m.loop is not None]
+    if len(loops) > 1:
+        raise ValueError(f'one loop per container (the simulator\'s), got {len(loops)}: '
+                         f'{", ".join(loops)}')
+
+
 def run_container(program: str, members: list[Member],
                   errors: tuple[type[BaseException], ...] = ()) -> int:
     """Run ``members`` in this process (see the module docstring); exit codes as
     ``run_node``'s (2: a configuration refused, 1: a run-time failure, 0: done or
     stopped)."""
-    loops = [m.executable for m in members if m.loop is not None]
-    if len(loops) > 1:
-        raise ValueError(f'one loop per container: {", ".join(loops)}')
+    check_members(members)
 
     def prepare() -> None:
         for member in members:
