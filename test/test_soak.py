@@ -41,4 +41,8 @@ def test_short_soak_records_everything_in_a_valid_bag_within_the_memory_bound(ro
     assert result['sim_stats']['end_reason'] is None
     sim = node_parameters(RunSpec())['sim_node']
     odometry_hz = sim['loop.control_rate_hz'] * sim['odometry_rate_multiplier']
-    assert result['bag_counts']['/hummingbird/odometry_sensor1/odometry'] == round(DURATION_S * odometry_hz)
+    # Every instant's odometry, plus each one the simulator sent again while its command was
+    # late (lockstep.resend_after_s: a loaded machine, here once 1.2 s late, 2 resends).
+    resent = result['sim_stats']['odometry_resent']
+    assert result['bag_counts']['/hummingbird/odometry_sensor1/odometry'] == \
+        round(DURATION_S * odometry_hz) + resent
