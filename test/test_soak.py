@@ -43,6 +43,6 @@ def test_short_soak_records_everything_in_a_valid_bag_within_the_memory_bound(ro
     odometry_hz = sim['loop.control_rate_hz'] * sim['odometry_rate_multiplier']
     # Every instant's odometry, plus each one the simulator sent again while its command was
     # late (lockstep.resend_after_s: a loaded machine, here once 1.2 s late, 2 resends).
-    resent = result['sim_stats']['odometry_resent']
+    resent = json.loads((out / 'sim_stats.json').read_text())['odometry_resent']
     assert result['bag_counts']['/hummingbird/odometry_sensor1/odometry'] == \
         round(DURATION_S * odometry_hz) + resent
