@@ -241,12 +241,32 @@ def _soak(f: dict) -> list[tuple[str, str, str]]:
              + ('met' if all(checks.values()) else 'not met'))]
 
 
+def _compose(f: dict) -> list[tuple[str, str, str]]:
+    runs, ratios = f['lockstep'], f['ratios']
+    parts = []
+    for name in ('none', 'vehicle', 'all'):
+        rs = runs[name]
+        parts.append(f"{name} {_lockstep_median(rs, 'wall_s'):.1f} s, "
+                     f"{_lockstep_median(rs, 'steps_per_s'):.0f} steps/s, "
+                     f"{_lockstep_median(rs, 'cpu_s'):.1f} CPU-s")
+    measured = ('; '.join(parts) + '; over none: ' + ', '.join(
+        f"{k} wall {r['wall_s']:.2f}, steps/s {r['steps_per_s']:.2f}, CPU {r['cpu_s']:.2f}"
+        for k, r in ratios.items()) + f"; ISE/ISCI identical in every run: {_yes(f['identical'])}")
+    rt = f.get('realtime')
+    if rt:
+        measured += '; real time, 100 Hz hover: ' + ', '.join(
+            f"{k} {r['cpu_percent']:.0f} %" for k, r in rt.items()) + ' of one core'
+    return [('nodes in one process, lockstep 50 s square, FiPD: `--compose none / vehicle / '
+             'all` (`bench_compose.py`)', measured, '')]
+
+
 RENDERERS: dict[str, Callable[[dict], list[tuple[str, str, str]]]] = {
     'bench_fuzzy': _fuzzy, 'bench_control_step': _control_step, 'bench_cdr': _cdr,
     'bench_engine': _engine, 'bench_graph_lockstep': _graph, 'bench_startup': _startup,
     'bench_realtime_jitter': _realtime_jitter, 'bench_recorder': _recorder,
     'bench_foxglove': _foxglove, 'delay_margin': _delay_margin, 'bench_table': _table,
-    'bench_studies': _studies, 'bench_first_run': _first_run, 'soak': _soak,
+    'bench_studies': _studies, 'bench_first_run': _first_run, 'bench_compose': _compose,
+    'soak': _soak,
 }
 
 
@@ -286,13 +306,6 @@ def render(results: dict[str, Any]) -> str:
              f"{meta['load_end']:.1f} at the end. Old-against-new ratios ran both trees in "
              f"that run (old: {ISSUE_15_BASELINE}, the commit issue 15 measured). Figures "
              'from other runs do not compare: speed moves from hour to hour here.', '']
-    later = meta.get('runs', {})
-    if later:
-        lines[0] += (' Run again since, each alone (`run_all.py --only`), so their rows are '
-                     'from these runs: ' + '; '.join(
-                         f"`{name}` of {r['commit']} on {r['started']} (UTC), {r['minutes']:.0f} "
-                         f"min, load {r['load_start']:.1f} to {r['load_end']:.1f}"
-                         for name, r in later.items()) + '.')
     lines += _issue_15_rows(results)
     lines += ['', '| benchmark | measured | target |', '|---|---|---|']
     for name, render_one in RENDERERS.items():
@@ -300,11 +313,15 @@ def render(results: dict[str, Any]) -> str:
         if figures is None:
             lines.append(f'| `{name}` | not run in this run | |')
             continue
+        alone = meta.get('run_alone', {}).get(name)
         for bench, measured, target in render_one(figures):
+            if alone:   # added to the file by ``run_all.py --only``, not in the run above
+                measured = (f"run on its own ({alone['commit']}, {alone['started']} UTC, load "
+                            f"{alone['load_start']:.1f}): {measured}")
             lines.append(f'| {bench} | {measured} | {target} |')
     fleet = results['benchmarks'].get('bench_fleet')
     if fleet is not None:
-        lines += ['', *_fleet_table(fleet)]
+        lines += ['', *_fleet_table(fleet, meta.get('run_alone', {}).get('bench_fleet'))]
     return '\n'.join(lines)
 
 
@@ -322,14 +339,16 @@ def _fleet(f: dict) -> list[tuple[str, str, str]]:
              f"and ISCI: {_yes(f['graph_equals_engine'])}", '')]
 
 
-def _fleet_table(f: dict) -> list[str]:
+def _fleet_table(f: dict, alone: dict | None = None) -> list[str]:
     """The scaling table: ms per vehicle-step and its ratio to N = 1, per way of flying."""
+    run = (f" Run on its own ({alone['commit']}, {alone['started']} UTC, load "
+           f"{alone['load_start']:.1f}).") if alone else ''
     columns = [(_COMPOSE_LABELS.get(c, c), rows) for c, rows in f['graph'].items()]
     columns.append(('engine', f['engine']))
     sizes = sorted({int(n) for _, rows in columns for n in rows})
     lines = [f"A fleet's lockstep square (`bench_fleet.py`: {f['graph_duration_s']:g} s of sim "
              f"time over the graph, {f['engine_duration_s']:g} s in the engine): wall time per "
-             'vehicle-step, and against one vehicle flown the same way.', '',
+             'vehicle-step, and against one vehicle flown the same way.' + run, '',
              '| vehicles | ' + ' | '.join(name for name, _ in columns) + ' |',
              '|---|' + '---|' * len(columns)]
     for n in sizes:

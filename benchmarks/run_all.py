@@ -3,7 +3,9 @@
 Each benchmark prints its figures and its targets (``targets.py``); this script keeps them
 all in ``benchmarks/results.json`` (with the commit, the time and the machine's load) and
 renders README's performance section from that file (``performance_table.py``), so the
-section is always one run's. ``--render`` re-renders README from the file without running.
+section is always one run's. ``--render`` re-renders README from the file without running;
+``--only NAME`` runs one benchmark and puts its figures into the file beside the last
+run's, marked as run on its own (with its commit, time and load: README's row says so).
 
 Timings vary with the load of these shared machines; compare ratios measured in the same
 run, never absolute times across runs. No timing is ever a test assertion.
@@ -13,8 +15,8 @@ run, never absolute times across runs. No timing is ever a test assertion.
 
 ``--only`` runs the named benchmarks and replaces their figures in ``results.json``,
 keeping every other benchmark's from its own run; each benchmark's commit, time and load
-are kept beside its figures (``meta.runs``), and README says which rows came from which
-run. A ratio is always one run's: a benchmark compares within itself.
+are kept beside its figures (``meta.run_alone``), and README's rows say they were run on
+their own. A ratio is always one run's: a benchmark compares within itself.
 """
 from __future__ import annotations
 
@@ -40,7 +42,7 @@ README = REPO / 'README.md'
 BENCHMARKS = ('bench_fuzzy', 'bench_control_step', 'bench_cdr', 'bench_engine',
               'bench_graph_lockstep', 'bench_startup', 'bench_realtime_jitter', 'bench_recorder',
               'bench_foxglove', 'delay_margin', 'bench_table', 'bench_studies', 'bench_first_run',
-              'bench_fleet')
+              'bench_compose', 'bench_fleet')
 
 
 def _commit() -> str:
@@ -80,7 +82,7 @@ def _run_one(name: str, rotorpy_python: str | None) -> dict:
 def _run_only(args) -> int:
     """``--only``: the named benchmarks again, each with its own provenance."""
     results = json.loads(RESULTS.read_text())
-    runs = results['meta'].setdefault('runs', {})
+    runs = results['meta'].setdefault('run_alone', {})
     for name in args.only:
         started = datetime.datetime.now(datetime.timezone.utc)
         load_start, t0 = os.getloadavg()[0], time.monotonic()

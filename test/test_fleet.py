@@ -329,3 +329,15 @@ def test_foxglove_draws_every_vehicle_of_the_fleet_with_its_reference(ros_domain
     assert all(x_of(p) >= spacing - 0.05 for p in ahead)   # its own path, moved
     engine = _engine_fleet(shorthand_fleet(2, None), RunSpec(duration_s=12.0))
     assert {n: (v['ise'], v['isci'], v['samples']) for n, v in report['vehicles'].items()} == engine
+
+
+@pytest.mark.parametrize('compose', ['vehicle', 'all'])
+def test_a_composed_fleet_flies_the_engines_numbers(ros_domain, tmp_path, compose):
+    """`--compose vehicle`: one process per vehicle; `all`: the whole world in one."""
+    report = run_graph(tmp_path / 'run', '--vehicles', '3', '--duration', '4',
+                       '--compose', compose)
+    engine = _engine_fleet(shorthand_fleet(3, None), RunSpec(duration_s=4.0))
+    assert {n: (v['ise'], v['isci'], v['samples']) for n, v in report['vehicles'].items()} == engine
+    log = (tmp_path / 'run' / 'launch.log').read_text()
+    started = [line for line in log.splitlines() if line.startswith('[launch] started')]
+    assert len(started) == (5 if compose == 'vehicle' else 1), started

@@ -11,6 +11,7 @@ from pathlib import Path
 from fmfc_ros.cli import options
 from fmfc_ros.cli.common import (CliError, add_fleet_options, add_run_options, check_run_spec,
                                  fleet_from_args, run_spec_from_args)
+from fmfc_ros.graph.composition import COMPOSE_MODES
 
 
 def default_run_directory(controller: str, trajectory: str, scenario: str) -> Path:
@@ -65,6 +66,7 @@ def graph_options(args: argparse.Namespace, quiet: bool, keep_lines: bool = Fals
                         record=not args.no_bag, bag_path=Path(args.bag) if args.bag else None,
                         force=args.force, rt_priority=args.rt_priority,
                         spawn=getattr(args, 'spawn', 'fork'), programs=Programs(NODE_EXECUTABLES),
+                        compose=getattr(args, 'compose', 'none'),
                         output=None if quiet else sys.stdout, keep_lines=keep_lines)
 
 
@@ -222,6 +224,11 @@ def _add_launch_parser(sub) -> None:
                              'imported rclpy and numba (the default: start-up costs a '
                              'fraction of the CPU); exec: each node started as its own '
                              'executable')
+    launch.add_argument('--compose', default='none', choices=COMPOSE_MODES,
+                        help='none: each node its own process (the default); vehicle: each '
+                             "vehicle's trajectory generator and controllers in one process "
+                             'per namespace; all: every node in one process, one executor '
+                             '(fmfc_container; docs/graph.md, "Composition")')
     launch.set_defaults(func=_cmd_launch)
 
 
@@ -230,6 +237,7 @@ def add_parsers(sub) -> None:
     _add_launch_parser(sub)
     run = sub.add_parser('run', help='run one node: fmfc run NAME [--ros-args ...]')
     run.add_argument('name', help='sim_node, trajectory_generator, position_controller, '
-                     'attitude_controller, metrics_recorder or foxglove_bridge')
+                     'attitude_controller, metrics_recorder or foxglove_bridge; '
+                     'fmfc_container runs several in one process (docs/graph.md, "Composition")')
     run.add_argument('ros_args', nargs=argparse.REMAINDER, help='arguments for the node')
     run.set_defaults(func=_cmd_run)

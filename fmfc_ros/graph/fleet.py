@@ -33,14 +33,14 @@ from typing import Any, Mapping, Sequence
 
 import yaml
 
+from fmfc_ros.graph.composition import VEHICLE_EXECUTABLES
 from fmfc_ros.graph.file import Graph
 from fmfc_ros.graph.run_spec import RunSpec, check_rotor_counts, node_parameters
 from fmfc_ros.params.files import ParameterError, config_path, params_for_node, safe_load_yaml
 from fmfc_ros.params.spec import Spec, read_params
 
-#: The nodes each vehicle has of its own; the others (simulator, recorder, bridge) are the
-#: world's, one each, in the root namespace.
-VEHICLE_EXECUTABLES = ('trajectory_generator', 'position_controller', 'attitude_controller')
+#: The nodes each vehicle has of its own (``VEHICLE_EXECUTABLES``); the others (simulator,
+#: recorder, bridge) are the world's, one each, in the root namespace.
 
 #: The simulator's parameters that belong to one vehicle (what a vehicle file of
 #: ``fleet.vehicle_files`` may hold); every other one is the world's (time, rates, the

@@ -64,6 +64,8 @@ class GraphOptions:
     spawn: str = 'exec'
     #: The programs that may be forked (``Programs(fmfc_ros.nodes.programs.NODE_EXECUTABLES)``).
     programs: Programs | None = None
+    #: Which nodes share a process (``fmfc_ros.graph.composition``: none, vehicle, all).
+    compose: str = 'none'
     output: TextIO | None = None          # where the nodes' logs go (None: nowhere)
     keep_lines: bool = False              # keep the logs in LaunchResult.lines
 
@@ -164,7 +166,8 @@ class GraphRun:
                                         domain_id=options.domain_id, output=options.output,
                                         keep_lines=options.keep_lines,
                                         log_path=self.log_path, spawn=options.spawn,
-                                        programs=options.programs)
+                                        programs=options.programs,
+                                        compose=options.compose)
 
     def _sim(self):
         return self.graph.node_by_executable('sim_node')
@@ -284,6 +287,7 @@ class GraphRun:
                  {'fleet': {name: names for name, names in self.vehicle_names.items()}})
         config: dict[str, Any] = {'run': {**self.names, **fleet, 'mode': self.options.mode,
                                           'namespace': self.options.namespace,
+                                          'compose': self.options.compose,
                                           'duration_s': self.duration_s,
                                           'graph': str(self.graph.path),
                                           **{k: v for k, v in graph_args.items()},
