@@ -74,7 +74,16 @@ def main(argv: Sequence[str] | None = None) -> dict:
     for compose in compose_modes():
         rows = graph.setdefault(compose, {})
         for n in args.graph_sizes:
-            step_ms, wall_s, figures = graph_step_ms(n, args.graph_duration, compose)
+            try:
+                step_ms, wall_s, figures = graph_step_ms(n, args.graph_duration, compose)
+            except RuntimeError as exc:
+                # A size this machine cannot start (the lockstep start timeout, with 3N + 2
+                # processes on 2 cores): recorded as such, the other sizes still flown.
+                reason = next((line.split('error: ', 1)[1][:160] for line in str(exc).splitlines()
+                               if 'error: ' in line), str(exc).splitlines()[0])
+                rows[str(n)] = {'failed': reason}
+                print(f'graph, compose {compose}, {n:3d} vehicles: failed: {reason}', flush=True)
+                continue
             rows[str(n)] = {'step_ms': step_ms, 'command_wall_s': wall_s,
                             'per_vehicle_step_ms': step_ms / n}
             if n not in engine_figures:
@@ -89,12 +98,17 @@ def main(argv: Sequence[str] | None = None) -> dict:
         print(f'engine, {n:3d} vehicles: {step_ms:8.3f} ms per step, {step_ms / n:7.4f} ms per '
               'vehicle-step', flush=True)
     for rows in list(graph.values()) + [engine]:
-        one = rows[min(rows, key=int)]['per_vehicle_step_ms']
-        for row in rows.values():
+        flown = {n: r for n, r in rows.items() if 'failed' not in r}
+        if not flown:
+            continue
+        one = flown[min(flown, key=int)]['per_vehicle_step_ms']
+        for row in flown.values():
             row['against_one'] = row['per_vehicle_step_ms'] / one
     print('cost per vehicle-step against N = 1:')
     for compose, rows in graph.items():
-        print(f'  graph ({compose}): ' + ', '.join(f'N={n} {r["against_one"]:.2f}' for n, r in rows.items()))
+        print(f'  graph ({compose}): ' + ', '.join(
+            f'N={n} {r["against_one"]:.2f}' if 'against_one' in r else f'N={n} failed'
+            for n, r in rows.items()))
     print('  engine: ' + ', '.join(f'N={n} {r["against_one"]:.2f}' for n, r in engine.items()))
     print(f'every vehicle over the graph flew the engine\'s ISE and ISCI: {agree}')
     return {'graph': graph, 'engine': engine, 'graph_duration_s': args.graph_duration,

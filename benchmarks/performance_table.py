@@ -329,9 +329,14 @@ _COMPOSE_LABELS = {'none': 'graph, a process per node', 'vehicle': 'graph, a pro
                    'all': 'graph, one process'}
 
 
+def _largest_flown(rows: dict) -> str:
+    flown = [n for n, r in rows.items() if 'against_one' in r]
+    return max(flown, key=int) if flown else ''
+
+
 def _fleet(f: dict) -> list[tuple[str, str, str]]:
-    graph = ', '.join(f"{_COMPOSE_LABELS.get(c, c)} N = {max(rows, key=int)}: "
-                      f"{rows[max(rows, key=int)]['against_one']:.2f}" for c, rows in f['graph'].items())
+    graph = ', '.join(f"{_COMPOSE_LABELS.get(c, c)} N = {n}: {rows[n]['against_one']:.2f}"
+                      for c, rows in f['graph'].items() if (n := _largest_flown(rows)))
     engine = f['engine'][max(f['engine'], key=int)]
     return [('a fleet\'s cost per vehicle-step against one vehicle (`bench_fleet.py`, the table '
              'below)', f"{graph}; engine N = {max(f['engine'], key=int)}: "
@@ -355,8 +360,12 @@ def _fleet_table(f: dict, alone: dict | None = None) -> list[str]:
         cells = []
         for _, rows in columns:
             row = rows.get(str(n))
-            cells.append(f"{row['per_vehicle_step_ms']:.3f} ms ({row['against_one']:.2f})"
-                         if row else '-')
+            if row is None:
+                cells.append('-')
+            elif 'failed' in row:
+                cells.append(f"did not fly: {row['failed']}")
+            else:
+                cells.append(f"{row['per_vehicle_step_ms']:.3f} ms ({row['against_one']:.2f})")
         lines.append(f'| {n} | ' + ' | '.join(cells) + ' |')
     return lines
 
