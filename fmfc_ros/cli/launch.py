@@ -53,6 +53,33 @@ def foxglove_address(text: str | None) -> tuple[str, int] | None:
         raise CliError(f'--foxglove {exc}') from None
 
 
+def check_nodes_here(args: argparse.Namespace, graph) -> None:
+    """``--nodes``: nodes the graph runs; the simulator and the recorder on the same host
+    (the run's summary is the recorder's file, read beside the simulator's statistics);
+    no option that only a node left to another host would use (docs/distributed.md)."""
+    if args.nodes is None:
+        return
+    known = [n.name for n in graph.nodes]
+    unknown = [name for name in args.nodes if name not in known]
+    if unknown:
+        raise CliError(f'--nodes {unknown[0]}: the graph runs no node of that name; nodes: '
+                       f'{", ".join(known)}')
+    here = {graph.node(name).executable for name in args.nodes}
+    if ('sim_node' in here) != ('metrics_recorder' in here):
+        raise CliError('--nodes: sim_node and metrics_recorder run on the same host (the '
+                       "run's summary is the recorder's, read beside the simulator's "
+                       'statistics): name both or neither')
+    if args.json and 'sim_node' not in here:
+        raise CliError('--json prints the run\'s results, which only the host that runs '
+                       'sim_node has: leave it out here')
+    if (args.bag or args.no_bag) and 'metrics_recorder' not in here:
+        raise CliError(f'{"--bag" if args.bag else "--no-bag"} applies to metrics_recorder, '
+                       'which --nodes leaves to another host')
+    if args.foxglove is not None and 'foxglove_bridge' not in here:
+        raise CliError('--foxglove starts foxglove_bridge, which --nodes leaves out: add '
+                       'foxglove_bridge to --nodes')
+
+
 def graph_options(args: argparse.Namespace, quiet: bool, keep_lines: bool = False):
     from fmfc_ros.nodes.programs import NODE_EXECUTABLES
     from fmfc_ros.runtime.graph_run import GraphOptions
@@ -64,6 +91,7 @@ def graph_options(args: argparse.Namespace, quiet: bool, keep_lines: bool = Fals
                         record=not args.no_bag, bag_path=Path(args.bag) if args.bag else None,
                         force=args.force, rt_priority=args.rt_priority,
                         spawn=getattr(args, 'spawn', 'fork'), programs=Programs(NODE_EXECUTABLES),
+                        nodes=getattr(args, 'nodes', None),
                         output=None if quiet else sys.stdout, keep_lines=keep_lines)
 
 
@@ -87,6 +115,7 @@ def _cmd_launch(args: argparse.Namespace) -> int:
     graph_options_ = graph_options(args, args.quiet)
     graph = run_graph(spec, graph_options_)
     check_run_spec(args, spec, graph)
+    check_nodes_here(args, graph)
     if args.out:
         out = Path(args.out)
     else:
@@ -159,6 +188,11 @@ def _add_launch_parser(sub) -> None:
     launch.add_argument('--domain-id', type=options.DOMAIN_ID, default=None,
                         help='ROS_DOMAIN_ID for this graph, 0-232 (default: the '
                              'environment\'s)')
+    launch.add_argument('--nodes', type=options.node_names, default=None, metavar='NAME,...',
+                        help='start only these nodes of the graph here (e.g. '
+                             'sim_node,metrics_recorder), the others on another host on the '
+                             'same domain (docs/distributed.md); without sim_node it runs '
+                             'until stopped (Ctrl-C)')
     launch.add_argument('--out', default=None, help='output directory (default: runs/<time>-...)')
     launch.add_argument('--force', action='store_true', help='reuse an existing output directory')
     bag = launch.add_mutually_exclusive_group()

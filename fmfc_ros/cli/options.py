@@ -122,6 +122,21 @@ def ros_namespace(text: str) -> str:
     return text.strip('/')
 
 
+def node_names(text: str) -> tuple[str, ...]:
+    """An argparse ``type``: node names separated by commas (``sim_node,metrics_recorder``),
+    each a ROS name token, none twice; whether the graph runs them is the command's check."""
+    names = tuple(part.strip() for part in text.split(','))
+    bad = next((name for name in names if not re.fullmatch(_TOKEN, name)), None)
+    if bad is not None:
+        raise argparse.ArgumentTypeError(
+            f'{_shown(text)}: {_shown(bad)} is not a node name; accepted: node names '
+            '(letters, digits and underscores, not starting with a digit) separated by commas')
+    twice = sorted({name for name in names if names.count(name) > 1})
+    if twice:
+        raise argparse.ArgumentTypeError(f'{_shown(text)} names {", ".join(twice)} twice')
+    return names
+
+
 _ADDRESS = re.compile(r'(?:[a-z][a-z0-9+.-]*://)?[^\s/]+(?::[0-9]{1,5})?')
 
 

@@ -18,7 +18,7 @@ from __future__ import annotations
 import os
 import re
 import shlex
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -137,6 +137,13 @@ class Graph:
                 return node
         raise ParameterError(f'{self.path}: no node named {name!r}; nodes: '
                              f'{", ".join(n.name for n in self.nodes)}')
+
+    def only(self, names) -> 'Graph':
+        """The graph with only the nodes named ``names`` (one host's share of a graph run
+        across hosts: docs/distributed.md); ParameterError naming one it does not run."""
+        for name in names:
+            self.node(name)
+        return replace(self, nodes=tuple(n for n in self.nodes if n.name in names))
 
     def node_by_executable(self, executable: str) -> NodeLaunch:
         for node in self.nodes:

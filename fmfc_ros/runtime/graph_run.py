@@ -60,6 +60,9 @@ class GraphOptions:
     spawn: str = 'exec'
     #: The programs that may be forked (``Programs(fmfc_ros.nodes.programs.NODE_EXECUTABLES)``).
     programs: Programs | None = None
+    #: The names of the nodes this host starts (None: all of them); the others run on
+    #: other hosts, on the same domain (docs/distributed.md).
+    nodes: tuple[str, ...] | None = None
     output: TextIO | None = None          # where the nodes' logs go (None: nowhere)
     keep_lines: bool = False              # keep the logs in LaunchResult.lines
 
@@ -144,8 +147,10 @@ class GraphRun:
         check_rotor_counts(by_executable)
         self.names = run_names(by_executable)
         self.duration_s = self.parameters[self._sim().name]['duration_s']
+        #: The nodes started here: all, or this host's share (``GraphOptions.nodes``).
+        self.local_graph = self.graph if options.nodes is None else self.graph.only(options.nodes)
         self._write_run_config(graph_args)
-        self.processes = GraphProcesses(self.graph, self.out / 'params', self.extra,
+        self.processes = GraphProcesses(self.local_graph, self.out / 'params', self.extra,
                                         domain_id=options.domain_id, output=options.output,
                                         keep_lines=options.keep_lines,
                                         log_path=self.log_path, spawn=options.spawn,
@@ -238,7 +243,10 @@ class GraphRun:
 
     def summary(self, result: LaunchResult) -> RunSummary:
         """The run's summary from the recorder's and the simulator's files; raises
-        GraphRunError if the run failed or wrote none."""
+        GraphRunError if the run failed or wrote none (or the simulator runs on another host)."""
+        if not any(n.executable == 'sim_node' for n in self.local_graph.nodes) and not result.failed:
+            raise GraphRunError('this host runs no sim_node: the run\'s summary is written on '
+                                'the host that does', result)
         if not result.ok or not self.summary_path.is_file():
             failed = ', '.join(f'{name} ({describe_exit(code)})'
                                for name, code in result.failed.items())
