@@ -15,6 +15,7 @@ Where namespaces cannot be made (not root, no ``ip netns``) the tests skip sayin
 """
 import json
 import re
+from pathlib import Path
 import subprocess
 import sys
 import textwrap
@@ -29,10 +30,11 @@ from fmfc_ros.graph.run_spec import RunSpec
 from fmfc_ros.messages.types import decoded
 from fmfc_ros.messages.wire import from_time
 from fmfc_ros.offline.analysis import time_series
-from two_hosts import TwoHosts, cannot_run, stop
+from two_hosts import ADDRESSES, PREFIX_LENGTH, REPO, TwoHosts, cannot_run, stop
 
 WHY_NOT = cannot_run()
-pytestmark = pytest.mark.skipif(WHY_NOT is not None, reason=WHY_NOT or '')
+#: The flights need two network namespaces: where they cannot be made, they skip saying why.
+needs_two_hosts = pytest.mark.skipif(WHY_NOT is not None, reason=WHY_NOT or '')
 
 #: The real-time flight: the square up to its second corner's hover (20-25 s: the
 #: vehicle holds (2, 2, 2) m), the link cut at CUT_AT_S for CUT_S.
@@ -93,6 +95,7 @@ def _fly(hosts, domain, tmp_path, *args, during=None, timeout_s=300.0):
     return json.loads(stdout.strip().splitlines()[-1]), out_a, out_b
 
 
+@needs_two_hosts
 def test_lockstep_across_the_link_gives_the_one_host_numbers_bit_for_bit(hosts, ros_domain,
                                                                         tmp_path):
     duration_s = 15.0     # take-off and the first leg
@@ -128,6 +131,7 @@ def _stamps(bag, topic):
                          for _, _, msg in decoded(reader, {topic})])
 
 
+@needs_two_hosts
 def test_a_2_s_link_cut_in_real_time_is_survived_and_tracking_resumes(hosts, ros_domain,
                                                                      tmp_path):
     report, out_a, out_b = _fly(hosts, ros_domain, tmp_path, '--mode', 'realtime',
@@ -183,3 +187,26 @@ def test_a_2_s_link_cut_in_real_time_is_survived_and_tracking_resumes(hosts, ros
     after = error[t >= back_at_s + SETTLE_S]
     assert len(after) >= 50 and len(before) >= 50, (cut_from_s, back_at_s)
     assert after.max() <= 2.0 * before.max(), (after.max(), before.max())
+
+
+def test_the_document_gives_the_commands_the_test_runs():
+    """docs/distributed.md's "The commands the test runs" are this module's and
+    test/two_hosts.py's, and its figures name the flight this test makes."""
+    doc = (REPO / 'docs' / 'distributed.md').read_text()
+    hosts = TwoHosts('<tag>')
+    (a, b), (dev_a, dev_b) = hosts.namespaces.values(), hosts.devices.values()
+    env = hosts.environment(0)
+    lines = [f'ip netns add {a}', f'ip netns add {b}',
+             f'ip -n {a} link add {dev_a} type veth peer name {dev_b} netns {b}',
+             *(f'ip -n {hosts.namespaces[h]} addr add {ADDRESSES[h]}/{PREFIX_LENGTH} dev '
+               f'{hosts.devices[h]}' for h in ADDRESSES),
+             f"ROS_AUTOMATIC_DISCOVERY_RANGE={env['ROS_AUTOMATIC_DISCOVERY_RANGE']} "
+             f"ROS_STATIC_PEERS='{env['ROS_STATIC_PEERS']}'"]
+    for host, extra in (('b', ()), ('a', ('--json',))):
+        command = hosts.launch(host, Path(f'<tmp>/host_{host}'), *extra)
+        lines.append(f'ip netns exec {hosts.namespaces[host]} python -m fmfc_ros.cli '
+                     + ' '.join(command[command.index('launch'):]))
+    lines += [f'ip -n {a} link set {dev_a} down', f'reach {CUT_AT_S:g} s',
+              f'real-time case flies {REALTIME_DURATION_S:g} s', f'{CUT_S:g} s later']
+    missing = [line for line in lines if line not in doc]
+    assert not missing, missing
