@@ -73,6 +73,9 @@ class TwoHosts:
 
     def _make(self) -> None:
         a, b = self.namespaces['a'], self.namespaces['b']
+        # Named after the caller's reserved domain: one of the same name is a leftover of a
+        # run killed before it could delete it.
+        self.delete()
         self._run('netns', 'add', a)
         self._run('netns', 'add', b)
         # Made inside host a with its peer end moved straight into host b: neither end is
