@@ -53,16 +53,20 @@ def _one_host(args: Sequence[str]) -> dict:
 def _two_hosts(hosts: TwoHosts, args: Sequence[str]) -> dict:
     env = hosts.environment(process_domain_id())
     out = Path(tempfile.mkdtemp(prefix='fmfc-bench-distributed-'))
+    # Host a first (docs/distributed.md, "Discovery").
+    a = subprocess.Popen(hosts.launch('a', out / 'a', '--json', *args, '--rt-priority', '0'),
+                         env=env, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
     b = subprocess.Popen(hosts.launch('b', out / 'b', *args, '--rt-priority', '0'), env=env,
-                         cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                         cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        a = subprocess.run(hosts.launch('a', out / 'a', '--json', *args, '--rt-priority', '0'),
-                           env=env, cwd=REPO, capture_output=True, text=True, timeout=900)
+        stdout, stderr = a.communicate(timeout=900)
     finally:
         stop(b)
+        stop(a)
     if a.returncode != 0:
-        raise RuntimeError(f'host a: fmfc launch failed:\n{a.stderr[-2000:]}')
-    report = json.loads(a.stdout.strip().splitlines()[-1])
+        raise RuntimeError(f'host a: fmfc launch failed:\n{stderr[-2000:]}')
+    report = json.loads(stdout.strip().splitlines()[-1])
     stats = json.loads((out / 'a' / 'sim_stats.json').read_text())
     return {**_figures(stats), 'ise': report['ise'], 'isci': report['isci']}
 

@@ -70,24 +70,26 @@ def hosts(ros_domain):
 
 
 def _fly(hosts, domain, tmp_path, *args, during=None, timeout_s=300.0):
-    """Host b's share started first (it waits for /clock), then host a's; ``during(hosts,
-    env)`` runs while they fly. Host a's JSON report, and both hosts' output directories
-    (host b stopped by SIGINT once host a is done, as a user would)."""
+    """Host a's share started first, then host b's (docs/distributed.md, "Discovery": a
+    plain rclpy process on host b started well before any on host a never found it, the
+    other way round always did); ``during(hosts, env)`` runs while they fly. Host a's JSON
+    report, and both hosts' output directories (host b stopped by SIGINT once host a is
+    done, as a user would)."""
     env = hosts.environment(domain)
     out_a, out_b = tmp_path / 'host_a', tmp_path / 'host_b'
-    b = subprocess.Popen(hosts.launch('b', out_b, *args), env=env, stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True)
+    a = subprocess.Popen(hosts.launch('a', out_a, '--json', *args), env=env,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        a = subprocess.Popen(hosts.launch('a', out_a, '--json', *args), env=env,
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        b = subprocess.Popen(hosts.launch('b', out_b, *args), env=env, stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True)
         try:
             if during is not None:
                 during(hosts, env)
             stdout, stderr = a.communicate(timeout=timeout_s)
         finally:
-            stop(a)
+            code_b = stop(b)
     finally:
-        code_b = stop(b)
+        stop(a)
     b_out, b_err = b.communicate()
     assert a.returncode == 0, f'host a: exit {a.returncode}\n{stderr[-3000:]}'
     assert code_b == 0, f'host b: exit {code_b}\n{b_err[-3000:]}'
@@ -202,7 +204,7 @@ def test_the_document_gives_the_commands_the_test_runs():
                f'{hosts.devices[h]}' for h in ADDRESSES),
              f"ROS_AUTOMATIC_DISCOVERY_RANGE={env['ROS_AUTOMATIC_DISCOVERY_RANGE']} "
              f"ROS_STATIC_PEERS='{env['ROS_STATIC_PEERS']}'"]
-    for host, extra in (('b', ()), ('a', ('--json',))):
+    for host, extra in (('a', ('--json',)), ('b', ())):
         command = hosts.launch(host, Path(f'<tmp>/host_{host}'), *extra)
         lines.append(f'ip netns exec {hosts.namespaces[host]} python -m fmfc_ros.cli '
                      + ' '.join(command[command.index('launch'):]))
