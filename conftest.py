@@ -23,7 +23,7 @@ os.environ.pop('ROS_STATIC_PEERS', None)
 # only: no test depends on it.
 LONGEST_FIRST = ('test_graph.py', 'test_bag_play.py', 'test_failsafe_graph.py',
                  'test_clean_stop.py', 'test_bags.py', 'test_foxglove.py',
-                 'test_bag_replay.py', 'test_cli_fuzz.py', 'test_report.py', 'test_reproduction.py',
+                 'test_bag_replay.py', 'test_distributed.py', 'test_cli_fuzz.py', 'test_report.py', 'test_reproduction.py',
                  'test_plugins.py', 'test_external_reference.py', 'test_control_loop.py',
                  'test_fuzzy.py', 'test_soak.py', 'test_cdr.py', 'test_bad_config.py',
                  'test_documents.py', 'test_cli_simulate.py', 'test_dds_isolation.py',
