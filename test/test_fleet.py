@@ -341,3 +341,32 @@ def test_a_composed_fleet_flies_the_engines_numbers(ros_domain, tmp_path, compos
     log = (tmp_path / 'run' / 'launch.log').read_text()
     started = [line for line in log.splitlines() if line.startswith('[launch] started')]
     assert len(started) == (5 if compose == 'vehicle' else 1), started
+
+
+def test_one_vehicles_nodes_started_apart_fly_the_engines_numbers(ros_domain, tmp_path):
+    """`--nodes` with a fleet: a vehicle's three nodes as another host would start them
+    (`<vehicle>/<node>`, a second `fmfc launch` on the same domain, here on this host),
+    the world and the other vehicle in the first; lockstep per vehicle as the engine."""
+    from graph_helpers import launch_command
+    theirs = ','.join(f'hummingbird_1/{n}' for n in
+                      ('trajectory_generator', 'position_controller', 'attitude_controller'))
+    ours = ','.join(['sim_node', 'metrics_recorder'] + [f'hummingbird_0/{n}' for n in
+                     ('trajectory_generator', 'position_controller', 'attitude_controller')])
+    common = ('--vehicles', '2', '--duration', '4')
+    world = subprocess.Popen(launch_command(tmp_path / 'a', *common, '--nodes', ours),
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    other = subprocess.Popen([c for c in launch_command(tmp_path / 'b', *common, '--nodes', theirs)
+                              if c != '--json'],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        stdout, stderr = world.communicate(timeout=300)
+    finally:
+        other.send_signal(signal.SIGINT)
+        other.communicate(timeout=120)
+    assert world.returncode == 0, stderr
+    report = json.loads(stdout.strip().splitlines()[-1])
+    engine = _engine_fleet(shorthand_fleet(2, None), RunSpec(duration_s=4.0))
+    assert {n: (v['ise'], v['isci'], v['samples']) for n, v in report['vehicles'].items()} == engine
+    assert other.returncode == 0
+    started = (tmp_path / 'b' / 'launch.log').read_text()
+    assert 'started hummingbird_1/position_controller' in started and 'sim_node' not in started

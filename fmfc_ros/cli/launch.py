@@ -55,6 +55,40 @@ def foxglove_address(text: str | None) -> tuple[str, int] | None:
         raise CliError(f'--foxglove {exc}') from None
 
 
+def check_nodes_here(args: argparse.Namespace, graph, fleet=None) -> None:
+    """``--nodes``: nodes the graph runs (in a fleet also ``<vehicle>/<node>``: one
+    vehicle's); the simulator and the recorder on the same host (the run's summary is the
+    recorder's file, read beside the simulator's statistics); no option that only a node
+    left to another host would use (docs/distributed.md)."""
+    if args.nodes is None:
+        return
+    known = [n.name for n in graph.nodes]
+    vehicles = fleet.names if fleet is not None else ()
+
+    def node_name(name: str) -> str:
+        vehicle, _, node = name.rpartition('/')
+        return node if vehicle and vehicle in vehicles else name
+    unknown = [name for name in args.nodes if node_name(name) not in known]
+    if unknown:
+        raise CliError(f'--nodes {unknown[0]}: the graph runs no node of that name; nodes: '
+                       f'{", ".join(known)}' + (f' (one vehicle\'s: <vehicle>/<node>, vehicles '
+                                               f'{", ".join(vehicles)})' if vehicles else ''))
+    here = {graph.node(node_name(name)).executable for name in args.nodes}
+    if ('sim_node' in here) != ('metrics_recorder' in here):
+        raise CliError('--nodes: sim_node and metrics_recorder run on the same host (the '
+                       "run's summary is the recorder's, read beside the simulator's "
+                       'statistics): name both or neither')
+    if args.json and 'sim_node' not in here:
+        raise CliError('--json prints the run\'s results, which only the host that runs '
+                       'sim_node has: leave it out here')
+    if (args.bag or args.no_bag) and 'metrics_recorder' not in here:
+        raise CliError(f'{"--bag" if args.bag else "--no-bag"} applies to metrics_recorder, '
+                       'which --nodes leaves to another host')
+    if args.foxglove is not None and 'foxglove_bridge' not in here:
+        raise CliError('--foxglove starts foxglove_bridge, which --nodes leaves out: add '
+                       'foxglove_bridge to --nodes')
+
+
 def graph_options(args: argparse.Namespace, quiet: bool, keep_lines: bool = False):
     from fmfc_ros.nodes.programs import NODE_EXECUTABLES
     from fmfc_ros.runtime.graph_run import GraphOptions
@@ -67,6 +101,7 @@ def graph_options(args: argparse.Namespace, quiet: bool, keep_lines: bool = Fals
                         force=args.force, rt_priority=args.rt_priority,
                         spawn=getattr(args, 'spawn', 'fork'), programs=Programs(NODE_EXECUTABLES),
                         compose=getattr(args, 'compose', 'none'),
+                        nodes=getattr(args, 'nodes', None),
                         output=None if quiet else sys.stdout, keep_lines=keep_lines)
 
 
@@ -96,6 +131,7 @@ def _cmd_launch(args: argparse.Namespace) -> int:
     if fleet is not None and spec.external_reference:
         raise CliError('--trajectory external: a fleet flies trajectories of '
                        'config/trajectories.yaml')
+    check_nodes_here(args, graph, fleet)
     if args.out:
         out = Path(args.out)
     else:
@@ -203,6 +239,11 @@ def _add_launch_parser(sub) -> None:
     launch.add_argument('--domain-id', type=options.DOMAIN_ID, default=None,
                         help='ROS_DOMAIN_ID for this graph, 0-232 (default: the '
                              'environment\'s)')
+    launch.add_argument('--nodes', type=options.node_names, default=None, metavar='NAME,...',
+                        help='start only these nodes of the graph here (e.g. '
+                             'sim_node,metrics_recorder), the others on another host on the '
+                             'same domain (docs/distributed.md); without sim_node it runs '
+                             'until stopped (Ctrl-C)')
     launch.add_argument('--out', default=None, help='output directory (default: runs/<time>-...)')
     launch.add_argument('--force', action='store_true', help='reuse an existing output directory')
     bag = launch.add_mutually_exclusive_group()

@@ -122,6 +122,24 @@ def ros_namespace(text: str) -> str:
     return text.strip('/')
 
 
+def node_names(text: str) -> tuple[str, ...]:
+    """An argparse ``type``: node names separated by commas (``sim_node,metrics_recorder``),
+    each a ROS name token or, for one vehicle of a fleet, ``<vehicle>/<node>``, none twice;
+    whether the graph runs them is the command's check."""
+    names = tuple(part.strip() for part in text.split(','))
+    bad = next((name for name in names
+                if not re.fullmatch(rf'(?:{_TOKEN}/)?{_TOKEN}', name)), None)
+    if bad is not None:
+        raise argparse.ArgumentTypeError(
+            f'{_shown(text)}: {_shown(bad)} is not a node name; accepted: node names '
+            '(letters, digits and underscores, not starting with a digit; a fleet\'s vehicle '
+            'as <vehicle>/<node>) separated by commas')
+    twice = sorted({name for name in names if names.count(name) > 1})
+    if twice:
+        raise argparse.ArgumentTypeError(f'{_shown(text)} names {", ".join(twice)} twice')
+    return names
+
+
 _ADDRESS = re.compile(r'(?:[a-z][a-z0-9+.-]*://)?[^\s/]+(?::[0-9]{1,5})?')
 
 

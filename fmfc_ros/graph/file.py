@@ -18,7 +18,7 @@ from __future__ import annotations
 import os
 import re
 import shlex
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -145,6 +145,16 @@ class Graph:
                 return node
         raise ParameterError(f'{self.path}: no node named {name!r}; nodes: '
                              f'{", ".join(n.name for n in self.nodes)}')
+
+    def only(self, names) -> 'Graph':
+        """The graph with only the nodes named ``names`` (one host's share of a graph run
+        across hosts: docs/distributed.md): by name (a fleet's: every vehicle's node of
+        that name) or by key (``<vehicle>/<node>``: one vehicle's); ParameterError naming
+        one it does not run."""
+        for name in names:
+            if not any(name in (n.name, n.key) for n in self.nodes):
+                self.node(name)   # raises, naming the graph's nodes
+        return replace(self, nodes=tuple(n for n in self.nodes if n.name in names or n.key in names))
 
     def node_by_executable(self, executable: str) -> NodeLaunch:
         for node in self.nodes:
