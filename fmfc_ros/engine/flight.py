@@ -37,6 +37,7 @@ from fmfc_ros.model.rotation import euler_zyx
 from fmfc_ros.model.samples import NS_PER_S, seconds
 from fmfc_ros.model.summary import RunSummary
 from fmfc_ros.model.trajectories import trajectory_from_params
+from fmfc_ros.engine import compiled
 from fmfc_ros.engine.kernels import warm_up
 from sim_node.config import SimConfig
 
@@ -65,6 +66,10 @@ class RunResult:
     internal_names: tuple[str, ...] = ()
     #: Why the run ended before its duration (sim_node/safety.py), or None.
     end_reason: str | None = None
+    #: Which loop flew it: 'compiled' (``engine.compiled``) or 'python' (the loop cores
+    #: step by step), and why not compiled.
+    engine_path: str = 'python'
+    engine_path_reason: str | None = None
 
     def summary(self) -> RunSummary:
         """What ``fmfc simulate --json`` prints (``.as_dict()``)."""
@@ -73,15 +78,26 @@ class RunResult:
                           max_abs_error_m=m.max_abs_error_m, samples=m.samples,
                           sim_s=self.sim_s, wall_s=self.wall_s,
                           rejected_inputs=self.rejected_inputs, end_reason=self.end_reason,
-                          **self.names)
+                          engine_path=self.engine_path,
+                          engine_path_reason=self.engine_path_reason, **self.names)
+
+
+#: ``Engine(path=...)``: which loop ``run`` flies.
+ENGINE_PATHS = ('auto', 'compiled', 'python')
 
 
 class Engine:
     """The graph's five nodes as one loop; the per-step behaviour is the loop cores'."""
 
-    def __init__(self, spec: RunSpec, warm: bool = True) -> None:
+    def __init__(self, spec: RunSpec, warm: bool = True, path: str = 'auto') -> None:
         """Every node's core built from ``spec`` (a bad parameter raises here); ``warm``:
-        load the kernels now (else at the start of ``run``, before its clock starts)."""
+        load the kernels now (else at the start of ``run``, before its clock starts).
+        ``path``: 'auto' flies ``run`` on the compiled loop when it can fly the run
+        (``engine.compiled.plan``), else on the Python loop; 'python' always on the
+        latter; 'compiled' raises ValueError when the compiled loop cannot fly it.
+        ``step`` is always the Python loop."""
+        if path not in ENGINE_PATHS:
+            raise ValueError(f'engine path {path!r}: one of {", ".join(ENGINE_PATHS)}')
         self.spec = spec
         self._warm = warm
         if spec.external_reference:
@@ -107,6 +123,11 @@ class Engine:
         self.metrics = TrackingMetrics(seconds(self.period_ns))
         self.command_delay_ns = self._delay_ns(spec.command_delay_s)
         self._outages = self._outage_windows(spec.odometry_outages)
+        self.compiled_refused = 0
+        self.path_reason = compiled.plan(self) if path != 'python' else 'asked for (path python)'
+        if path == 'compiled' and self.path_reason is not None:
+            raise ValueError(f'the compiled loop cannot fly this run: {self.path_reason}')
+        self.engine_path = 'compiled' if self.path_reason is None else 'python'
         if warm:
             warm_up(self.sim_config)   # compile or load the kernels now, not inside wall_s
 
@@ -179,17 +200,36 @@ class Engine:
         series = None
         if self._rows is not None:
             series = dict(zip(self.series_columns(), np.array(self._rows, dtype=np.float64).T))
-        rejected = self.position.events.refused + self.attitude.events.refused
+        rejected = (self.position.events.refused + self.attitude.events.refused
+                    + self.compiled_refused)
         return RunResult(self.spec, self.names, self.metrics.result(), wall_s,
                          self.steps_flown * seconds(self.period_ns), rejected, series,
-                         self._internal_names, self.end_reason)
+                         self._internal_names, self.end_reason, self.engine_path,
+                         self.path_reason)
 
     def run(self) -> RunResult:
+        """The whole run: on the compiled loop (``engine_path`` 'compiled') or step by
+        step; the same numbers either way (test/test_compiled_engine.py)."""
         self.start()
+        if self.engine_path == 'compiled':
+            return self._run_compiled()
         start = time.perf_counter()
         for k in range(self.steps):
             if not self.step(k):
                 break
+        return self.result(time.perf_counter() - start)
+
+    def _run_compiled(self) -> RunResult:
+        start = time.perf_counter()
+        prepared = compiled.prepare(self)
+        status, flown, landed = compiled.fly_prepared(prepared)
+        if status == compiled.RAISES:
+            # Where the Python loop raises (a NaN rotor command): fly it there, to raise
+            # the same error with its message.
+            engine = Engine(self.spec, path='python')
+            engine.path_reason = 'the compiled loop met what the Python loop raises on'
+            return engine.run()
+        compiled.finish(self, prepared, status, flown, landed)
         return self.result(time.perf_counter() - start)
 
     def series_columns(self) -> tuple[str, ...]:

@@ -31,6 +31,9 @@ class RunSummary:
     bag: str | None = None
     #: Per topic, messages the simulator published that the recorder did not receive.
     dropped: Mapping[str, int] = field(default_factory=dict)
+    #: The engine's loop: 'compiled' or 'python' ('' over the graph), and why not compiled.
+    engine_path: str = ''
+    engine_path_reason: str | None = None
 
     @property
     def real_time_factor(self) -> float | None:

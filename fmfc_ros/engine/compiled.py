@@ -1,0 +1,675 @@
+"""The engine's closed loop as one compiled (numba) function: a whole run, no Python per step.
+
+``Engine.run`` flies a run here when every part of it is one this loop knows (``plan``
+says which are not, and why): the plant (``sim_node.dynamics.advance_plain``, the same
+kernel ``Quadrotor.advance`` calls), still air or a packaged wind model, the odometry
+sensor with or without noise (the sensor's own numpy ``Generator``, drawn from in the same
+order), a built-in trajectory, the FiPD, iPD and Fuzzy PID position laws (low-pass, raw or
+algebraic estimator; the fuzzy scheduler's kernel ``_mamdani_gains`` itself), the attitude
+PID and the mixer, the metrics and the safety limits. Anything else (a plugin controller,
+mav_pid, lee, timed swaps, odometry outages, a command delay, faster odometry, a recorded
+series) takes the Python loop cores step by step (``Engine.step``), and the run's summary
+says which path flew it (``engine_path``) and why (``engine_path_reason``).
+
+Every number is the Python path's bit for bit (``test/test_compiled_engine.py``): the
+laws below keep the loop cores' operation order term by term (IEEE double arithmetic is
+the same in numba with ``fastmath`` off; ``math`` functions are the same libm calls;
+Python's ``min``/``max``/``%`` are written out with their exact semantics), and every
+piece that is already a kernel (rotations, the plant's RK4, the fuzzy scheduler) is the
+same compiled function. The parameters come from the engine's own loop cores, built as
+for the Python path, so no parameter is read twice.
+
+``fly_batch`` flies many prepared runs in one call on numba's parallel threads
+(``engine.batch.run_specs`` hands it a grid); each run's numbers are the same as alone.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from numba import njit, prange
+
+from fmfc_ros.control.attitude import AttitudeController
+from fmfc_ros.control.estimators import LowPassFilter, ParabolicWindowFilter, PassThrough
+from fmfc_ros.control.fuzzy import _mamdani_gains
+from fmfc_ros.control.fuzzy_pid import FuzzyPidController
+from fmfc_ros.control.model_free import FipdController, IpdController
+from fmfc_ros.model.rotation import euler_zyx, quaternion_from_rotation_vector, \
+    quaternion_multiply, rotation_matrix, yaw_of_quaternion
+from fmfc_ros.model.samples import NS_PER_S
+from sim_node.dynamics import advance_plain
+from sim_node.wind import AirVelocityWind, RotorsForceWind, Wind
+
+# Position law kinds and estimator kinds of the compiled loop.
+FIPD, IPD, FUZZY_PID = 0, 1, 2
+LOWPASS, RAW, ALGEBRAIC = 0, 1, 2
+# Indices of the position loop's parameter vector.
+(P_GRAVITY, P_CONTACT, P_MARGIN, P_MAX_TILT, P_MAX_THRUST, P_MIN_AIRBORNE, P_YAW_GAIN,
+ P_YAW_MAX, P_MASS, P_GROUND_IDLE, P_KIND, P_ESTIMATOR) = range(12)
+# Status of a run: flown to its end or to a safety limit, or stopped where the Python path
+# raises (a NaN rotor command, a non-finite fuzzy input): the caller flies it in Python.
+DONE, LIMIT, RAISES = 0, 1, 2
+
+
+# -- Python's scalar semantics, written out --------------------------------------------
+
+@njit(cache=True)
+def py_max(a, b):
+    """Python's ``max(a, b)``: ``a`` unless ``b`` is greater."""
+    return b if b > a else a
+
+
+@njit(cache=True)
+def py_min(a, b):
+    """Python's ``min(a, b)``: ``a`` unless ``b`` is smaller."""
+    return b if b < a else a
+
+
+@njit(cache=True)
+def clip(x, lo, hi):
+    """``fmfc_ros.control.position._clip``."""
+    return lo if x < lo else (hi if x > hi else x)
+
+
+@njit(cache=True)
+def wrap_angle(a):
+    """``fmfc_ros.model.rotation.wrap_angle``: numba's float % is Python's (the sign of
+    the divisor; test_compiled_engine checks it against Python's)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@njit(cache=True)
+def _finite(a, start, stop):
+    for i in range(start, stop):
+        if not math.isfinite(a[i]):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _unit(qw, qx, qy, qz):
+    """``check_unit_quaternion`` passes (tolerance 1e-3)."""
+    norm = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    return not abs(norm - 1.0) > 1e-3
+
+
+# -- the position laws ------------------------------------------------------------------
+# The position law's state (float vector ``ps``; stamps in the int vector ``pn``):
+COMMANDED, APPLIED, KP, KD, INTEGRAL, VELOCITY_PREV, F_RAW, F_HAT, HAS_VELOCITY = \
+    0, 3, 6, 9, 12, 15, 18, 21, 24
+HELD, IDLE, HAS_COMMAND, LAST_YAW, LAST_THRUST = 27, 28, 29, 30, 31
+POSITION_STATE_SIZE = 32
+HAS_STAMP, LAST_STAMP = 0, 1
+
+
+@njit(cache=True)
+def _fuzzy_gains(axis, e, de, scaling, in_sets, out_sets, kp_rules, kd_rules, out_low, out_high):
+    """``FuzzyGainScheduler.gains``; scaling rows (error, error rate, kp, kd scale)."""
+    e_n = py_min(py_max(e / scaling[axis, 0], -1.0), 1.0)
+    de_n = py_min(py_max(de / scaling[axis, 1], -1.0), 1.0)
+    kp, kd = _mamdani_gains(e_n, de_n, in_sets, out_sets, kp_rules, kd_rules, out_low, out_high)
+    return scaling[axis, 2] * kp, scaling[axis, 3] * kd
+
+
+@njit(cache=True)
+def _reset_position_state(p, ps, law, stages, history):
+    """``_reset_state`` with the applied inputs in ``ps``: the model-free estimators restart
+    steady, Fuzzy PID's integral is the one giving the applied inputs at zero error."""
+    if p[P_KIND] == FUZZY_PID:
+        g, m = p[P_GRAVITY], p[P_MASS]
+        for k in range(3):
+            applied = ps[APPLIED + k]
+            if k < 2:
+                accel = applied
+            else:
+                accel = applied / m - g if applied > 0.0 else 0.0
+            ki, limit = law[2, k], law[3, k]
+            if ki > 0.0:
+                value = -accel / ki
+                ps[INTEGRAL + k] = py_max(-limit, py_min(limit, value))
+            else:
+                ps[INTEGRAL + k] = 0.0
+    else:
+        for k in range(3):
+            ps[HAS_VELOCITY + k] = 0.0
+            ps[F_RAW + k] = 0.0 - law[0, k] * ps[APPLIED + k]
+            ps[F_HAT + k] = ps[F_RAW + k]
+            stages[k, :] = ps[F_RAW + k]
+            history[k, :] = ps[F_RAW + k]
+
+
+@njit(cache=True)
+def _filter_update(p, law, stages, history, weights, heads, k, x, dt):
+    """The estimator's filter (``LowPassFilter``, ``PassThrough``, ``ParabolicWindowFilter``)."""
+    kind = p[P_ESTIMATOR]
+    if kind == LOWPASS:
+        gain = 1.0 - math.exp(-dt / law[1, k])
+        for i in range(stages.shape[1]):
+            stages[k, i] += gain * (x - stages[k, i])
+            x = stages[k, i]
+        return x
+    if kind == RAW:
+        return x
+    # The algebraic window as a ring buffer, summed oldest first as the deque is.
+    n = history.shape[1]
+    heads[k] = (heads[k] + 1) % n
+    history[k, heads[k]] = x
+    total = 0.0
+    for j in range(n):
+        total += weights[k, j] * history[k, (heads[k] + 1 + j) % n]
+    return total
+
+
+@njit(cache=True)
+def position_step(p, law, ps, pn, stages, history, weights, heads, scaling, in_sets, out_sets,
+                  kp_rules, kd_rules, out_low, out_high, stamp, odom, ref, out):
+    """``PositionController.update`` of FiPD, iPD and Fuzzy PID for odometry ``odom`` (p3,
+    q4, body velocity 3, body rate 3) and reference ``ref`` (p3, q4, v3, a3, yaw rate):
+    ``out`` gets (roll, pitch, yaw, thrust, yaw rate). False when the input is refused
+    (the state untouched). ``law`` rows: lambda, estimator time constant, Fuzzy PID's ki
+    and integral limit, iPD's kp and kd."""
+    if not (_finite(odom, 0, 13) and _unit(odom[3], odom[4], odom[5], odom[6])):
+        return False
+    if not (_finite(ref, 0, 13) and _unit(ref[3], ref[4], ref[5], ref[6])):
+        return False
+    if pn[HAS_STAMP] and stamp <= pn[LAST_STAMP]:
+        return False
+    # estimate_from_odometry
+    r = rotation_matrix(odom[3], odom[4], odom[5], odom[6])
+    u, v, w = odom[7], odom[8], odom[9]
+    vel = (r[0, 0] * u + r[0, 1] * v + r[0, 2] * w,
+           r[1, 0] * u + r[1, 1] * v + r[1, 2] * w,
+           r[2, 0] * u + r[2, 1] * v + r[2, 2] * w)
+    roll_m, pitch_m, yaw_m = euler_zyx(odom[3], odom[4], odom[5], odom[6])
+    dt = 0.0 if not pn[HAS_STAMP] else (stamp - pn[LAST_STAMP]) / NS_PER_S
+    pn[HAS_STAMP] = 1
+    pn[LAST_STAMP] = stamp
+    yaw_ref = yaw_of_quaternion(ref[3], ref[4], ref[5], ref[6])
+    contact = p[P_CONTACT]
+    held = ref[2] < contact and odom[2] < contact + p[P_MARGIN]
+    ps[HELD] = 1.0 if held else 0.0
+    ps[HAS_COMMAND] = 1.0
+    if p[P_GROUND_IDLE] != 0.0 and held:
+        ps[IDLE] = 1.0
+        for k in range(3):
+            ps[COMMANDED + k] = 0.0
+            ps[APPLIED + k] = 0.0
+        _reset_position_state(p, ps, law, stages, history)
+        out[0], out[1], out[2], out[3], out[4] = 0.0, 0.0, yaw_ref, 0.0, 0.0
+        ps[LAST_YAW], ps[LAST_THRUST] = yaw_ref, 0.0
+        return True
+    ps[IDLE] = 0.0
+    kind = p[P_KIND]
+    u_x = u_y = u1 = 0.0
+    if kind == FUZZY_PID:
+        a0 = a1 = a2 = 0.0
+        for k in range(3):
+            e = odom[k] - ref[k]
+            de = vel[k] - ref[7 + k]
+            if dt > 0.0 and not held:
+                c_k, a_k = ps[COMMANDED + k], ps[APPLIED + k]   # _saturated_against
+                push = -e
+                against = c_k != a_k and ((c_k > a_k and push > 0.0) or (c_k < a_k and push < 0.0))
+                if not against:
+                    limit = law[3, k]
+                    ps[INTEGRAL + k] = py_max(-limit, py_min(limit, ps[INTEGRAL + k] + e * dt))
+            kp, kd = _fuzzy_gains(k, e, de, scaling, in_sets, out_sets, kp_rules, kd_rules,
+                                  out_low, out_high)
+            ps[KP + k], ps[KD + k] = kp, kd
+            accel = ref[10 + k] - (kp * e + kd * de + law[2, k] * ps[INTEGRAL + k])
+            if k == 0:
+                a0 = accel
+            elif k == 1:
+                a1 = accel
+            else:
+                a2 = accel
+        tilt = py_max(math.cos(roll_m) * math.cos(pitch_m), 0.5)
+        u_x, u_y = a0, a1
+        u1 = p[P_MASS] * (p[P_GRAVITY] + a2) / tilt
+    else:
+        for k in range(3):
+            e = odom[k] - ref[k]
+            de = vel[k] - ref[7 + k]
+            # UltraLocalEstimator.update with the input applied last period
+            if ps[HAS_VELOCITY + k] == 0.0 or dt <= 0.0:
+                ps[HAS_VELOCITY + k] = 1.0
+                ps[VELOCITY_PREV + k] = vel[k]
+            else:
+                acc = (vel[k] - ps[VELOCITY_PREV + k]) / dt
+                ps[VELOCITY_PREV + k] = vel[k]
+                ps[F_RAW + k] = acc - law[0, k] * ps[APPLIED + k]
+                ps[F_HAT + k] = _filter_update(p, law, stages, history, weights, heads, k,
+                                               ps[F_RAW + k], dt)
+            f_hat = ps[F_HAT + k]
+            if kind == FIPD:
+                kp, kd = _fuzzy_gains(k, e, de, scaling, in_sets, out_sets, kp_rules, kd_rules,
+                                      out_low, out_high)
+            else:
+                kp, kd = law[4, k], law[5, k]
+            ps[KP + k], ps[KD + k] = kp, kd
+            value = -(f_hat - ref[10 + k] + kp * e + kd * de) / law[0, k]
+            if k == 0:
+                u_x = value
+            elif k == 1:
+                u_y = value
+            else:
+                u1 = value
+    ps[COMMANDED], ps[COMMANDED + 1], ps[COMMANDED + 2] = u_x, u_y, u1
+    # _attitude: model (12) for small angles with the measured yaw, within the tilt limit
+    g = p[P_GRAVITY]
+    c, s = math.cos(yaw_m), math.sin(yaw_m)
+    tilt_max = p[P_MAX_TILT]
+    pitch_wanted, roll_wanted = (u_x * c + u_y * s) / g, (u_x * s - u_y * c) / g
+    pitch = clip(pitch_wanted, -tilt_max, tilt_max)
+    roll = clip(roll_wanted, -tilt_max, tilt_max)
+    if pitch == pitch_wanted and roll == roll_wanted:
+        ux_applied, uy_applied = u_x, u_y
+    else:
+        ux_applied, uy_applied = g * (pitch * c + roll * s), g * (pitch * s - roll * c)
+    airborne = odom[2] > contact + p[P_MARGIN]
+    thrust = clip(u1, p[P_MIN_AIRBORNE] if airborne else 0.0, p[P_MAX_THRUST])
+    ps[APPLIED], ps[APPLIED + 1], ps[APPLIED + 2] = ux_applied, uy_applied, thrust
+    rate_max = p[P_YAW_MAX]
+    rate = clip(p[P_YAW_GAIN] * wrap_angle(yaw_ref - yaw_m) + ref[13], -rate_max, rate_max)
+    out[0], out[1], out[2], out[3], out[4] = roll, pitch, yaw_ref, thrust, rate
+    ps[LAST_YAW], ps[LAST_THRUST] = yaw_ref, thrust
+    return True
+
+
+# -- the attitude PID and the mixer ---------------------------------------------------------
+
+@njit(cache=True)
+def mixer_speeds(thrust_n, t0, t1, t2, inverse, cf, top, boost_n, speeds):
+    """``Mixer.rotor_speeds_rad_s`` into ``speeds``."""
+    n = inverse.shape[0]
+    thrusts = np.empty(n)
+    for i in range(n):
+        thrusts[i] = (inverse[i, 0] * thrust_n + inverse[i, 1] * t0 + inverse[i, 2] * t1
+                      + inverse[i, 3] * t2)
+    for i in range(n):
+        t = thrusts[i]
+        if not (0.0 <= t and t <= top):
+            _desaturate(thrusts, top, boost_n)
+            break
+    for i in range(n):
+        speeds[i] = math.sqrt(py_min(py_max(thrusts[i], 0.0), top) / cf[i])
+
+
+@njit(cache=True)
+def _desaturate(thrusts, top, boost_n):
+    """``Mixer.desaturate`` in place."""
+    n = thrusts.shape[0]
+    total = 0.0
+    for i in range(n):
+        total += thrusts[i]
+    mean = total / n
+    diff = np.empty(n)
+    for i in range(n):
+        diff[i] = thrusts[i] - mean
+    low, high = diff[0], diff[0]
+    for i in range(1, n):
+        low = py_min(low, diff[i])
+        high = py_max(high, diff[i])
+    span = high - low
+    if span > top:
+        scale = top / span
+        for i in range(n):
+            diff[i] = diff[i] * scale
+        low, high = low * scale, high * scale
+    ceiling = py_max(mean, 0.0) + boost_n / n
+    collective = py_min(py_max(mean, py_min(-low, ceiling)), top - high)
+    if collective + low < 0.0:
+        scale = py_max(collective, 0.0) / -low
+        for i in range(n):
+            diff[i] = diff[i] * scale
+    for i in range(n):
+        thrusts[i] = collective + diff[i]
+
+
+@njit(cache=True)
+def attitude_step(gains, integral, an, stamp, odom, command, inverse, cf, top, boost_n, speeds):
+    """``check_attitude_inputs`` and ``AttitudeController.update``: rotor speeds into
+    ``speeds``; False when the input is refused (the state untouched). ``gains`` rows:
+    kp, ki, kd, integral limit."""
+    if not (_finite(odom, 3, 7) and _finite(odom, 10, 13)
+            and _unit(odom[3], odom[4], odom[5], odom[6]) and _finite(command, 0, 4)):
+        return False
+    if an[HAS_STAMP] and stamp <= an[LAST_STAMP]:
+        return False
+    dt = 0.0 if not an[HAS_STAMP] else (stamp - an[LAST_STAMP]) / NS_PER_S
+    an[HAS_STAMP] = 1
+    an[LAST_STAMP] = stamp
+    roll, pitch, yaw = euler_zyx(odom[3], odom[4], odom[5], odom[6])
+    e0, e1, e2 = command[0] - roll, command[1] - pitch, wrap_angle(command[2] - yaw)
+    torque = np.empty(3)
+    for k in range(3):
+        error = e0 if k == 0 else (e1 if k == 1 else e2)
+        if dt > 0.0:
+            lim = gains[3, k]
+            integral[k] = py_max(-lim, py_min(lim, integral[k] + error * dt))
+        torque[k] = gains[0, k] * error + gains[1, k] * integral[k] - gains[2, k] * odom[10 + k]
+    if command[3] <= 0.0:
+        integral[:] = 0.0
+        speeds[:] = 0.0
+        return True
+    mixer_speeds(command[3], torque[0], torque[1], torque[2], inverse, cf, top, boost_n, speeds)
+    return True
+
+
+# -- the whole run ----------------------------------------------------------------------
+
+@njit(cache=True)
+def measure(x, noisy, rng, sigma, half_width, odom):
+    """Ground truth of the plant state ``x`` (``Quadrotor.ground_truth``) and, with noise,
+    the sensor's reading of it (``OdometrySensor.measure``) into ``odom``."""
+    r = rotation_matrix(x[6], x[7], x[8], x[9])
+    for k in range(3):
+        odom[k] = x[k]
+        odom[7 + k] = r[0, k] * x[3] + r[1, k] * x[4] + r[2, k] * x[5]
+        odom[10 + k] = x[10 + k]
+    for k in range(4):
+        odom[3 + k] = x[6 + k]
+    if not noisy:
+        return
+    noise = rng.standard_normal((4, 3)) * sigma + rng.uniform(-1.0, 1.0, (4, 3)) * half_width
+    for k in range(3):
+        odom[k] = odom[k] + noise[0, k]
+    dq = quaternion_from_rotation_vector(noise[1, 0], noise[1, 1], noise[1, 2])
+    q = quaternion_multiply(odom[3], odom[4], odom[5], odom[6], dq[0], dq[1], dq[2], dq[3])
+    norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    for k in range(4):
+        odom[3 + k] = q[k] / norm
+    for k in range(3):
+        odom[7 + k] = odom[7 + k] + noise[2, k]
+        odom[10 + k] = odom[10 + k] + noise[3, k]
+
+
+@njit(cache=True)
+def violates(x, fence_min, fence_max, max_tilt):
+    """``SafetyLimits.violation(...) is not None`` for the state ``x``."""
+    for k in range(3):
+        if not (fence_min[k] <= x[k] and x[k] <= fence_max[k]):
+            return True
+    w, qx, qy, qz = x[6], x[7], x[8], x[9]
+    cos_tilt = 1.0 - 2.0 * (qx * qx + qy * qy)
+    if math.isfinite(w) and math.isfinite(qx) and math.isfinite(qy) and math.isfinite(qz):
+        tilt = math.acos(py_max(-1.0, py_min(1.0, cos_tilt)))
+    else:
+        tilt = math.inf
+    return not tilt <= max_tilt
+
+
+@njit(cache=True)
+def fly(steps, period_ns, x, rotor_speed, landed, dt, lag, constants, max_speed, air, force,
+        still_air, sub_steps, noisy, rng, sigma, half_width, refs,
+        p, law, ps, pn, stages, history, weights, heads, scaling, in_sets, out_sets, kp_rules,
+        kd_rules, out_low, out_high,
+        gains, integral, an, inverse, cf, top, boost_n,
+        fence_min, fence_max, max_tilt, sums):
+    """Fly ``steps`` control periods from plant state (``x``, ``rotor_speed``, ``landed``),
+    everything updated in place. ``sums``: squared error per axis, largest error per axis,
+    squared thrust, samples, refused inputs (the metrics' accumulators). Returns (status,
+    periods flown, landed)."""
+    n_rotors = rotor_speed.shape[0]
+    odom = np.empty(13)
+    command = np.zeros(5)
+    held = np.zeros(n_rotors)     # the rotor speeds in force (the plant's held_speeds)
+    speeds = np.zeros(n_rotors)
+    last_speeds = np.zeros(n_rotors)   # the attitude law's, for a refused input
+    clipped = np.empty(n_rotors)
+    zeros = np.zeros((sub_steps, 3, 3))
+    for k in range(steps):
+        stamp = k * period_ns
+        measure(x, noisy, rng, sigma, half_width, odom)
+        truth0, truth1, truth2 = x[0], x[1], x[2]
+        ref = refs[k]
+        if not position_step(p, law, ps, pn, stages, history, weights, heads, scaling, in_sets,
+                             out_sets, kp_rules, kd_rules, out_low, out_high, stamp, odom, ref,
+                             command):
+            # PositionController.safe_command: level, heading and thrust held
+            sums[10] += 1.0
+            command[0] = 0.0
+            command[1] = 0.0
+            command[2] = ps[LAST_YAW] if ps[HAS_COMMAND] != 0.0 else 0.0
+            command[3] = ps[LAST_THRUST] if ps[HAS_COMMAND] != 0.0 else 0.0
+            command[4] = 0.0
+        thrust = command[3]
+        if attitude_step(gains, integral, an, stamp, odom, command, inverse, cf, top, boost_n,
+                         speeds):
+            last_speeds[:] = speeds
+        else:
+            sums[10] += 1.0
+            speeds[:] = last_speeds
+        # TrackingMetrics.add
+        for j in range(3):
+            e = (truth0 if j == 0 else (truth1 if j == 1 else truth2)) - ref[j]
+            sums[j] += e * e
+            if abs(e) > sums[3 + j]:
+                sums[3 + j] = abs(e)
+        sums[6] += thrust * thrust
+        sums[7] += 1.0
+        # Quadrotor._clipped_command, then the plant held on it for the period
+        total = 0.0
+        for i in range(n_rotors):
+            s = speeds[i]
+            clipped[i] = 0.0 if s < 0.0 else (max_speed if s > max_speed else s)
+            total += clipped[i]
+        if not total <= n_rotors * max_speed:
+            return RAISES, k, landed
+        held[:] = clipped
+        if still_air:
+            landed = advance_plain(x, rotor_speed, landed, held, zeros, zeros, dt, lag, constants)
+        else:
+            start = k * sub_steps
+            landed = advance_plain(x, rotor_speed, landed, held, air[start:start + sub_steps],
+                                   force[start:start + sub_steps], dt, lag, constants)
+        if violates(x, fence_min, fence_max, max_tilt):
+            return LIMIT, k + 1, landed
+    return DONE, steps, landed
+
+
+# -- what the compiled loop flies, and its arguments -----------------------------------------
+
+_POSITION_KINDS = {FipdController: FIPD, IpdController: IPD, FuzzyPidController: FUZZY_PID}
+_ESTIMATOR_KINDS = {LowPassFilter: LOWPASS, PassThrough: RAW, ParabolicWindowFilter: ALGEBRAIC}
+_WIND_MODELS = (Wind, AirVelocityWind, RotorsForceWind)
+
+
+def plan(engine) -> str | None:
+    """Why ``engine`` (fresh, built from its RunSpec) cannot fly on the compiled loop, or
+    None when it can."""
+    spec = engine.spec
+    if spec.record:
+        return 'a recorded time series (record) is flown by the Python loop'
+    if engine._switches:
+        return 'timed controller swaps are flown by the Python loop'
+    if engine._outages:
+        return 'odometry outages (the failsafes) are flown by the Python loop'
+    if engine.command_delay_ns:
+        return 'a command delay is flown by the Python loop'
+    plant_loop = engine.plant
+    if plant_loop.odometry_period_ns != plant_loop.period_ns:
+        return 'odometry faster than the control rate is flown by the Python loop'
+    controller = engine.position.controller
+    kind = _POSITION_KINDS.get(type(controller))
+    if kind is None:
+        return f'position controller {controller.name!r} is not compiled'
+    if kind != FUZZY_PID:
+        filters = [e._filter for e in controller._estimators]
+        kinds = {type(f) for f in filters}
+        if len(kinds) != 1 or next(iter(kinds)) not in _ESTIMATOR_KINDS:
+            return 'this estimator is not compiled'
+        if ParabolicWindowFilter in kinds and len({len(f._weights) for f in filters}) != 1:
+            return 'algebraic windows of different lengths per axis are not compiled'
+    attitude = engine.attitude.controller
+    if type(attitude) is not AttitudeController:
+        return f'attitude controller {getattr(attitude, "name", type(attitude).__name__)!r} is not compiled'
+    if type(plant_loop.plant.wind) not in _WIND_MODELS:
+        return f'wind model {plant_loop.plant.wind.name!r} is not compiled'
+    if plant_loop.plant._rotor_speed.shape[0] != attitude.mixer.rotor_count:
+        return 'the plant and the mixer have different rotor counts'
+    return None
+
+
+_reference_tables: dict = {}
+
+
+def reference_table(trajectory, period_ns: int, steps: int) -> np.ndarray:
+    """The trajectory's reference at every control instant, as the engine samples it:
+    (steps, 14) of position, orientation, velocity, acceleration, yaw rate. Kept per
+    trajectory for the process (a grid flies the same one many times)."""
+    try:
+        key = (trajectory, period_ns, steps)
+        hash(key)
+    except TypeError:
+        key = None
+    table = _reference_tables.get(key) if key is not None else None
+    if table is None:
+        table = np.empty((steps, 14))
+        for k in range(steps):
+            r = trajectory.sample(k * period_ns)
+            table[k, 0:3] = r.position_m
+            table[k, 3:7] = r.orientation_wxyz
+            table[k, 7:10] = r.velocity_m_s
+            table[k, 10:13] = r.acceleration_m_s2
+            table[k, 13] = r.angular_velocity_rad_s[2]
+        table.setflags(write=False)
+        if key is not None:
+            if len(_reference_tables) > 64:
+                _reference_tables.clear()
+            _reference_tables[key] = table
+    return table
+
+
+def wind_samples(plant, steps: int, sub_steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """Air velocity and external force at every RK4 stage of the run, as
+    ``Quadrotor.advance`` samples them period by period (one call here)."""
+    starts = plant.physics_period_ns * np.arange(steps * sub_steps)
+    times_s = (starts[:, None] + plant._stage_offsets_ns[None, :]) / NS_PER_S
+    air, force = plant.wind.sample(times_s)
+    return np.ascontiguousarray(air), np.ascontiguousarray(force)
+
+
+@dataclass
+class Prepared:
+    """One run's arguments to ``fly`` (everything but the per-run scratch)."""
+
+    args: tuple
+    sums: np.ndarray
+
+
+def prepare(engine) -> Prepared:
+    """``fly``'s arguments from the engine's own loop cores (their parameters and
+    initial states) and its plant, whose state the run updates in place."""
+    plant_loop = engine.plant
+    quad = plant_loop.plant
+    sub_steps = plant_loop.period_ns // quad.physics_period_ns
+    still_air = type(quad.wind) is Wind
+    if still_air:
+        air = force = np.zeros((1, 3, 3))
+    else:
+        air, force = wind_samples(quad, engine.steps, sub_steps)
+    sensor = plant_loop.sensor
+    noisy = sensor._noise is not None
+    sigma = sensor._sigma if noisy else np.zeros((4, 3))
+    half_width = sensor._half_width if noisy else np.zeros((4, 3))
+    refs = reference_table(engine.trajectory, engine.period_ns, engine.steps)
+
+    controller = engine.position.controller
+    loop = controller.loop
+    kind = _POSITION_KINDS[type(controller)]
+    law = np.zeros((6, 3))
+    stages = np.zeros((3, 1))
+    history = np.zeros((3, 1))
+    weights = np.zeros((3, 1))
+    estimator = LOWPASS
+    if kind == FUZZY_PID:
+        law[2] = controller._ki
+        law[3] = controller._limit
+        schedulers = controller._schedulers
+    else:
+        law[0] = controller.gain_lambda
+        filters = [e._filter for e in controller._estimators]
+        estimator = _ESTIMATOR_KINDS[type(filters[0])]
+        if estimator == LOWPASS:
+            law[1] = [f.time_constant_s for f in filters]
+            stages = np.array([f._stages for f in filters], dtype=np.float64)
+        elif estimator == ALGEBRAIC:
+            weights = np.array([f._weights for f in filters], dtype=np.float64)
+            history = np.array([list(f._history) for f in filters], dtype=np.float64)
+        if kind == IPD:
+            law[4] = controller._kp_fixed
+            law[5] = controller._kd_fixed
+            schedulers = None
+        else:
+            schedulers = controller._schedulers
+    # FiPD and Fuzzy PID: the schedulers' own tables (iPD: the shapes alone).
+    from fmfc_ros.control.fuzzy import UNIT_SCALING, FuzzyGainScheduler
+    tables = schedulers[0] if schedulers else FuzzyGainScheduler(UNIT_SCALING)
+    scaling = np.array([[s.scaling.error_scale, s.scaling.error_rate_scale, s.scaling.kp_scale,
+                         s.scaling.kd_scale] for s in schedulers] if schedulers else np.ones((3, 4)),
+                       dtype=np.float64)
+    p = np.zeros(12)
+    p[P_GRAVITY] = loop.gravity_m_s2
+    p[P_CONTACT] = loop.contact_height_m
+    p[P_MARGIN] = loop.ground_idle_margin_m
+    p[P_MAX_TILT] = loop.max_tilt_rad
+    p[P_MAX_THRUST] = loop.max_thrust_n
+    p[P_MIN_AIRBORNE] = loop.min_airborne_thrust_n
+    p[P_YAW_GAIN] = loop.yaw_rate_gain_1_s
+    p[P_YAW_MAX] = loop.max_yaw_rate_rad_s
+    p[P_MASS] = loop.nominal_mass_kg
+    p[P_GROUND_IDLE] = 1.0 if controller.ground_idle else 0.0
+    p[P_KIND] = kind
+    p[P_ESTIMATOR] = estimator
+    ps = np.zeros(POSITION_STATE_SIZE)
+    pn = np.zeros(2, dtype=np.int64)
+    heads = np.full(3, history.shape[1] - 1, dtype=np.int64)
+
+    attitude = engine.attitude.controller
+    g = attitude.gains
+    gains = np.array([g.kp, g.ki, g.kd, g.integral_limit_rad_s], dtype=np.float64)
+    integral = np.array(attitude.integral, dtype=np.float64)
+    an = np.zeros(2, dtype=np.int64)
+    mixer = attitude.mixer
+    inverse = np.array(mixer._inverse_rows, dtype=np.float64)
+    cf = np.array(mixer._cf, dtype=np.float64)
+    safety = plant_loop.config.safety
+    sums = np.zeros(11)
+    args = (engine.steps, engine.period_ns, quad._x, quad._rotor_speed, quad._landed, quad._dt_s,
+            quad._lag_plain, quad._constants_plain, float(quad._max_speed), air, force,
+            still_air, sub_steps, noisy, sensor._rng, sigma, half_width, refs,
+            p, law, ps, pn, stages, history, weights, heads, scaling, tables._in_sets,
+            tables._out_sets, tables._kp_rules, tables._kd_rules, float(tables._out_low),
+            float(tables._out_high),
+            gains, integral, an, inverse, cf, float(mixer._max_thrust),
+            float(mixer.max_collective_boost_n),
+            np.array(safety.geofence_min_m, dtype=np.float64),
+            np.array(safety.geofence_max_m, dtype=np.float64), float(safety.max_tilt_rad), sums)
+    return Prepared(args, sums)
+
+
+def finish(engine, prepared: Prepared, status: int, flown: int, landed: bool) -> None:
+    """The run's outcome into the engine, as if ``Engine.step`` had flown it: the plant's
+    time and landed flag (its state arrays were flown in place), the metrics, the
+    refused inputs and why it ended."""
+    quad = engine.plant.plant
+    quad._landed = bool(landed)
+    quad.stamp_ns = flown * engine.period_ns
+    sums = prepared.sums
+    metrics = engine.metrics
+    metrics._sum_sq = [float(sums[0]), float(sums[1]), float(sums[2])]
+    metrics._max_abs = [float(sums[3]), float(sums[4]), float(sums[5])]
+    metrics._sum_u1_sq = float(sums[6])
+    metrics._n = int(sums[7])
+    metrics._last_stamp_ns = (metrics._n - 1) * engine.period_ns if metrics._n else None
+    engine.compiled_refused = int(sums[10])
+    engine.steps_flown = flown
+    engine.end_reason = engine.plant.violation() if status == LIMIT else None
+
+
+def fly_prepared(prepared: Prepared) -> tuple[int, int, bool]:
+    status, flown, landed = fly(*prepared.args)
+    return int(status), int(flown), bool(landed)
