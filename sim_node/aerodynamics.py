@@ -22,10 +22,12 @@ from numba import njit
 
 
 @njit(cache=True)
-def rotor_wrench(rotor_speed, air_velocity_b, wx, wy, wz, c):
-    """Body-frame force (N), moment (N m) of the rotors and their spin momentum (N m s)."""
-    force = np.zeros(3)
-    moment = np.zeros(3)
+def rotor_wrench_terms(rotor_speed, air_x_b, air_y_b, wx, wy, wz, c):
+    """Body-frame force (N) and moment (N m) of the rotors and their spin momentum (N m s)
+    as seven floats (fx, fy, fz, mx, my, mz, spin), for air velocity (air_x_b, air_y_b, .)
+    in the body frame: the plant's inner loop calls this without allocating."""
+    f0 = f1 = f2 = 0.0
+    m0 = m1 = m2 = 0.0
     spin_momentum = 0.0
     for i in range(c.rotor_position_m.shape[0]):
         speed = rotor_speed[i]
@@ -34,24 +36,43 @@ def rotor_wrench(rotor_speed, air_velocity_b, wx, wy, wz, c):
         rx = c.rotor_position_m[i, 0]
         ry = c.rotor_position_m[i, 1]
         rz = c.rotor_position_m[i, 2]
-        ux = air_velocity_b[0] + wy * rz - wz * ry
-        uy = air_velocity_b[1] + wz * rx - wx * rz
+        ux = air_x_b + wy * rz - wz * ry
+        uy = air_y_b + wz * rx - wx * rz
         fx = -abs_speed * c.rotor_drag_coefficient * ux
         fy = -abs_speed * c.rotor_drag_coefficient * uy
-        force[0] += fx
-        force[1] += fy
-        force[2] += thrust
-        moment[0] += ry * thrust - rz * fy - abs_speed * c.rolling_moment_coefficient * ux
-        moment[1] += rz * fx - rx * thrust - abs_speed * c.rolling_moment_coefficient * uy
-        moment[2] += rx * fy - ry * fx - c.rotor_direction[i] * c.moment_constant[i] * thrust
+        f0 += fx
+        f1 += fy
+        f2 += thrust
+        m0 += ry * thrust - rz * fy - abs_speed * c.rolling_moment_coefficient * ux
+        m1 += rz * fx - rx * thrust - abs_speed * c.rolling_moment_coefficient * uy
+        m2 += rx * fy - ry * fx - c.rotor_direction[i] * c.moment_constant[i] * thrust
         spin_momentum += c.rotor_direction[i] * speed
-    return force, moment, spin_momentum * c.rotor_inertia
+    return f0, f1, f2, m0, m1, m2, spin_momentum * c.rotor_inertia
+
+
+@njit(cache=True)
+def rotor_wrench(rotor_speed, air_velocity_b, wx, wy, wz, c):
+    """Body-frame force (N), moment (N m) of the rotors and their spin momentum (N m s)."""
+    f0, f1, f2, m0, m1, m2, spin = rotor_wrench_terms(rotor_speed, air_velocity_b[0],
+                                                      air_velocity_b[1], wx, wy, wz, c)
+    force = np.empty(3)
+    moment = np.empty(3)
+    force[0], force[1], force[2] = f0, f1, f2
+    moment[0], moment[1], moment[2] = m0, m1, m2
+    return force, moment, spin
+
+
+@njit(cache=True)
+def airframe_drag_terms(air_x_b, air_y_b, air_z_b, c):
+    """Linear airframe drag in the body frame (N), as three floats."""
+    return (-c.body_drag_coefficient[0] * air_x_b, -c.body_drag_coefficient[1] * air_y_b,
+            -c.body_drag_coefficient[2] * air_z_b)
 
 
 @njit(cache=True)
 def airframe_drag_force(air_velocity_b, c):
     """Linear airframe drag in the body frame (N)."""
     out = np.empty(3)
-    for k in range(3):
-        out[k] = -c.body_drag_coefficient[k] * air_velocity_b[k]
+    out[0], out[1], out[2] = airframe_drag_terms(air_velocity_b[0], air_velocity_b[1],
+                                                 air_velocity_b[2], c)
     return out

@@ -24,9 +24,9 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from fmfc_ros.model.rotation import rotation_matrix
+from fmfc_ros.model.rotation import rotation_entries
 from fmfc_ros.model.vehicle import VehicleParams, World
-from sim_node.aerodynamics import airframe_drag_force, rotor_wrench
+from sim_node.aerodynamics import airframe_drag_terms, rotor_wrench_terms
 from sim_node.ground import touch_down, wants_lift_off
 from sim_node.motors import MotorLag, rotor_speed_at
 
@@ -76,33 +76,38 @@ def plant_constants(vehicle: VehicleParams, world: World, ground_enabled: bool =
 @njit(cache=True)
 def state_derivative(x, rotor_speed, air_velocity_w, external_force_w, c, out):
     """Write dx/dt into ``out`` for rotor speeds (rad/s), air velocity and external force."""
-    r = rotation_matrix(x[6], x[7], x[8], x[9])
+    # Written out in floats (no array in the innermost loop), the same terms in the same order.
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_entries(x[6], x[7], x[8], x[9])
     # Air-relative velocity of the centre of gravity, in the body frame.
     rel_w0 = x[3] - air_velocity_w[0]
     rel_w1 = x[4] - air_velocity_w[1]
     rel_w2 = x[5] - air_velocity_w[2]
-    rel_b = np.empty(3)
-    for k in range(3):
-        rel_b[k] = r[0, k] * rel_w0 + r[1, k] * rel_w1 + r[2, k] * rel_w2
+    rel_b0 = r00 * rel_w0 + r10 * rel_w1 + r20 * rel_w2
+    rel_b1 = r01 * rel_w0 + r11 * rel_w1 + r21 * rel_w2
+    rel_b2 = r02 * rel_w0 + r12 * rel_w1 + r22 * rel_w2
     wx, wy, wz = x[10], x[11], x[12]
 
-    force_b, moment_b, spin_momentum_z = rotor_wrench(rotor_speed, rel_b, wx, wy, wz, c)
-    drag_b = airframe_drag_force(rel_b, c)
-    for k in range(3):
-        force_b[k] += drag_b[k]
+    f0, f1, f2, moment_0, moment_1, moment_2, spin_momentum_z = rotor_wrench_terms(
+        rotor_speed, rel_b0, rel_b1, wx, wy, wz, c)
+    d0, d1, d2 = airframe_drag_terms(rel_b0, rel_b1, rel_b2, c)
+    f0 += d0
+    f1 += d1
+    f2 += d2
 
     inv_m = 1.0 / c.mass_kg
-    for k in range(3):
-        out[k] = x[3 + k]
-        out[3 + k] = (r[k, 0] * force_b[0] + r[k, 1] * force_b[1] + r[k, 2] * force_b[2]
-                      + external_force_w[k]) * inv_m
+    out[0] = x[3]
+    out[1] = x[4]
+    out[2] = x[5]
+    out[3] = (r00 * f0 + r01 * f1 + r02 * f2 + external_force_w[0]) * inv_m
+    out[4] = (r10 * f0 + r11 * f1 + r12 * f2 + external_force_w[1]) * inv_m
+    out[5] = (r20 * f0 + r21 * f1 + r22 * f2 + external_force_w[2]) * inv_m
     out[5] -= c.gravity_m_s2
 
     jx, jy, jz = c.inertia_kg_m2[0], c.inertia_kg_m2[1], c.inertia_kg_m2[2]
     lx, ly, lz = jx * wx, jy * wy, jz * wz + spin_momentum_z
-    out[10] = (moment_b[0] - (wy * lz - wz * ly)) / jx
-    out[11] = (moment_b[1] - (wz * lx - wx * lz)) / jy
-    out[12] = (moment_b[2] - (wx * ly - wy * lx)) / jz
+    out[10] = (moment_0 - (wy * lz - wz * ly)) / jx
+    out[11] = (moment_1 - (wz * lx - wx * lz)) / jy
+    out[12] = (moment_2 - (wx * ly - wy * lx)) / jz
 
     qw, qx, qy, qz = x[6], x[7], x[8], x[9]
     out[6] = 0.5 * (-qx * wx - qy * wy - qz * wz)

@@ -18,21 +18,24 @@ from numba import njit
 
 
 @njit(cache=True)
-def rotation_matrix(qw: float, qx: float, qy: float, qz: float) -> np.ndarray:
-    """3x3 body-to-world matrix of a unit quaternion."""
-    r = np.empty((3, 3))
+def rotation_entries(qw: float, qx: float, qy: float,
+                     qz: float) -> tuple[float, float, float, float, float, float, float, float, float]:
+    """The 3x3 body-to-world matrix of a unit quaternion, row by row, as nine floats (for
+    kernels that must not allocate in their inner loop)."""
     xx, yy, zz = qx * qx, qy * qy, qz * qz
     xy, xz, yz = qx * qy, qx * qz, qy * qz
     wx, wy, wz = qw * qx, qw * qy, qw * qz
-    r[0, 0] = 1.0 - 2.0 * (yy + zz)
-    r[0, 1] = 2.0 * (xy - wz)
-    r[0, 2] = 2.0 * (xz + wy)
-    r[1, 0] = 2.0 * (xy + wz)
-    r[1, 1] = 1.0 - 2.0 * (xx + zz)
-    r[1, 2] = 2.0 * (yz - wx)
-    r[2, 0] = 2.0 * (xz - wy)
-    r[2, 1] = 2.0 * (yz + wx)
-    r[2, 2] = 1.0 - 2.0 * (xx + yy)
+    return (1.0 - 2.0 * (yy + zz), 2.0 * (xy - wz), 2.0 * (xz + wy),
+            2.0 * (xy + wz), 1.0 - 2.0 * (xx + zz), 2.0 * (yz - wx),
+            2.0 * (xz - wy), 2.0 * (yz + wx), 1.0 - 2.0 * (xx + yy))
+
+
+@njit(cache=True)
+def rotation_matrix(qw: float, qx: float, qy: float, qz: float) -> np.ndarray:
+    """3x3 body-to-world matrix of a unit quaternion."""
+    r = np.empty((3, 3))
+    (r[0, 0], r[0, 1], r[0, 2], r[1, 0], r[1, 1], r[1, 2],
+     r[2, 0], r[2, 1], r[2, 2]) = rotation_entries(qw, qx, qy, qz)
     return r
 
 
