@@ -186,30 +186,36 @@ def _clipped_centroid(cuts, sets, low, high):
             root[n_edges] = c
             n_edges += 1
 
+    # Only the points strictly inside (low, high) are sorted: every other candidate clamps
+    # onto an end, which is in the set anyway (the same distinct points, fewer to sort).
     points = np.empty(2 + 3 * n_active + n_active * n_edges + n_edges * n_edges)
-    n = 0
-    points[n] = low
-    points[n + 1] = high
-    n += 2
+    n = 1
     for ii in range(n_active):
         for col in range(3):
-            points[n] = sets[active[ii], col]
-            n += 1
+            v = sets[active[ii], col]
+            if low < v and v < high:
+                points[n] = v
+                n += 1
         # Where any active edge reaches this set's clipping level (its own kink, or its
         # plateau crossing another set's edge).
         level = cuts[active[ii]]
         for j in range(n_edges):
-            points[n] = root[j] + level / slope[j]
-            n += 1
+            v = root[j] + level / slope[j]
+            if low < v and v < high:
+                points[n] = v
+                n += 1
     # Crossings of two edges.
     for i in range(n_edges):
         for j in range(i + 1, n_edges):
             if slope[i] != slope[j]:
-                points[n] = (slope[i] * root[i] - slope[j] * root[j]) / (slope[i] - slope[j])
-                n += 1
-    for i in range(n):
-        points[i] = min(max(points[i], low), high)
-    points = np.sort(points[:n])
+                v = (slope[i] * root[i] - slope[j] * root[j]) / (slope[i] - slope[j])
+                if low < v and v < high:
+                    points[n] = v
+                    n += 1
+    points[1:n].sort()
+    points[0] = low
+    points[n] = high
+    n += 1
 
     area = 0.0
     moment = 0.0
