@@ -35,6 +35,7 @@ from fmfc_ros.control.attitude import AttitudeController
 from fmfc_ros.control.estimators import LowPassFilter, ParabolicWindowFilter, PassThrough
 from fmfc_ros.control.fuzzy import _mamdani_gains
 from fmfc_ros.control.fuzzy_pid import FuzzyPidController
+from fmfc_ros.control.mav_attitude import MavPidAttitudeController
 from fmfc_ros.control.model_free import FipdController, IpdController
 from fmfc_ros.model.rotation import euler_zyx, quaternion_from_rotation_vector, \
     quaternion_multiply, rotation_matrix, yaw_of_quaternion
@@ -328,19 +329,63 @@ def _desaturate(thrusts, top, boost_n):
         thrusts[i] = collective + diff[i]
 
 
+PID, MAV_PID = 0, 1
+
+
 @njit(cache=True)
-def attitude_step(gains, integral, an, stamp, odom, command, inverse, cf, top, boost_n, speeds):
-    """``check_attitude_inputs`` and ``AttitudeController.update``: rotor speeds into
-    ``speeds``; False when the input is refused (the state untouched). ``gains`` rows:
-    kp, ki, kd, integral limit."""
+def mav_pid_speeds(mav, rows, inertia, max_speed, integral, odom, command, speeds):
+    """``MavPidAttitudeController.update`` after its stamp check: ``mav`` holds roll, pitch,
+    roll integral, pitch integral, p, q and r gains and the integrator limit."""
+    roll, pitch, _ = euler_zyx(odom[3], odom[4], odom[5], odom[6])
+    p, q_rate, r = odom[10], odom[11], odom[12]
+    e_roll, e_pitch = command[0] - roll, command[1] - pitch
+    e_yaw_rate = command[4] - r
+    limit = mav[7]
+    i0 = py_max(-limit, py_min(limit, integral[0] + e_roll))
+    i1 = py_max(-limit, py_min(limit, integral[1] + e_pitch))
+    integral[0], integral[1] = i0, i1
+    a0 = mav[0] * e_roll - mav[4] * p + mav[2] * integral[0]
+    a1 = mav[1] * e_pitch - mav[5] * q_rate + mav[3] * integral[1]
+    a2 = mav[6] * e_yaw_rate
+    if command[3] <= 0.0:
+        integral[0] = 0.0
+        integral[1] = 0.0
+        speeds[:] = 0.0
+        return
+    jx, jy, jz = inertia[0], inertia[1], inertia[2]
+    hx, hy, hz = jx * p, jy * q_rate, jz * r
+    u0 = a0 - (q_rate * hz - r * hy) / jx
+    u1 = a1 - (r * hx - p * hz) / jy
+    u2 = a2 - (p * hy - q_rate * hx) / jz
+    u3 = command[3]
+    for i in range(4):
+        w2 = rows[i, 0] * u0 + rows[i, 1] * u1 + rows[i, 2] * u2 + rows[i, 3] * u3
+        speeds[i] = py_min(math.sqrt(py_max(w2, 0.0)), max_speed)
+
+
+@njit(cache=True)
+def attitude_step(akind, gains, integral, an, stamp, odom, command, inverse, cf, top, boost_n,
+                  mav, rows, inertia, max_speed, speeds):
+    """``check_attitude_inputs`` and the attitude law's ``update`` (the PID and the mixer,
+    or mav_pid): rotor speeds into ``speeds``; False when the input is refused (the state
+    untouched). ``gains`` rows: kp, ki, kd, integral limit."""
     if not (_finite(odom, 3, 7) and _finite(odom, 10, 13)
-            and _unit(odom[3], odom[4], odom[5], odom[6]) and _finite(command, 0, 4)):
+            and _unit(odom[3], odom[4], odom[5], odom[6])):
+        return False
+    if akind == MAV_PID:
+        if not (math.isfinite(command[0]) and math.isfinite(command[1])
+                and math.isfinite(command[4]) and math.isfinite(command[3])):
+            return False
+    elif not _finite(command, 0, 4):
         return False
     if an[HAS_STAMP] and stamp <= an[LAST_STAMP]:
         return False
     dt = 0.0 if not an[HAS_STAMP] else (stamp - an[LAST_STAMP]) / NS_PER_S
     an[HAS_STAMP] = 1
     an[LAST_STAMP] = stamp
+    if akind == MAV_PID:
+        mav_pid_speeds(mav, rows, inertia, max_speed, integral, odom, command, speeds)
+        return True
     roll, pitch, yaw = euler_zyx(odom[3], odom[4], odom[5], odom[6])
     e0, e1, e2 = command[0] - roll, command[1] - pitch, wrap_angle(command[2] - yaw)
     torque = np.empty(3)
@@ -406,7 +451,7 @@ def fly(steps, period_ns, x, rotor_speed, landed, dt, lag, constants, max_speed,
         still_air, sub_steps, noisy, rng, sigma, half_width, refs,
         p, law, ps, pn, stages, history, weights, heads, scaling, in_sets, out_sets, kp_rules,
         kd_rules, out_low, out_high,
-        gains, integral, an, inverse, cf, top, boost_n,
+        akind, gains, integral, an, inverse, cf, top, boost_n, mav, rows, inertia, mav_max_speed,
         fence_min, fence_max, max_tilt, sums):
     """Fly ``steps`` control periods from plant state (``x``, ``rotor_speed``, ``landed``),
     everything updated in place. ``sums``: squared error per axis, largest error per axis,
@@ -436,8 +481,8 @@ def fly(steps, period_ns, x, rotor_speed, landed, dt, lag, constants, max_speed,
             command[3] = ps[LAST_THRUST] if ps[HAS_COMMAND] != 0.0 else 0.0
             command[4] = 0.0
         thrust = command[3]
-        if attitude_step(gains, integral, an, stamp, odom, command, inverse, cf, top, boost_n,
-                         speeds):
+        if attitude_step(akind, gains, integral, an, stamp, odom, command, inverse, cf, top,
+                         boost_n, mav, rows, inertia, mav_max_speed, speeds):
             last_speeds[:] = speeds
         else:
             sums[10] += 1.0
@@ -504,12 +549,13 @@ def plan(engine) -> str | None:
         if ParabolicWindowFilter in kinds and len({len(f._weights) for f in filters}) != 1:
             return 'algebraic windows of different lengths per axis are not compiled'
     attitude = engine.attitude.controller
-    if type(attitude) is not AttitudeController:
+    if type(attitude) not in (AttitudeController, MavPidAttitudeController):
         return f'attitude controller {getattr(attitude, "name", type(attitude).__name__)!r} is not compiled'
     if type(plant_loop.plant.wind) not in _WIND_MODELS:
         return f'wind model {plant_loop.plant.wind.name!r} is not compiled'
-    if plant_loop.plant._rotor_speed.shape[0] != attitude.mixer.rotor_count:
-        return 'the plant and the mixer have different rotor counts'
+    given = attitude.mixer.rotor_count if type(attitude) is AttitudeController else 4
+    if plant_loop.plant._rotor_speed.shape[0] != given:
+        return 'the plant and the attitude law have different rotor counts'
     return None
 
 
@@ -629,13 +675,27 @@ def prepare(engine) -> Prepared:
     heads = np.full(3, history.shape[1] - 1, dtype=np.int64)
 
     attitude = engine.attitude.controller
-    g = attitude.gains
-    gains = np.array([g.kp, g.ki, g.kd, g.integral_limit_rad_s], dtype=np.float64)
-    integral = np.array(attitude.integral, dtype=np.float64)
     an = np.zeros(2, dtype=np.int64)
-    mixer = attitude.mixer
-    inverse = np.array(mixer._inverse_rows, dtype=np.float64)
-    cf = np.array(mixer._cf, dtype=np.float64)
+    integral = np.zeros(3)
+    integral[:len(attitude.integral)] = attitude.integral
+    if type(attitude) is MavPidAttitudeController:
+        akind = MAV_PID
+        g = attitude.gains
+        mav = np.array([g.roll_gain, g.pitch_gain, g.roll_int_gain, g.pitch_int_gain, g.p_gain,
+                        g.q_gain, g.r_gain, g.max_integrator_error], dtype=np.float64)
+        rows = np.array(attitude._rows, dtype=np.float64)
+        inertia = np.array(attitude.inertia_kg_m2, dtype=np.float64)
+        mav_max_speed = float(attitude._max_speed)
+        gains, inverse, cf, top, boost = np.zeros((4, 3)), np.zeros((4, 4)), np.ones(4), 0.0, 0.0
+    else:
+        akind = PID
+        g = attitude.gains
+        gains = np.array([g.kp, g.ki, g.kd, g.integral_limit_rad_s], dtype=np.float64)
+        mixer = attitude.mixer
+        inverse = np.array(mixer._inverse_rows, dtype=np.float64)
+        cf = np.array(mixer._cf, dtype=np.float64)
+        top, boost = float(mixer._max_thrust), float(mixer.max_collective_boost_n)
+        mav, rows, inertia, mav_max_speed = np.zeros(8), np.zeros((4, 4)), np.ones(3), 0.0
     safety = plant_loop.config.safety
     sums = np.zeros(11)
     args = (engine.steps, engine.period_ns, quad._x, quad._rotor_speed, quad._landed, quad._dt_s,
@@ -644,8 +704,7 @@ def prepare(engine) -> Prepared:
             p, law, ps, pn, stages, history, weights, heads, scaling, tables._in_sets,
             tables._out_sets, tables._kp_rules, tables._kd_rules, float(tables._out_low),
             float(tables._out_high),
-            gains, integral, an, inverse, cf, float(mixer._max_thrust),
-            float(mixer.max_collective_boost_n),
+            akind, gains, integral, an, inverse, cf, top, boost, mav, rows, inertia, mav_max_speed,
             np.array(safety.geofence_min_m, dtype=np.float64),
             np.array(safety.geofence_max_m, dtype=np.float64), float(safety.max_tilt_rad), sums)
     return Prepared(args, sums)
