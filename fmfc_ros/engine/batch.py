@@ -1,7 +1,10 @@
 """Many independent in-process runs: on a local process pool, or on a Dask cluster.
 
 ``run_specs(specs)`` flies every ``RunSpec`` with the engine and returns their summaries
-in order. By default a ``ProcessPoolExecutor`` with one worker per core does it; with
+in order. By default a ``ProcessPoolExecutor`` with one worker per core does it, each
+worker handed batches of specs that it flies back to back (``simulate_many``: the
+compiled loop where it can, ``engine.compiled``), forked after the parent has loaded the
+kernels so that no worker loads them again; with
 ``scheduler='tcp://HOST:PORT'`` the same runs go to a Dask distributed scheduler, so a
 study that outgrows one machine is pointed at a cluster unchanged. Each run is
 deterministic, so both give the same numbers.
@@ -15,7 +18,7 @@ from typing import Any, Callable, Iterable, Sequence
 from fmfc_ros.graph.run_spec import RunSpec, node_parameters
 from fmfc_ros.params.spec import Spec
 
-from fmfc_ros.engine.flight import simulate
+from fmfc_ros.engine.flight import Engine, simulate, simulate_many
 
 
 #: ``run_specs(jobs=...)``: local worker processes (``fmfc table/study/sweep/tune/report --jobs``).
@@ -25,6 +28,18 @@ JOBS_SPEC = Spec('jobs', 'int', 'local worker processes', low=1, high=256)
 def engine_summary(spec: RunSpec) -> dict[str, Any]:
     """One engine run's summary (``fmfc simulate --json``'s keys); a picklable task."""
     return simulate(spec).summary().as_dict()
+
+
+def engine_summaries(specs: Sequence[RunSpec]) -> list[dict[str, Any]]:
+    """A batch of engine runs' summaries, in order; a picklable task."""
+    return [result.summary().as_dict() for result in simulate_many(specs)]
+
+
+def _batches(count: int, jobs: int) -> list[range]:
+    """Index ranges for the workers: about four batches per worker, so that the last
+    ones to finish are short and progress still moves."""
+    size = max(1, -(-count // (4 * jobs)))
+    return [range(i, min(i + size, count)) for i in range(0, count, size)]
 
 
 def run_specs(specs: Sequence[RunSpec], scheduler: str | None = None, jobs: int | None = None,
@@ -46,13 +61,15 @@ def run_specs(specs: Sequence[RunSpec], scheduler: str | None = None, jobs: int 
                 on_done(i, results[i])
         return results  # type: ignore[return-value]
     from concurrent.futures import as_completed
+    Engine(RunSpec(duration_s=0.05)).run()   # the kernels loaded once, before the fork
     with ProcessPoolExecutor(max_workers=jobs) as pool:
-        futures = {pool.submit(engine_summary, spec): i for i, spec in enumerate(specs)}
+        futures = {pool.submit(engine_summaries, [specs[i] for i in batch]): batch
+                   for batch in _batches(len(specs), jobs)}
         for future in as_completed(futures):
-            i = futures[future]
-            results[i] = future.result()
-            if on_done:
-                on_done(i, results[i])
+            for i, summary in zip(futures[future], future.result()):
+                results[i] = summary
+                if on_done:
+                    on_done(i, summary)
     return results  # type: ignore[return-value]
 
 

@@ -19,8 +19,9 @@ piece that is already a kernel (rotations, the plant's RK4, the fuzzy scheduler)
 same compiled function. The parameters come from the engine's own loop cores, built as
 for the Python path, so no parameter is read twice.
 
-``fly_batch`` flies many prepared runs in one call on numba's parallel threads
-(``engine.batch.run_specs`` hands it a grid); each run's numbers are the same as alone.
+``fly`` releases the GIL, so ``engine.flight.simulate_many`` flies a batch of runs on
+threads side by side (and ``engine.batch.run_specs`` hands each worker process a batch);
+each run's numbers are the same as alone: a run shares no state with another.
 """
 from __future__ import annotations
 
@@ -138,7 +139,7 @@ def _reset_position_state(p, ps, law, stages, history):
             ps[F_RAW + k] = 0.0 - law[0, k] * ps[APPLIED + k]
             ps[F_HAT + k] = ps[F_RAW + k]
             stages[k, :] = ps[F_RAW + k]
-            history[k, :] = ps[F_RAW + k]
+            history[k, :] = ps[F_RAW + k]   # a window of equal values: any slot is the oldest
 
 
 @njit(cache=True)
@@ -153,13 +154,14 @@ def _filter_update(p, law, stages, history, weights, heads, k, x, dt):
         return x
     if kind == RAW:
         return x
-    # The algebraic window as a ring buffer, summed oldest first as the deque is.
-    n = history.shape[1]
-    heads[k] = (heads[k] + 1) % n
-    history[k, heads[k]] = x
+    # The algebraic window as a ring buffer, summed oldest first as the deque is; heads
+    # row 1: each axis's window length.
+    n = heads[1, k]
+    heads[0, k] = (heads[0, k] + 1) % n
+    history[k, heads[0, k]] = x
     total = 0.0
     for j in range(n):
-        total += weights[k, j] * history[k, (heads[k] + 1 + j) % n]
+        total += weights[k, j] * history[k, (heads[0, k] + 1 + j) % n]
     return total
 
 
@@ -446,7 +448,7 @@ def violates(x, fence_min, fence_max, max_tilt):
     return not tilt <= max_tilt
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def fly(steps, period_ns, x, rotor_speed, landed, dt, lag, constants, max_speed, air, force,
         still_air, sub_steps, noisy, rng, sigma, half_width, refs,
         p, law, ps, pn, stages, history, weights, heads, scaling, in_sets, out_sets, kp_rules,
@@ -546,8 +548,6 @@ def plan(engine) -> str | None:
         kinds = {type(f) for f in filters}
         if len(kinds) != 1 or next(iter(kinds)) not in _ESTIMATOR_KINDS:
             return 'this estimator is not compiled'
-        if ParabolicWindowFilter in kinds and len({len(f._weights) for f in filters}) != 1:
-            return 'algebraic windows of different lengths per axis are not compiled'
     attitude = engine.attitude.controller
     if type(attitude) not in (AttitudeController, MavPidAttitudeController):
         return f'attitude controller {getattr(attitude, "name", type(attitude).__name__)!r} is not compiled'
@@ -643,8 +643,12 @@ def prepare(engine) -> Prepared:
             law[1] = [f.time_constant_s for f in filters]
             stages = np.array([f._stages for f in filters], dtype=np.float64)
         elif estimator == ALGEBRAIC:
-            weights = np.array([f._weights for f in filters], dtype=np.float64)
-            history = np.array([list(f._history) for f in filters], dtype=np.float64)
+            lengths = [len(f._weights) for f in filters]
+            weights = np.zeros((3, max(lengths)))
+            history = np.zeros((3, max(lengths)))
+            for k, f in enumerate(filters):
+                weights[k, :lengths[k]] = f._weights
+                history[k, :lengths[k]] = list(f._history)
         if kind == IPD:
             law[4] = controller._kp_fixed
             law[5] = controller._kd_fixed
@@ -672,7 +676,11 @@ def prepare(engine) -> Prepared:
     p[P_ESTIMATOR] = estimator
     ps = np.zeros(POSITION_STATE_SIZE)
     pn = np.zeros(2, dtype=np.int64)
-    heads = np.full(3, history.shape[1] - 1, dtype=np.int64)
+    # The ring buffers' last written slot and length per axis (the algebraic estimator).
+    heads = np.ones((2, 3), dtype=np.int64)
+    if estimator == ALGEBRAIC:
+        heads[1] = lengths
+        heads[0] = heads[1] - 1
 
     attitude = engine.attitude.controller
     an = np.zeros(2, dtype=np.int64)
@@ -729,6 +737,16 @@ def finish(engine, prepared: Prepared, status: int, flown: int, landed: bool) ->
     engine.end_reason = engine.plant.violation() if status == LIMIT else None
 
 
+def warm_up(engine) -> None:
+    """Compile ``fly`` for the argument types of ``engine``'s run, or load it from numba's
+    cache (``make install`` fills it: ``engine.precompile``), before a run's clock starts.
+    Every run the loop flies has the same types, so this happens once per process."""
+    if not fly.signatures:
+        import numba
+        fly.compile(tuple(numba.typeof(a) for a in prepare(engine).args))
+
+
 def fly_prepared(prepared: Prepared) -> tuple[int, int, bool]:
+    """One prepared run (``fly`` releases the GIL: threads fly runs side by side)."""
     status, flown, landed = fly(*prepared.args)
     return int(status), int(flown), bool(landed)

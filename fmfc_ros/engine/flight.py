@@ -129,7 +129,12 @@ class Engine:
             raise ValueError(f'the compiled loop cannot fly this run: {self.path_reason}')
         self.engine_path = 'compiled' if self.path_reason is None else 'python'
         if warm:
-            warm_up(self.sim_config)   # compile or load the kernels now, not inside wall_s
+            self._warm_up()   # compile or load the kernels now, not inside wall_s
+
+    def _warm_up(self) -> None:
+        warm_up(self.sim_config)
+        if self.engine_path == 'compiled':
+            compiled.warm_up(self)
 
     def _delay_ns(self, delay_s: float) -> int:
         physics_ns = self.plant.physics_period_ns
@@ -162,7 +167,7 @@ class Engine:
         self.end_reason: str | None = None
         self.steps_flown = 0
         if not self._warm:
-            warm_up(self.sim_config)
+            self._warm_up()
             self._warm = True
 
     def step(self, k: int) -> bool:
@@ -255,3 +260,24 @@ class Engine:
 
 def simulate(spec: RunSpec) -> RunResult:
     return Engine(spec).run()
+
+
+def simulate_many(specs, threads: int = 1) -> list[RunResult]:
+    """Every spec flown, results in order: the compiled runs on ``threads`` threads side by
+    side (the compiled loop releases the GIL), the others on the Python loop. The same
+    numbers as ``simulate`` one by one: runs share nothing."""
+    engines = [Engine(spec) for spec in specs]
+    results: list[RunResult | None] = [None] * len(engines)
+    if threads > 1:
+        from concurrent.futures import ThreadPoolExecutor
+        with ThreadPoolExecutor(max_workers=threads) as pool:
+            futures = {i: pool.submit(engine.run) for i, engine in enumerate(engines)
+                       if engine.engine_path == 'compiled'}
+            for i, engine in enumerate(engines):
+                if i not in futures:
+                    results[i] = engine.run()
+            for i, future in futures.items():
+                results[i] = future.result()
+    else:
+        results = [engine.run() for engine in engines]
+    return results  # type: ignore[return-value]
