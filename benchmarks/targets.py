@@ -59,6 +59,13 @@ TARGETS = {t.key: t for t in (
     # Issue 15: the first run no slower than later ones, i.e. no compilation inside it.
     Target('first_run_compiled', 'first `fmfc simulate` after set-up compiles no kernel '
            '(issue 15: no slower than the next)', 0, False, 'kernels'),
+    # Issue 29 (a compiled closed loop and batches); "today" is ISSUE_29_BASELINE rerun.
+    Target('engine_x_29', 'engine >= 1000x real time (issue 29)', 1000.0, True, 'x'),
+    Target('engine_over_rotorpy_29', 'engine >= 300x rotorpy on the same square (issue 29)',
+           300.0, True, 'x'),
+    Target('tuning_grid_s', 'tuning grid of one controller (360 runs of 50 s) <= 20 s '
+           '(issue 29)', 20.0, False, 's'),
+    Target('report_s', '`fmfc report` (full, --jobs 2) <= 3 min (issue 29)', 180.0, False, 's'),
     # Earlier issues.
     Target('fuzzy_speed_up', 'fuzzy fast path >= 1000x skfuzzy.control', 1000.0, True, 'x'),
     Target('fipd_step_us', 'FiPD step <= 50 us', 50.0, False, 'us'),
@@ -66,3 +73,6 @@ TARGETS = {t.key: t for t in (
 
 #: The commit issue 15 measured its "today" figures on; old-against-new ratios use it.
 ISSUE_15_BASELINE = '3687679'
+#: Issue 29's "today": the engine before the compiled loop (the Python loop cores, step by
+#: step); bench_engine.py reruns it beside this tree for each of issue 29's figures.
+ISSUE_29_BASELINE = '79bc754'
