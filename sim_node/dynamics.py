@@ -146,14 +146,16 @@ def advance(x, rotor_speed, landed, command, air, force, dt, lag, c):
     Returns the new landed flag.
     """
     n_steps = air.shape[0]
-    k1 = np.empty(STATE_SIZE)
-    k2 = np.empty(STATE_SIZE)
-    k3 = np.empty(STATE_SIZE)
-    k4 = np.empty(STATE_SIZE)
-    tmp = np.empty(STATE_SIZE)
     n_rotors = rotor_speed.shape[0]
-    speed_half = np.empty(n_rotors)
-    speed_full = np.empty(n_rotors)
+    # One block for the stages and the rotor speeds (views: one allocation per call).
+    work = np.empty(5 * STATE_SIZE + 2 * n_rotors)
+    k1 = work[0:STATE_SIZE]
+    k2 = work[STATE_SIZE:2 * STATE_SIZE]
+    k3 = work[2 * STATE_SIZE:3 * STATE_SIZE]
+    k4 = work[3 * STATE_SIZE:4 * STATE_SIZE]
+    tmp = work[4 * STATE_SIZE:5 * STATE_SIZE]
+    speed_half = work[5 * STATE_SIZE:5 * STATE_SIZE + n_rotors]
+    speed_full = work[5 * STATE_SIZE + n_rotors:5 * STATE_SIZE + 2 * n_rotors]
     for step in range(n_steps):
         for i in range(n_rotors):
             speed_half[i] = rotor_speed_at(rotor_speed[i], command[i], 0, lag)

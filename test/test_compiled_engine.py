@@ -18,6 +18,7 @@ from fmfc_ros.engine.batch import run_specs
 from fmfc_ros.engine.flight import Engine, simulate_many
 from fmfc_ros.graph.run_spec import RunSpec
 from fmfc_ros.model.rotation import wrap_angle
+from fmfc_ros.model.scalar import py_max, py_min
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -139,8 +140,8 @@ def test_pythons_float_semantics_are_kept():
     """wrap_angle's %, and min/max that keep the first of equal arguments (-0.0 vs 0.0)."""
     values = np.random.default_rng(0).standard_normal(20000) * 20.0
     for v in [*values.tolist(), 0.0, -0.0, math.pi, -math.pi, 3 * math.pi, 1e-300, 1e300]:
-        a, b = wrap_angle(v), compiled.wrap_angle(v)
+        a, b = (v + math.pi) % (2.0 * math.pi) - math.pi, wrap_angle(v)
         assert a == b and math.copysign(1.0, a) == math.copysign(1.0, b), v
     for a, b in ((0.0, -0.0), (-0.0, 0.0), (1.0, 1.0), (-1.0, 2.0)):
-        assert math.copysign(1.0, compiled.py_max(a, b)) == math.copysign(1.0, max(a, b))
-        assert math.copysign(1.0, compiled.py_min(a, b)) == math.copysign(1.0, min(a, b))
+        assert math.copysign(1.0, py_max(a, b)) == math.copysign(1.0, max(a, b))
+        assert math.copysign(1.0, py_min(a, b)) == math.copysign(1.0, min(a, b))

@@ -13,9 +13,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from fmfc_ros.control.mixer import Mixer
+import numpy as np
+from numba import njit
+
+from fmfc_ros.control.mixer import Mixer, mixer_speeds
 from fmfc_ros.control.position import InvalidInputError
 from fmfc_ros.model.rotation import euler_zyx, wrap_angle
+from fmfc_ros.model.scalar import py_max, py_min
 from fmfc_ros.model.samples import AttitudeThrustCommand, MotorSpeedCommand, OdometrySample, seconds
 from fmfc_ros.params.spec import Spec, read_params
 from fmfc_ros.model.vehicle import VehicleParams
@@ -61,6 +65,38 @@ class AttitudeGains:
                    v['attitude.integral_limit_rad_s'], v['mixer.max_collective_boost_fraction'])
 
 
+@njit(cache=True)
+def pid_law(gains, integral, dt_s, qw, qx, qy, qz, p, q, r, roll_des, pitch_des, yaw_des,
+            thrust_n, inverse, cf, top, boost_n, speeds):
+    """One step of the attitude PID and the mixer: rotor speeds into ``speeds``, the
+    integral (3,) in place; returns the torques and the angle errors. ``gains`` rows: kp,
+    ki, kd, integral limit. The Python loop (``AttitudeController.update``) and the
+    compiled loop (``fmfc_ros.engine.compiled``) both call this."""
+    roll, pitch, yaw = euler_zyx(qw, qx, qy, qz)
+    e0, e1, e2 = roll_des - roll, pitch_des - pitch, wrap_angle(yaw_des - yaw)
+    t0 = t1 = t2 = 0.0
+    for k in range(3):
+        error = e0 if k == 0 else (e1 if k == 1 else e2)
+        rate = p if k == 0 else (q if k == 1 else r)
+        if dt_s > 0.0:
+            limit = gains[3, k]
+            integral[k] = py_max(-limit, py_min(limit, integral[k] + error * dt_s))
+        torque = gains[0, k] * error + gains[1, k] * integral[k] - gains[2, k] * rate
+        if k == 0:
+            t0 = torque
+        elif k == 1:
+            t1 = torque
+        else:
+            t2 = torque
+    if thrust_n <= 0.0:
+        # No thrust asked (on the ground): rotors stopped, integrators held at zero.
+        integral[:] = 0.0
+        speeds[:] = 0.0
+    else:
+        mixer_speeds(thrust_n, t0, t1, t2, inverse, cf, top, boost_n, speeds)
+    return t0, t1, t2, e0, e1, e2
+
+
 class AttitudeController:
     """Attitude PID and mixer: attitude/thrust command + odometry -> rotor speeds.
 
@@ -80,6 +116,8 @@ class AttitudeController:
         vehicle = VehicleParams.from_params(params, where)
         self.mixer = Mixer(vehicle, self.gains.max_collective_boost_fraction
                            * vehicle.max_total_thrust_n())
+        g = self.gains
+        self._gain_rows = np.array([g.kp, g.ki, g.kd, g.integral_limit_rad_s], dtype=np.float64)
         self.integral = [0.0, 0.0, 0.0]
         self.error = [0.0, 0.0, 0.0]
         self.torque_n_m = (0.0, 0.0, 0.0)
@@ -99,26 +137,18 @@ class AttitudeController:
                                     f'one ({self._last_stamp_ns} ns)')
         dt_s = 0.0 if self._last_stamp_ns is None else seconds(odom.stamp_ns - self._last_stamp_ns)
         self._last_stamp_ns = odom.stamp_ns
-        roll, pitch, yaw = euler_zyx(q[0], q[1], q[2], q[3])
-        error = (command.roll_rad - roll, command.pitch_rad - pitch,
-                 wrap_angle(command.yaw_rad - yaw))
-        g = self.gains
-        torque = []
-        for k in range(3):
-            if dt_s > 0.0:
-                limit = g.integral_limit_rad_s[k]
-                self.integral[k] = max(-limit, min(limit, self.integral[k] + error[k] * dt_s))
-            torque.append(g.kp[k] * error[k] + g.ki[k] * self.integral[k] - g.kd[k] * rates[k])
-        self.error = list(error)
-        self.torque_n_m = (torque[0], torque[1], torque[2])
-        if command.thrust_n <= 0.0:
-            # No thrust asked (on the ground): rotors stopped, integrators held at zero.
-            self.integral = [0.0, 0.0, 0.0]
-            self._last_speeds = self._stopped
-            return MotorSpeedCommand(odom.stamp_ns, self._last_speeds)
-        speeds = self.mixer.rotor_speeds_rad_s(command.thrust_n, self.torque_n_m)
-        self._last_speeds = speeds
-        return MotorSpeedCommand(odom.stamp_ns, speeds)
+        integral = np.array(self.integral, dtype=np.float64)
+        speeds = np.empty(self.mixer.rotor_count)
+        t0, t1, t2, e0, e1, e2 = pid_law(
+            self._gain_rows, integral, dt_s, q[0], q[1], q[2], q[3], rates[0], rates[1],
+            rates[2], command.roll_rad, command.pitch_rad, command.yaw_rad, command.thrust_n,
+            self.mixer._inverse_rows, self.mixer._cf, self.mixer._max_thrust,
+            self.mixer.max_collective_boost_n, speeds)
+        self.integral = integral.tolist()
+        self.error = [e0, e1, e2]
+        self.torque_n_m = (t0, t1, t2)
+        self._last_speeds = self._stopped if command.thrust_n <= 0.0 else tuple(speeds.tolist())
+        return MotorSpeedCommand(odom.stamp_ns, self._last_speeds)
 
     def rotor_speeds_rad_s(self, thrust_n: float) -> tuple[float, ...]:
         """Equal rotor speeds for a pure collective thrust (the failsafe's open-loop descent)."""
@@ -136,4 +166,4 @@ class AttitudeController:
                 'integral_yaw': self.integral[2]}
 
 
-__all__ = ['ATTITUDE_SPECS', 'MIXER_SPEC', 'AttitudeGains', 'AttitudeController']
+__all__ = ['ATTITUDE_SPECS', 'MIXER_SPEC', 'AttitudeGains', 'AttitudeController', 'pid_law']

@@ -26,9 +26,41 @@ filter of time constant tau lowers that gain to about 1 / (lambda tau).
 from __future__ import annotations
 
 import math
-from collections import deque
+
+import numpy as np
+from numba import njit
 
 ESTIMATORS = ('lowpass', 'algebraic', 'raw')
+
+
+@njit(cache=True)
+def raw_estimate(velocity, velocity_prev, dt_s, gain_lambda, applied_u_prev):
+    """F_raw over the last interval: (v_k - v_{k-1}) / dt - lambda u_{k-1}."""
+    accel = (velocity - velocity_prev) / dt_s
+    return accel - gain_lambda * applied_u_prev
+
+
+@njit(cache=True)
+def lowpass_update(stages, x, dt_s, time_constant_s):
+    """The cascade's sections (in place) after input ``x``; returns the output."""
+    gain = 1.0 - math.exp(-dt_s / time_constant_s)
+    for i in range(stages.shape[0]):
+        stages[i] += gain * (x - stages[i])
+        x = stages[i]
+    return x
+
+
+@njit(cache=True)
+def window_update(weights, history, head, x):
+    """The parabolic window's ring buffer (``history``, its newest entry at ``head``) after
+    input ``x``, averaged oldest first; returns (new head, average)."""
+    n = history.shape[0]
+    head = (head + 1) % n
+    history[head] = x
+    total = 0.0
+    for j in range(n):
+        total += weights[j] * history[(head + 1 + j) % n]
+    return head, total
 
 
 class LowPassFilter:
@@ -38,25 +70,21 @@ class LowPassFilter:
         if not (time_constant_s > 0.0) or order < 1:
             raise ValueError(f'low-pass filter needs time_constant_s > 0 and order >= 1, got '
                              f'{time_constant_s}, {order}')
-        self.time_constant_s = time_constant_s
-        self._stages = [0.0] * order
+        self.time_constant_s = float(time_constant_s)
+        self._stages = np.zeros(order)
 
     def reset(self, value: float) -> None:
-        self._stages = [value] * len(self._stages)
+        self._stages[:] = value
 
     def continue_from(self, other, offset: float) -> bool:
         """Take ``other``'s state shifted by ``offset``; False if it has another shape."""
         if type(other) is not LowPassFilter or len(other._stages) != len(self._stages):
             return False
-        self._stages = [s + offset for s in other._stages]
+        self._stages = other._stages + offset
         return True
 
     def update(self, x: float, dt_s: float) -> float:
-        gain = 1.0 - math.exp(-dt_s / self.time_constant_s)
-        for i in range(len(self._stages)):
-            self._stages[i] += gain * (x - self._stages[i])
-            x = self._stages[i]
-        return x
+        return lowpass_update(self._stages, float(x), float(dt_s), self.time_constant_s)
 
 
 class ParabolicWindowFilter:
@@ -72,22 +100,25 @@ class ParabolicWindowFilter:
             return big_t * t * t / 2.0 - t ** 3 / 3.0
         weights = [primitive((j + 1) * dt_s) - primitive(j * dt_s) for j in range(n)]
         total = sum(weights)
-        self._weights = [w / total for w in weights]
-        self._history: deque[float] = deque([0.0] * n, maxlen=n)
+        self._weights = np.array([w / total for w in weights])
+        # A ring buffer, the newest entry at _head (so the oldest at _head + 1).
+        self._history = np.zeros(n)
+        self._head = n - 1
 
     def reset(self, value: float) -> None:
-        self._history = deque([value] * len(self._weights), maxlen=len(self._weights))
+        self._history[:] = value   # equal values: any slot is the oldest
 
     def continue_from(self, other, offset: float) -> bool:
         """Take ``other``'s window shifted by ``offset``; False if it has another shape."""
         if type(other) is not ParabolicWindowFilter or len(other._history) != len(self._history):
             return False
-        self._history = deque((h + offset for h in other._history), maxlen=len(self._weights))
+        self._history = other._history + offset
+        self._head = other._head
         return True
 
     def update(self, x: float, dt_s: float) -> float:  # noqa: ARG002 - fixed-step FIR
-        self._history.append(x)
-        return sum(w * h for w, h in zip(self._weights, self._history))
+        self._head, value = window_update(self._weights, self._history, self._head, float(x))
+        return value
 
 
 class PassThrough:
@@ -107,7 +138,7 @@ class UltraLocalEstimator:
     """F_hat for one axis from measured velocity and the previously applied command."""
 
     def __init__(self, gain_lambda: float, filter_) -> None:
-        self.gain_lambda = gain_lambda
+        self.gain_lambda = float(gain_lambda)
         self._filter = filter_
         self._velocity_prev: float | None = None
         self.f_hat = 0.0
@@ -139,9 +170,9 @@ class UltraLocalEstimator:
             # No interval yet: nothing measured about the acceleration.
             self._velocity_prev = velocity
             return self.f_hat
-        accel = (velocity - self._velocity_prev) / dt_s
+        self.f_raw = raw_estimate(float(velocity), float(self._velocity_prev), float(dt_s),
+                                  self.gain_lambda, float(applied_u_prev))
         self._velocity_prev = velocity
-        self.f_raw = accel - self.gain_lambda * applied_u_prev
         self.f_hat = self._filter.update(self.f_raw, dt_s)
         return self.f_hat
 

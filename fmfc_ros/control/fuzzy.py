@@ -33,6 +33,8 @@ from functools import lru_cache
 import numpy as np
 from numba import njit
 
+from fmfc_ros.model.scalar import py_max, py_min
+
 INPUT_SETS: tuple[str, ...] = ('NL', 'NS', 'ZE', 'PS', 'PL')
 OUTPUT_SETS: tuple[str, ...] = ('PVS', 'PS', 'PMS', 'PM', 'PML', 'PL', 'PVL')
 INPUT_UNIVERSE: tuple[float, float] = (-1.0, 1.0)
@@ -153,14 +155,26 @@ def _tri(y, a, b, c):
 
 @njit(cache=True)
 def _clipped_centroid(cuts, sets, low, high):
+    """Exact centroid of y -> max_k min(cuts[k], tri_k(y)) on [low, high] (see
+    ``_clipped_centroid_in``), with scratch of its own."""
+    n_sets = sets.shape[0]
+    edges = 2 * n_sets
+    fbuf = np.empty(2 * edges + 2 + 3 * n_sets + n_sets * edges + edges * edges)
+    ibuf = np.empty(n_sets, np.int64)
+    return _clipped_centroid_in(cuts, sets, low, high, fbuf, ibuf)
+
+
+@njit(cache=True)
+def _clipped_centroid_in(cuts, sets, low, high, fbuf, ibuf):
     """Exact centroid of y -> max_k min(cuts[k], tri_k(y)) on [low, high].
 
     The function is linear between its breakpoints, so area and first moment are exact
     piece by piece. Extra breakpoints cost nothing, missing ones would: every candidate is
-    added and those outside [low, high] are clamped onto its ends.
+    added and those outside [low, high] are clamped onto its ends. ``fbuf``, ``ibuf``:
+    scratch (slope, root, points; the active sets), so that a step allocates once.
     """
     n_sets = sets.shape[0]
-    active = np.empty(n_sets, np.int64)
+    active = ibuf
     n_active = 0
     for k in range(n_sets):
         if cuts[k] > 0.0:
@@ -171,8 +185,8 @@ def _clipped_centroid(cuts, sets, low, high):
 
     # Edges of the active triangles as lines mu = slope * (y - root), on [start, end].
     n_edges = 0
-    slope = np.empty(2 * n_active)
-    root = np.empty(2 * n_active)
+    slope = fbuf[0:2 * n_active]
+    root = fbuf[2 * n_active:4 * n_active]
     for ii in range(n_active):
         a = sets[active[ii], 0]
         b = sets[active[ii], 1]
@@ -188,7 +202,8 @@ def _clipped_centroid(cuts, sets, low, high):
 
     # Only the points strictly inside (low, high) are sorted: every other candidate clamps
     # onto an end, which is in the set anyway (the same distinct points, fewer to sort).
-    points = np.empty(2 + 3 * n_active + n_active * n_edges + n_edges * n_edges)
+    points = fbuf[4 * n_active:4 * n_active + 2 + 3 * n_active + n_active * n_edges
+                  + n_edges * n_edges]
     n = 1
     for ii in range(n_active):
         for col in range(3):
@@ -249,13 +264,21 @@ def _mamdani_gains(e_n, de_n, in_sets, out_sets, kp_rules, kd_rules, out_low, ou
     de_n = min(max(de_n, -1.0), 1.0)
     n_in = in_sets.shape[0]
     n_out = out_sets.shape[0]
-    mu_e = np.empty(n_in)
-    mu_de = np.empty(n_in)
+    # One float and one int block for every array below (views: no allocation each).
+    edges = 2 * n_out
+    per = 2 * edges + 2 + 3 * n_out + n_out * edges + edges * edges
+    fbuf = np.empty(2 * n_in + 2 * n_out + per)
+    ibuf = np.empty(n_out, np.int64)
+    mu_e = fbuf[0:n_in]
+    mu_de = fbuf[n_in:2 * n_in]
     for i in range(n_in):
         mu_e[i] = _tri(e_n, in_sets[i, 0], in_sets[i, 1], in_sets[i, 2])
         mu_de[i] = _tri(de_n, in_sets[i, 0], in_sets[i, 1], in_sets[i, 2])
-    kp_cuts = np.zeros(n_out)
-    kd_cuts = np.zeros(n_out)
+    kp_cuts = fbuf[2 * n_in:2 * n_in + n_out]
+    kd_cuts = fbuf[2 * n_in + n_out:2 * n_in + 2 * n_out]
+    kp_cuts[:] = 0.0
+    kd_cuts[:] = 0.0
+    work = fbuf[2 * n_in + 2 * n_out:]
     for i in range(n_in):          # rows: e'
         if mu_de[i] <= 0.0:
             continue
@@ -265,8 +288,21 @@ def _mamdani_gains(e_n, de_n, in_sets, out_sets, kp_rules, kd_rules, out_low, ou
             w = min(mu_de[i], mu_e[j])
             kp_cuts[kp_rules[i, j]] = max(kp_cuts[kp_rules[i, j]], w)
             kd_cuts[kd_rules[i, j]] = max(kd_cuts[kd_rules[i, j]], w)
-    return (_clipped_centroid(kp_cuts, out_sets, out_low, out_high),
-            _clipped_centroid(kd_cuts, out_sets, out_low, out_high))
+    kp = _clipped_centroid_in(kp_cuts, out_sets, out_low, out_high, work, ibuf)
+    kd = _clipped_centroid_in(kd_cuts, out_sets, out_low, out_high, work, ibuf)
+    return kp, kd
+
+
+@njit(cache=True)
+def scaled_gains(error, error_rate, error_scale, error_rate_scale, kp_scale, kd_scale, in_sets,
+                 out_sets, kp_rules, kd_rules, out_low, out_high):
+    """Scaled (kp, kd) for a finite tracking error and its rate (``FuzzyGainScheduler.gains``
+    and the compiled loop): the inputs normalised and saturated, the Mamdani system, the
+    outputs scaled."""
+    e_n = py_min(py_max(error / error_scale, -1.0), 1.0)
+    de_n = py_min(py_max(error_rate / error_rate_scale, -1.0), 1.0)
+    kp, kd = _mamdani_gains(e_n, de_n, in_sets, out_sets, kp_rules, kd_rules, out_low, out_high)
+    return kp_scale * kp, kd_scale * kd
 
 
 class FuzzyGainScheduler:
@@ -293,10 +329,12 @@ class FuzzyGainScheduler:
     def gains(self, error: float, error_rate: float) -> tuple[float, float]:
         """Scaled (kp, kd) for a tracking error and its rate; ValueError if one is not finite."""
         s = self.scaling
-        e_n, de_n = _normalised_inputs(s, float(error), float(error_rate))
-        kp, kd = _mamdani_gains(e_n, de_n, self._in_sets, self._out_sets, self._kp_rules,
-                                self._kd_rules, self._out_low, self._out_high)
-        return s.kp_scale * kp, s.kd_scale * kd
+        error, error_rate = float(error), float(error_rate)
+        if not (math.isfinite(error) and math.isfinite(error_rate)):
+            _normalised_inputs(s, error, error_rate)   # raises, naming them
+        return scaled_gains(error, error_rate, s.error_scale, s.error_rate_scale, s.kp_scale,
+                            s.kd_scale, self._in_sets, self._out_sets, self._kp_rules,
+                            self._kd_rules, self._out_low, self._out_high)
 
 
 # -- references (sampled universes, skfuzzy) ----------------------------------------------

@@ -20,15 +20,58 @@ from __future__ import annotations
 import math
 from typing import Any, Mapping
 
+from numba import njit
+
 from fmfc_ros.control.model_free import AXES, _axes, fuzzy_schedulers, fuzzy_specs
 from fmfc_ros.control.position import (COMMON_INTERNALS, AxisErrors, PositionController,
                                        PositionLoopConfig, VehicleEstimate)
+from fmfc_ros.model.scalar import py_max, py_min
 from fmfc_ros.params.spec import read_params
 
 FUZZY_PID_SPECS = fuzzy_specs('fuzzy_pid') + (
     _axes('fuzzy_pid.ki', 'integral gain', '1/s^3', low_open=False),
     _axes('fuzzy_pid.integral_limit_m_s', 'bound on the integral of the error', 'm s'),
 )
+
+
+@njit(cache=True)
+def integral_step(integral, error, dt_s, held_on_ground, commanded, applied, limit):
+    """The axis's integral after ``error`` over ``dt_s``: frozen while the reference keeps the
+    vehicle on the ground and when integrating would push further into a saturated input
+    (a positive error integrates into a negative push, u = -ki * integral), clamped."""
+    if dt_s > 0.0 and not held_on_ground:
+        push = -error
+        against = commanded != applied and ((commanded > applied and push > 0.0)
+                                            or (commanded < applied and push < 0.0))
+        if not against:
+            return py_max(-limit, py_min(limit, integral + error * dt_s))
+    return integral
+
+
+@njit(cache=True)
+def axis_acceleration(reference_acceleration, error, error_rate, integral, kp, kd, ki):
+    """a = x''_d - (kp e + kd e' + ki integral(e))."""
+    return reference_acceleration - (kp * error + kd * error_rate + ki * integral)
+
+
+@njit(cache=True)
+def collective_thrust(nominal_mass_kg, gravity_m_s2, accel_z, roll_rad, pitch_rad):
+    """u1 = m_nom (g + a_z) / (cos phi cos theta), the tilt term at least 0.5."""
+    tilt = py_max(math.cos(roll_rad) * math.cos(pitch_rad), 0.5)
+    return nominal_mass_kg * (gravity_m_s2 + accel_z) / tilt
+
+
+@njit(cache=True)
+def bumpless_integral(applied, axis, gravity_m_s2, nominal_mass_kg, ki, limit):
+    """The integral that gives the applied input at zero error (``_reset_state``)."""
+    if axis < 2:
+        accel = applied
+    else:
+        accel = applied / nominal_mass_kg - gravity_m_s2 if applied > 0.0 else 0.0
+    if ki > 0.0:
+        value = -accel / ki
+        return py_max(-limit, py_min(limit, value))
+    return 0.0
 
 
 class FuzzyPidController(PositionController):
@@ -51,37 +94,23 @@ class FuzzyPidController(PositionController):
         accel = [0.0, 0.0, 0.0]
         for k in range(3):
             e, de = errors.error_m[k], errors.error_rate_m_s[k]
-            if dt_s > 0.0 and not self.held_on_ground and not self._saturated_against(k, e):
-                limit = self._limit[k]
-                self.integral[k] = max(-limit, min(limit, self.integral[k] + e * dt_s))
+            self.integral[k] = integral_step(self.integral[k], e, dt_s, self.held_on_ground,
+                                             self.commanded[k], self.applied[k], self._limit[k])
             kp, kd = self._schedulers[k].gains(e, de)
             self.kp[k], self.kd[k] = kp, kd
-            accel[k] = errors.reference_acceleration_m_s2[k] - (
-                kp * e + kd * de + self._ki[k] * self.integral[k])
-        tilt = max(math.cos(est.roll_rad) * math.cos(est.pitch_rad), 0.5)
-        u1 = self.loop.nominal_mass_kg * (self.loop.gravity_m_s2 + accel[2]) / tilt
+            accel[k] = axis_acceleration(errors.reference_acceleration_m_s2[k], e, de,
+                                         self.integral[k], kp, kd, self._ki[k])
+        u1 = collective_thrust(self.loop.nominal_mass_kg, self.loop.gravity_m_s2, accel[2],
+                               est.roll_rad, est.pitch_rad)
         return accel[0], accel[1], u1
-
-    def _saturated_against(self, axis: int, error: float) -> bool:
-        """True when integrating ``error`` would push further into a saturated input."""
-        commanded, applied = self.commanded[axis], self.applied[axis]
-        if commanded == applied:
-            return False
-        # A positive error integrates into a negative push (u = -ki * integral).
-        push = -error
-        return (commanded > applied and push > 0.0) or (commanded < applied and push < 0.0)
 
     def _reset_state(self, applied) -> None:
         # Choose the integral so that the next output equals the applied inputs at zero
         # error (bumpless): ki * integral = -(applied acceleration).
-        g, m = self.loop.gravity_m_s2, self.loop.nominal_mass_kg
-        accel = (applied[0], applied[1], applied[2] / m - g if applied[2] > 0.0 else 0.0)
         for k in range(3):
-            if self._ki[k] > 0.0:
-                value = -accel[k] / self._ki[k]
-                self.integral[k] = max(-self._limit[k], min(self._limit[k], value))
-            else:
-                self.integral[k] = 0.0
+            self.integral[k] = bumpless_integral(float(applied[k]), k, self.loop.gravity_m_s2,
+                                                 self.loop.nominal_mass_kg, self._ki[k],
+                                                 self._limit[k])
 
     def internals(self) -> dict[str, float]:
         out = {}

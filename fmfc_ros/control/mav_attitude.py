@@ -21,10 +21,12 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 import numpy as np
+from numba import njit
 
 from fmfc_ros.control.position import InvalidInputError
 from fmfc_ros.params.files import ParameterError
 from fmfc_ros.model.rotation import euler_zyx
+from fmfc_ros.model.scalar import py_max, py_min
 from fmfc_ros.model.samples import AttitudeThrustCommand, MotorSpeedCommand, OdometrySample
 from fmfc_ros.params.spec import Spec, read_params
 from fmfc_ros.model.vehicle import VehicleParams
@@ -61,6 +63,55 @@ ALLOCATION = np.array([[0.0, 1.0, 0.0, -1.0],
 #: The spin directions (+1 counter-clockwise) the yaw row assumes: a rotor's drag torque on
 #: the body is -direction C_m T (fmfc_ros.control.mixer), so yaw row = -direction.
 ALLOCATION_ROTOR_DIRECTIONS = tuple(int(-v) for v in ALLOCATION[2])
+
+
+@njit(cache=True)
+def speeds_squared_into(rows, inertia, a0, a1, a2, thrust_n, p, q, r, out):
+    """w^2 (rad^2/s^2) per rotor before clipping, cross term as published."""
+    jx, jy, jz = inertia[0], inertia[1], inertia[2]
+    hx, hy, hz = jx * p, jy * q, jz * r            # J w
+    u0 = a0 - (q * hz - r * hy) / jx
+    u1 = a1 - (r * hx - p * hz) / jy
+    u2 = a2 - (p * hy - q * hx) / jz
+    for i in range(4):
+        out[i] = rows[i, 0] * u0 + rows[i, 1] * u1 + rows[i, 2] * u2 + rows[i, 3] * thrust_n
+
+
+@njit(cache=True)
+def allocation_speeds(rows, inertia, max_speed, a0, a1, a2, thrust_n, p, q, r, speeds):
+    """Rotor speeds for angular acceleration (a0, a1, a2) and thrust: w^2 clipped at 0, the
+    square root limited to the rotor's maximum speed."""
+    speeds_squared_into(rows, inertia, a0, a1, a2, thrust_n, p, q, r, speeds)
+    for i in range(4):
+        speeds[i] = py_min(math.sqrt(py_max(speeds[i], 0.0)), max_speed)
+
+
+@njit(cache=True)
+def mav_pid_law(gains, rows, inertia, max_speed, integral, qw, qx, qy, qz, p, q, r, roll_des,
+                pitch_des, yaw_rate_des, thrust_n, speeds):
+    """One step of mav_control_rw's attitude PID and allocation: rotor speeds into
+    ``speeds``, the two integrators in ``integral`` in place; returns the angular
+    acceleration and the errors. ``gains``: roll, pitch, roll integral, pitch integral,
+    p, q and r gains, the integrator limit. The Python loop and the compiled loop
+    (``fmfc_ros.engine.compiled``) both call this."""
+    roll, pitch, _ = euler_zyx(qw, qx, qy, qz)
+    e_roll, e_pitch = roll_des - roll, pitch_des - pitch
+    e_yaw_rate = yaw_rate_des - r
+    limit = gains[7]
+    i0 = py_max(-limit, py_min(limit, integral[0] + e_roll))
+    i1 = py_max(-limit, py_min(limit, integral[1] + e_pitch))
+    integral[0], integral[1] = i0, i1
+    a0 = gains[0] * e_roll - gains[4] * p + gains[2] * i0
+    a1 = gains[1] * e_pitch - gains[5] * q + gains[3] * i1
+    a2 = gains[6] * e_yaw_rate
+    if thrust_n <= 0.0:
+        # No thrust asked (on the ground): rotors stopped, integrators held at zero.
+        integral[0] = 0.0
+        integral[1] = 0.0
+        speeds[:] = 0.0
+    else:
+        allocation_speeds(rows, inertia, max_speed, a0, a1, a2, thrust_n, p, q, r, speeds)
+    return a0, a1, a2, e_roll, e_pitch, e_yaw_rate
 
 
 @dataclass(frozen=True)
@@ -134,7 +185,13 @@ class MavPidAttitudeController:
         to_speed_squared = (a.T @ np.linalg.inv(a @ a.T) @ np.linalg.inv(self.k)
                             @ np.diag([*self.inertia_kg_m2, 1.0]))
         self._rows = [tuple(float(x) for x in row) for row in to_speed_squared]
-        self._max_speed = vehicle.max_rotor_speed_rad_s
+        self._rows_array = np.ascontiguousarray(to_speed_squared, dtype=np.float64)
+        self._inertia_array = np.array(self.inertia_kg_m2, dtype=np.float64)
+        self._max_speed = float(vehicle.max_rotor_speed_rad_s)
+        g = self.gains
+        self._gain_vector = np.array([g.roll_gain, g.pitch_gain, g.roll_int_gain,
+                                      g.pitch_int_gain, g.p_gain, g.q_gain, g.r_gain,
+                                      g.max_integrator_error], dtype=np.float64)
         self.integral = [0.0, 0.0]
         self.error = [0.0, 0.0, 0.0]
         self.angular_acceleration_rad_s2 = (0.0, 0.0, 0.0)
@@ -153,49 +210,36 @@ class MavPidAttitudeController:
             raise InvalidInputError(f'odometry stamp {odom.stamp_ns} ns is not after the last '
                                     f'one ({self._last_stamp_ns} ns)')
         self._last_stamp_ns = odom.stamp_ns
-        roll, pitch, _ = euler_zyx(q[0], q[1], q[2], q[3])
-        p, q_rate, r = rates
-        g = self.gains
-        e_roll, e_pitch = command.roll_rad - roll, command.pitch_rad - pitch
-        e_yaw_rate = command.yaw_rate_rad_s - r
-        limit = g.max_integrator_error
-        self.integral = [max(-limit, min(limit, self.integral[0] + e_roll)),
-                         max(-limit, min(limit, self.integral[1] + e_pitch))]
-        accel = (g.roll_gain * e_roll - g.p_gain * p + g.roll_int_gain * self.integral[0],
-                 g.pitch_gain * e_pitch - g.q_gain * q_rate + g.pitch_int_gain * self.integral[1],
-                 g.r_gain * e_yaw_rate)
+        integral = np.array(self.integral, dtype=np.float64)
+        speeds = np.empty(4)
+        a0, a1, a2, e_roll, e_pitch, e_yaw_rate = mav_pid_law(
+            self._gain_vector, self._rows_array, self._inertia_array, self._max_speed, integral,
+            q[0], q[1], q[2], q[3], rates[0], rates[1], rates[2], command.roll_rad,
+            command.pitch_rad, command.yaw_rate_rad_s, command.thrust_n, speeds)
+        self.integral = integral.tolist()
         self.error = [e_roll, e_pitch, e_yaw_rate]
-        self.angular_acceleration_rad_s2 = accel
-        if command.thrust_n <= 0.0:
-            # No thrust asked (on the ground): rotors stopped, integrators held at zero.
-            self.integral = [0.0, 0.0]
-            self._last_speeds = (0.0, 0.0, 0.0, 0.0)
-            return MotorSpeedCommand(odom.stamp_ns, self._last_speeds)
-        speeds = self._speeds(accel, command.thrust_n, (p, q_rate, r))
-        self._last_speeds = speeds
-        return MotorSpeedCommand(odom.stamp_ns, speeds)
+        self.angular_acceleration_rad_s2 = (a0, a1, a2)
+        self._last_speeds = ((0.0, 0.0, 0.0, 0.0) if command.thrust_n <= 0.0
+                             else tuple(speeds.tolist()))
+        return MotorSpeedCommand(odom.stamp_ns, self._last_speeds)
 
     def rotor_speeds_squared(self, angular_acceleration_rad_s2, thrust_n: float,
                              body_rate_rad_s=(0.0, 0.0, 0.0)) -> list[float]:
         """w^2 (rad^2/s^2) per rotor before clipping, cross term as published."""
-        jx, jy, jz = self.inertia_kg_m2
-        p, q, r = body_rate_rad_s
-        hx, hy, hz = jx * p, jy * q, jz * r            # J w
-        u = (angular_acceleration_rad_s2[0] - (q * hz - r * hy) / jx,
-             angular_acceleration_rad_s2[1] - (r * hx - p * hz) / jy,
-             angular_acceleration_rad_s2[2] - (p * hy - q * hx) / jz,
-             thrust_n)
-        return [row[0] * u[0] + row[1] * u[1] + row[2] * u[2] + row[3] * u[3]
-                for row in self._rows]
-
-    def _speeds(self, accel, thrust_n: float, rates) -> tuple[float, float, float, float]:
-        w2 = self.rotor_speeds_squared(accel, thrust_n, rates)
-        s0, s1, s2, s3 = (min(math.sqrt(max(v, 0.0)), self._max_speed) for v in w2)
-        return (s0, s1, s2, s3)
+        a, w = angular_acceleration_rad_s2, body_rate_rad_s
+        out = np.empty(4)
+        speeds_squared_into(self._rows_array, self._inertia_array, float(a[0]), float(a[1]),
+                            float(a[2]), float(thrust_n), float(w[0]), float(w[1]), float(w[2]),
+                            out)
+        return out.tolist()
 
     def rotor_speeds_rad_s(self, thrust_n: float) -> tuple[float, float, float, float]:
         """Equal rotor speeds for a pure collective thrust (the failsafe's open-loop descent)."""
-        return self._speeds((0.0, 0.0, 0.0), thrust_n, (0.0, 0.0, 0.0))
+        speeds = np.empty(4)
+        allocation_speeds(self._rows_array, self._inertia_array, self._max_speed, 0.0, 0.0, 0.0,
+                          float(thrust_n), 0.0, 0.0, 0.0, speeds)
+        s0, s1, s2, s3 = speeds.tolist()
+        return (s0, s1, s2, s3)
 
     def hold_command(self, stamp_ns: int) -> MotorSpeedCommand:
         """What to send when an input is refused: the last rotor speeds."""
@@ -207,4 +251,4 @@ class MavPidAttitudeController:
 
 
 __all__ = ['ALLOCATION', 'ALLOCATION_ROTOR_DIRECTIONS', 'MAV_PID_SPECS', 'MavPidGains',
-           'MavPidAttitudeController']
+           'MavPidAttitudeController', 'mav_pid_law']

@@ -27,8 +27,65 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
+from fmfc_ros.model.scalar import py_max, py_min
 from fmfc_ros.model.vehicle import VehicleParams
+
+
+@njit(cache=True)
+def rotor_thrusts_into(thrust_n, t0, t1, t2, inverse, out):
+    """Per-rotor thrusts (N) realising (u1, u2, u3, u4) = (thrust, t0, t1, t2), unclipped."""
+    for i in range(inverse.shape[0]):
+        out[i] = inverse[i, 0] * thrust_n + inverse[i, 1] * t0 + inverse[i, 2] * t1 + inverse[i, 3] * t2
+
+
+@njit(cache=True)
+def desaturate_in_place(thrusts, top, boost_n):
+    """``Mixer.desaturate`` on an array of per-rotor thrusts."""
+    n = thrusts.shape[0]
+    total = 0.0
+    for i in range(n):
+        total += thrusts[i]
+    mean = total / n
+    diff = np.empty(n)
+    for i in range(n):
+        diff[i] = thrusts[i] - mean
+    low, high = diff[0], diff[0]
+    for i in range(1, n):
+        low = py_min(low, diff[i])
+        high = py_max(high, diff[i])
+    span = high - low
+    if span > top:
+        scale = top / span
+        for i in range(n):
+            diff[i] = diff[i] * scale
+        low, high = low * scale, high * scale
+    ceiling = py_max(mean, 0.0) + boost_n / n
+    collective = py_min(py_max(mean, py_min(-low, ceiling)), top - high)
+    if collective + low < 0.0:   # the boost is not enough: the torques give way together
+        scale = py_max(collective, 0.0) / -low
+        for i in range(n):
+            diff[i] = diff[i] * scale
+    for i in range(n):
+        thrusts[i] = collective + diff[i]
+
+
+@njit(cache=True)
+def mixer_speeds(thrust_n, t0, t1, t2, inverse, cf, top, boost_n, speeds):
+    """Rotor speeds (rad/s) into ``speeds`` for the collective thrust and body torques
+    (t0, t1, t2): the allocation's inverse, ``desaturate`` when a rotor would leave
+    0 .. ``top`` N, each rotor's speed from its clipped thrust."""
+    n = inverse.shape[0]
+    thrusts = speeds   # the thrusts first, then each rotor's speed in its place
+    rotor_thrusts_into(thrust_n, t0, t1, t2, inverse, thrusts)
+    for i in range(n):
+        t = thrusts[i]
+        if not (0.0 <= t and t <= top):
+            desaturate_in_place(thrusts, top, boost_n)
+            break
+    for i in range(n):
+        speeds[i] = math.sqrt(py_min(py_max(thrusts[i], 0.0), top) / cf[i])
 
 
 class Mixer:
@@ -37,29 +94,29 @@ class Mixer:
         self.rotor_count = vehicle.rotor_count
         self._inverse = (np.linalg.inv(self.allocation) if self.rotor_count == 4
                          else np.linalg.pinv(self.allocation))
-        self._inverse_rows = [tuple(float(x) for x in row) for row in self._inverse]
-        self._cf = tuple(float(c) for c in vehicle.rotor_thrust_coefficients_n_s2)
+        self._inverse_rows = np.ascontiguousarray(self._inverse, dtype=np.float64)
+        self._cf = np.array([float(c) for c in vehicle.rotor_thrust_coefficients_n_s2])
         self._max_speed = vehicle.max_rotor_speed_rad_s
         # The thrust range all rotors share (the smallest rotor's top), so the collective
         # and the torques move within what every rotor can give.
-        self._max_thrust = min(c * self._max_speed ** 2 for c in self._cf)
-        self.max_collective_boost_n = max_collective_boost_n
+        self._max_thrust = float(min(c * self._max_speed ** 2 for c in self._cf.tolist()))
+        self.max_collective_boost_n = float(max_collective_boost_n)
 
     def rotor_thrusts_n(self, thrust_n: float, torque_n_m) -> list[float]:
         """Per-rotor thrusts (N) realising (u1, u2, u3, u4), before clipping."""
-        u0, u1, u2, u3 = thrust_n, torque_n_m[0], torque_n_m[1], torque_n_m[2]
-        return [r[0] * u0 + r[1] * u1 + r[2] * u2 + r[3] * u3 for r in self._inverse_rows]
+        out = np.empty(self.rotor_count)
+        rotor_thrusts_into(float(thrust_n), float(torque_n_m[0]), float(torque_n_m[1]),
+                           float(torque_n_m[2]), self._inverse_rows, out)
+        return out.tolist()
 
     def rotor_speeds_rad_s(self, thrust_n: float, torque_n_m) -> tuple[float, ...]:
         """Rotor speeds within 0 .. omega_max for collective thrust and body torques; when
         a rotor would leave its range, the torques keep priority (``desaturate``)."""
-        thrusts = self.rotor_thrusts_n(thrust_n, torque_n_m)
-        top = self._max_thrust
-        for t in thrusts:
-            if not 0.0 <= t <= top:
-                thrusts = self.desaturate(thrusts)
-                break
-        return tuple(math.sqrt(min(max(t, 0.0), top) / cf) for t, cf in zip(thrusts, self._cf))
+        speeds = np.empty(self.rotor_count)
+        mixer_speeds(float(thrust_n), float(torque_n_m[0]), float(torque_n_m[1]),
+                     float(torque_n_m[2]), self._inverse_rows, self._cf, self._max_thrust,
+                     self.max_collective_boost_n, speeds)
+        return tuple(speeds.tolist())
 
     def desaturate(self, thrusts: list[float]) -> list[float]:
         """Per-rotor thrusts within 0 .. T_max that keep the torques where they can: the
@@ -69,17 +126,6 @@ class Mixer:
         need more than a rotor's range. Clipping each rotor on its own loses the torque
         exactly when it is needed (a hard climb, or a low thrust in the air while the
         attitude is off)."""
-        mean = sum(thrusts) / len(thrusts)
-        differential = [t - mean for t in thrusts]
-        low, high = min(differential), max(differential)
-        span = high - low
-        if span > self._max_thrust:
-            scale = self._max_thrust / span
-            differential = [d * scale for d in differential]
-            low, high = low * scale, high * scale
-        ceiling = max(mean, 0.0) + self.max_collective_boost_n / len(thrusts)
-        collective = min(max(mean, min(-low, ceiling)), self._max_thrust - high)
-        if collective + low < 0.0:   # the boost is not enough: the torques give way together
-            scale = max(collective, 0.0) / -low
-            differential = [d * scale for d in differential]
-        return [collective + d for d in differential]
+        out = np.array(thrusts, dtype=np.float64)
+        desaturate_in_place(out, self._max_thrust, self.max_collective_boost_n)
+        return out.tolist()

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
+from numba import njit
+
 from fmfc_ros.control.estimators import ESTIMATORS, UltraLocalEstimator, make_filter
 from fmfc_ros.control.fuzzy import FuzzyGainScheduler, FuzzyScaling
 from fmfc_ros.control.position import (COMMON_INTERNALS, AxisErrors, PositionController,
@@ -51,6 +53,7 @@ IPD_SPECS = (
 )
 
 
+@njit(cache=True)
 def model_free_input(f_hat: float, reference_acceleration: float, error: float,
                      error_rate: float, kp: float, kd: float, gain_lambda: float) -> float:
     """The model-free law (eq. 20): u = -(F_hat - x''_d + kp e + kd e') / lambda."""

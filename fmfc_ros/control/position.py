@@ -24,7 +24,10 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any, Mapping
 
+from numba import njit
+
 from fmfc_ros.model.rotation import euler_zyx, rotation_matrix, wrap_angle, yaw_of_quaternion
+from fmfc_ros.model.scalar import clip
 from fmfc_ros.model.samples import AttitudeThrustCommand, OdometrySample, ReferenceSample, seconds
 from fmfc_ros.params.spec import Spec, read_params
 from fmfc_ros.model.vehicle import VehicleParams, World
@@ -226,28 +229,16 @@ class PositionController(ABC):
         limit, and the (u_x, u_y) they apply: model (12) for small angles with the measured
         yaw (module docstring), the reference's yaw. A controller that computes its desired
         attitude itself (lee) overrides this."""
-        g = self.loop.gravity_m_s2
-        c, s = math.cos(est.yaw_rad), math.sin(est.yaw_rad)
-        tilt = self.loop.max_tilt_rad
-        pitch_wanted, roll_wanted = (u_x * c + u_y * s) / g, (u_x * s - u_y * c) / g
-        pitch = _clip(pitch_wanted, -tilt, tilt)
-        roll = _clip(roll_wanted, -tilt, tilt)
-        # The inputs actually applied: unclipped, the commanded ones exactly, so that
-        # `applied != commanded` means a limit acted and never the rounding of the yaw
-        # round trip (anti-windup decides on it: docs/control.md); clipped, from the
-        # limited angles (the inverse of the map above).
-        if pitch == pitch_wanted and roll == roll_wanted:
-            return roll, pitch, yaw_ref_rad, u_x, u_y
-        return roll, pitch, yaw_ref_rad, g * (pitch * c + roll * s), g * (pitch * s - roll * c)
+        roll, pitch, u_x_applied, u_y_applied = tilt_command(
+            float(u_x), float(u_y), est.yaw_rad, self.loop.gravity_m_s2, self.loop.max_tilt_rad)
+        return roll, pitch, yaw_ref_rad, u_x_applied, u_y_applied
 
     def _yaw_rate(self, yaw_rad: float, yaw_ref_rad: float, ref: ReferenceSample) -> float:
         """The yaw rate for an inner loop that takes one (mav_pid): the reference's rate plus
         ``yaw_rate.gain_1_s`` times the heading error, within +-``yaw_rate.max_rad_s``, as
         Kamel et al.'s MPC commands it (K_yaw 1.8 /s, 90 deg/s for the Hummingbird)."""
-        rate = (self.loop.yaw_rate_gain_1_s * wrap_angle(yaw_ref_rad - yaw_rad)
-                + ref.angular_velocity_rad_s[2])
-        limit = self.loop.max_yaw_rate_rad_s
-        return _clip(rate, -limit, limit)
+        return yaw_rate_command(self.loop.yaw_rate_gain_1_s, yaw_ref_rad, yaw_rad,
+                                float(ref.angular_velocity_rad_s[2]), self.loop.max_yaw_rate_rad_s)
 
     def _on_ground_by_request(self, est: VehicleEstimate, ref: ReferenceSample) -> bool:
         contact = self.loop.contact_height_m
@@ -304,5 +295,29 @@ class PositionController(ABC):
 COMMON_INTERNALS = ('u_x', 'u_y', 'u1', 'u_x_applied', 'u_y_applied', 'u1_applied', 'idle')
 
 
-def _clip(x: float, lo: float, hi: float) -> float:
-    return lo if x < lo else hi if x > hi else x
+_clip = clip
+
+
+@njit(cache=True)
+def tilt_command(u_x, u_y, yaw_rad, gravity_m_s2, max_tilt_rad):
+    """(roll, pitch) for the horizontal accelerations (u_x, u_y) with the measured yaw, within
+    the tilt limit (model (12) for small angles), and the (u_x, u_y) they apply."""
+    g = gravity_m_s2
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    pitch_wanted, roll_wanted = (u_x * c + u_y * s) / g, (u_x * s - u_y * c) / g
+    pitch = clip(pitch_wanted, -max_tilt_rad, max_tilt_rad)
+    roll = clip(roll_wanted, -max_tilt_rad, max_tilt_rad)
+    # The inputs actually applied: unclipped, the commanded ones exactly, so that
+    # `applied != commanded` means a limit acted and never the rounding of the yaw
+    # round trip (anti-windup decides on it: docs/control.md); clipped, from the
+    # limited angles (the inverse of the map above).
+    if pitch == pitch_wanted and roll == roll_wanted:
+        return roll, pitch, u_x, u_y
+    return roll, pitch, g * (pitch * c + roll * s), g * (pitch * s - roll * c)
+
+
+@njit(cache=True)
+def yaw_rate_command(gain_1_s, yaw_ref_rad, yaw_rad, reference_rate_rad_s, max_rate_rad_s):
+    """The reference's yaw rate plus gain times the heading error, within +-max."""
+    rate = gain_1_s * wrap_angle(yaw_ref_rad - yaw_rad) + reference_rate_rad_s
+    return clip(rate, -max_rate_rad_s, max_rate_rad_s)

@@ -1,25 +1,28 @@
 """The engine's closed loop as one compiled (numba) function: a whole run, no Python per step.
 
 ``Engine.run`` flies a run here when every part of it is one this loop knows (``plan``
-says which are not, and why): the plant (``sim_node.dynamics.advance_plain``, the same
-kernel ``Quadrotor.advance`` calls), still air or a packaged wind model, the odometry
-sensor with or without noise (the sensor's own numpy ``Generator``, drawn from in the same
-order), a built-in trajectory, the FiPD, iPD and Fuzzy PID position laws (low-pass, raw or
-algebraic estimator; the fuzzy scheduler's kernel ``_mamdani_gains`` itself), the attitude
-PID and the mixer, the metrics and the safety limits. Anything else (a plugin controller,
-mav_pid, lee, timed swaps, odometry outages, a command delay, faster odometry, a recorded
-series) takes the Python loop cores step by step (``Engine.step``), and the run's summary
-says which path flew it (``engine_path``) and why (``engine_path_reason``).
+says which are not, and why): the plant (``sim_node.dynamics.advance_plain``, the kernel
+``Quadrotor.advance`` calls), still air or a packaged wind model, the odometry sensor with
+or without noise (the sensor's own numpy ``Generator``, drawn from in the same order), a
+built-in trajectory, the FiPD, iPD and Fuzzy PID position laws (low-pass, raw or
+algebraic estimator), the attitude PID with the mixer or mav_pid, the metrics and the
+safety limits. Anything else (a plugin controller, lee, timed swaps, odometry outages, a
+command delay, faster odometry, a recorded series) takes the Python loop cores step by
+step (``Engine.step``), and the run's summary says which path flew it (``engine_path``)
+and why (``engine_path_reason``).
 
-Every number is the Python path's bit for bit (``test/test_compiled_engine.py``): the
-laws below keep the loop cores' operation order term by term (IEEE double arithmetic is
-the same in numba with ``fastmath`` off; ``math`` functions are the same libm calls;
-Python's ``min``/``max``/``%`` are written out with their exact semantics), and every
-piece that is already a kernel (rotations, the plant's RK4, the fuzzy scheduler) is the
-same compiled function. The parameters come from the engine's own loop cores, built as
-for the Python path, so no parameter is read twice.
+One implementation of each law: the arithmetic of every law is a numba kernel in its own
+module, which the Python classes call step by step and this loop calls inline
+(``tilt_command``, ``yaw_rate_command``, ``model_free_input``, ``raw_estimate``,
+``lowpass_update``, ``window_update``, ``scaled_gains``, ``integral_step``,
+``axis_acceleration``, ``collective_thrust``, ``bumpless_integral``, ``pid_law``,
+``mixer_speeds``, ``mav_pid_law``, the rotations, the plant). What this module adds is the
+glue the loop cores do in Python: input checks, ground idle, the refused input's safe and
+hold commands, the sensor, the metrics' sums and the safety check, written in the cores'
+operation order. ``test/test_compiled_engine.py`` checks both paths bit for bit (ISE,
+ISCI, every metric, the final state, refused inputs, the end reason).
 
-``fly`` releases the GIL, so ``engine.flight.simulate_many`` flies a batch of runs on
+``fly`` releases the GIL, so ``engine.flight.simulate_many`` can fly a batch of runs on
 threads side by side (and ``engine.batch.run_specs`` hands each worker process a batch);
 each run's numbers are the same as alone: a run shares no state with another.
 """
@@ -32,14 +35,18 @@ from functools import lru_cache
 import numpy as np
 from numba import njit, prange
 
-from fmfc_ros.control.attitude import AttitudeController
-from fmfc_ros.control.estimators import LowPassFilter, ParabolicWindowFilter, PassThrough
-from fmfc_ros.control.fuzzy import _mamdani_gains
-from fmfc_ros.control.fuzzy_pid import FuzzyPidController
-from fmfc_ros.control.mav_attitude import MavPidAttitudeController
-from fmfc_ros.control.model_free import FipdController, IpdController
+from fmfc_ros.control.attitude import AttitudeController, pid_law
+from fmfc_ros.control.estimators import (LowPassFilter, ParabolicWindowFilter, PassThrough,
+                                         lowpass_update, raw_estimate, window_update)
+from fmfc_ros.control.fuzzy import scaled_gains
+from fmfc_ros.control.fuzzy_pid import (FuzzyPidController, axis_acceleration, bumpless_integral,
+                                        collective_thrust, integral_step)
+from fmfc_ros.control.mav_attitude import MavPidAttitudeController, mav_pid_law
+from fmfc_ros.control.model_free import FipdController, IpdController, model_free_input
+from fmfc_ros.control.position import tilt_command, yaw_rate_command
 from fmfc_ros.model.rotation import euler_zyx, quaternion_from_rotation_vector, \
-    quaternion_multiply, rotation_matrix, yaw_of_quaternion
+    quaternion_multiply, rotation_entries, yaw_of_quaternion
+from fmfc_ros.model.scalar import clip, py_max, py_min
 from fmfc_ros.model.samples import NS_PER_S
 from sim_node.dynamics import advance_plain
 from sim_node.wind import AirVelocityWind, RotorsForceWind, Wind
@@ -55,32 +62,7 @@ LOWPASS, RAW, ALGEBRAIC = 0, 1, 2
 DONE, LIMIT, RAISES = 0, 1, 2
 
 
-# -- Python's scalar semantics, written out --------------------------------------------
-
-@njit(cache=True)
-def py_max(a, b):
-    """Python's ``max(a, b)``: ``a`` unless ``b`` is greater."""
-    return b if b > a else a
-
-
-@njit(cache=True)
-def py_min(a, b):
-    """Python's ``min(a, b)``: ``a`` unless ``b`` is smaller."""
-    return b if b < a else a
-
-
-@njit(cache=True)
-def clip(x, lo, hi):
-    """``fmfc_ros.control.position._clip``."""
-    return lo if x < lo else (hi if x > hi else x)
-
-
-@njit(cache=True)
-def wrap_angle(a):
-    """``fmfc_ros.model.rotation.wrap_angle``: numba's float % is Python's (the sign of
-    the divisor; test_compiled_engine checks it against Python's)."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
+# -- what the loops check of their inputs -------------------------------------------------
 
 @njit(cache=True)
 def _finite(a, start, stop):
@@ -107,32 +89,20 @@ HAS_STAMP, LAST_STAMP = 0, 1
 
 
 @njit(cache=True)
-def _fuzzy_gains(axis, e, de, scaling, in_sets, out_sets, kp_rules, kd_rules, out_low, out_high):
-    """``FuzzyGainScheduler.gains``; scaling rows (error, error rate, kp, kd scale)."""
-    e_n = py_min(py_max(e / scaling[axis, 0], -1.0), 1.0)
-    de_n = py_min(py_max(de / scaling[axis, 1], -1.0), 1.0)
-    kp, kd = _mamdani_gains(e_n, de_n, in_sets, out_sets, kp_rules, kd_rules, out_low, out_high)
-    return scaling[axis, 2] * kp, scaling[axis, 3] * kd
+def _gains(axis, e, de, scaling, in_sets, out_sets, kp_rules, kd_rules, out_low, out_high):
+    """The fuzzy scheduler of ``axis``; scaling rows (error, error rate, kp, kd scale)."""
+    return scaled_gains(e, de, scaling[axis, 0], scaling[axis, 1], scaling[axis, 2],
+                        scaling[axis, 3], in_sets, out_sets, kp_rules, kd_rules, out_low, out_high)
 
 
 @njit(cache=True)
 def _reset_position_state(p, ps, law, stages, history):
     """``_reset_state`` with the applied inputs in ``ps``: the model-free estimators restart
-    steady, Fuzzy PID's integral is the one giving the applied inputs at zero error."""
+    steady (``UltraLocalEstimator.reset``), Fuzzy PID's integral is the bumpless one."""
     if p[P_KIND] == FUZZY_PID:
-        g, m = p[P_GRAVITY], p[P_MASS]
         for k in range(3):
-            applied = ps[APPLIED + k]
-            if k < 2:
-                accel = applied
-            else:
-                accel = applied / m - g if applied > 0.0 else 0.0
-            ki, limit = law[2, k], law[3, k]
-            if ki > 0.0:
-                value = -accel / ki
-                ps[INTEGRAL + k] = py_max(-limit, py_min(limit, value))
-            else:
-                ps[INTEGRAL + k] = 0.0
+            ps[INTEGRAL + k] = bumpless_integral(ps[APPLIED + k], k, p[P_GRAVITY], p[P_MASS],
+                                                 law[2, k], law[3, k])
     else:
         for k in range(3):
             ps[HAS_VELOCITY + k] = 0.0
@@ -144,25 +114,17 @@ def _reset_position_state(p, ps, law, stages, history):
 
 @njit(cache=True)
 def _filter_update(p, law, stages, history, weights, heads, k, x, dt):
-    """The estimator's filter (``LowPassFilter``, ``PassThrough``, ``ParabolicWindowFilter``)."""
+    """The estimator's filter (``LowPassFilter``, ``PassThrough``, ``ParabolicWindowFilter``)
+    of axis ``k``; heads rows: the ring buffer's newest slot, its length."""
     kind = p[P_ESTIMATOR]
     if kind == LOWPASS:
-        gain = 1.0 - math.exp(-dt / law[1, k])
-        for i in range(stages.shape[1]):
-            stages[k, i] += gain * (x - stages[k, i])
-            x = stages[k, i]
-        return x
+        return lowpass_update(stages[k], x, dt, law[1, k])
     if kind == RAW:
         return x
-    # The algebraic window as a ring buffer, summed oldest first as the deque is; heads
-    # row 1: each axis's window length.
     n = heads[1, k]
-    heads[0, k] = (heads[0, k] + 1) % n
-    history[k, heads[0, k]] = x
-    total = 0.0
-    for j in range(n):
-        total += weights[k, j] * history[k, (heads[0, k] + 1 + j) % n]
-    return total
+    head, value = window_update(weights[k, :n], history[k, :n], heads[0, k], x)
+    heads[0, k] = head
+    return value
 
 
 @njit(cache=True)
@@ -172,7 +134,7 @@ def position_step(p, law, ps, pn, stages, history, weights, heads, scaling, in_s
     q4, body velocity 3, body rate 3) and reference ``ref`` (p3, q4, v3, a3, yaw rate):
     ``out`` gets (roll, pitch, yaw, thrust, yaw rate). False when the input is refused
     (the state untouched). ``law`` rows: lambda, estimator time constant, Fuzzy PID's ki
-    and integral limit, iPD's kp and kd."""
+    and integral limit, iPD's kp and kd. The laws are the kernels the Python classes call."""
     if not (_finite(odom, 0, 13) and _unit(odom[3], odom[4], odom[5], odom[6])):
         return False
     if not (_finite(ref, 0, 13) and _unit(ref[3], ref[4], ref[5], ref[6])):
@@ -180,11 +142,10 @@ def position_step(p, law, ps, pn, stages, history, weights, heads, scaling, in_s
     if pn[HAS_STAMP] and stamp <= pn[LAST_STAMP]:
         return False
     # estimate_from_odometry
-    r = rotation_matrix(odom[3], odom[4], odom[5], odom[6])
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_entries(odom[3], odom[4], odom[5],
+                                                                   odom[6])
     u, v, w = odom[7], odom[8], odom[9]
-    vel = (r[0, 0] * u + r[0, 1] * v + r[0, 2] * w,
-           r[1, 0] * u + r[1, 1] * v + r[1, 2] * w,
-           r[2, 0] * u + r[2, 1] * v + r[2, 2] * w)
+    vel = (r00 * u + r01 * v + r02 * w, r10 * u + r11 * v + r12 * w, r20 * u + r21 * v + r22 * w)
     roll_m, pitch_m, yaw_m = euler_zyx(odom[3], odom[4], odom[5], odom[6])
     dt = 0.0 if not pn[HAS_STAMP] else (stamp - pn[LAST_STAMP]) / NS_PER_S
     pn[HAS_STAMP] = 1
@@ -206,163 +167,56 @@ def position_step(p, law, ps, pn, stages, history, weights, heads, scaling, in_s
     ps[IDLE] = 0.0
     kind = p[P_KIND]
     u_x = u_y = u1 = 0.0
-    if kind == FUZZY_PID:
-        a0 = a1 = a2 = 0.0
-        for k in range(3):
-            e = odom[k] - ref[k]
-            de = vel[k] - ref[7 + k]
-            if dt > 0.0 and not held:
-                c_k, a_k = ps[COMMANDED + k], ps[APPLIED + k]   # _saturated_against
-                push = -e
-                against = c_k != a_k and ((c_k > a_k and push > 0.0) or (c_k < a_k and push < 0.0))
-                if not against:
-                    limit = law[3, k]
-                    ps[INTEGRAL + k] = py_max(-limit, py_min(limit, ps[INTEGRAL + k] + e * dt))
-            kp, kd = _fuzzy_gains(k, e, de, scaling, in_sets, out_sets, kp_rules, kd_rules,
-                                  out_low, out_high)
-            ps[KP + k], ps[KD + k] = kp, kd
-            accel = ref[10 + k] - (kp * e + kd * de + law[2, k] * ps[INTEGRAL + k])
-            if k == 0:
-                a0 = accel
-            elif k == 1:
-                a1 = accel
-            else:
-                a2 = accel
-        tilt = py_max(math.cos(roll_m) * math.cos(pitch_m), 0.5)
-        u_x, u_y = a0, a1
-        u1 = p[P_MASS] * (p[P_GRAVITY] + a2) / tilt
-    else:
-        for k in range(3):
-            e = odom[k] - ref[k]
-            de = vel[k] - ref[7 + k]
+    for k in range(3):
+        e = odom[k] - ref[k]
+        de = vel[k] - ref[7 + k]
+        if kind == FUZZY_PID:
+            ps[INTEGRAL + k] = integral_step(ps[INTEGRAL + k], e, dt, held, ps[COMMANDED + k],
+                                             ps[APPLIED + k], law[3, k])
+            kp, kd = _gains(k, e, de, scaling, in_sets, out_sets, kp_rules, kd_rules, out_low,
+                            out_high)
+            value = axis_acceleration(ref[10 + k], e, de, ps[INTEGRAL + k], kp, kd, law[2, k])
+        else:
             # UltraLocalEstimator.update with the input applied last period
             if ps[HAS_VELOCITY + k] == 0.0 or dt <= 0.0:
                 ps[HAS_VELOCITY + k] = 1.0
                 ps[VELOCITY_PREV + k] = vel[k]
             else:
-                acc = (vel[k] - ps[VELOCITY_PREV + k]) / dt
+                ps[F_RAW + k] = raw_estimate(vel[k], ps[VELOCITY_PREV + k], dt, law[0, k],
+                                             ps[APPLIED + k])
                 ps[VELOCITY_PREV + k] = vel[k]
-                ps[F_RAW + k] = acc - law[0, k] * ps[APPLIED + k]
                 ps[F_HAT + k] = _filter_update(p, law, stages, history, weights, heads, k,
                                                ps[F_RAW + k], dt)
-            f_hat = ps[F_HAT + k]
             if kind == FIPD:
-                kp, kd = _fuzzy_gains(k, e, de, scaling, in_sets, out_sets, kp_rules, kd_rules,
-                                      out_low, out_high)
+                kp, kd = _gains(k, e, de, scaling, in_sets, out_sets, kp_rules, kd_rules,
+                                out_low, out_high)
             else:
                 kp, kd = law[4, k], law[5, k]
-            ps[KP + k], ps[KD + k] = kp, kd
-            value = -(f_hat - ref[10 + k] + kp * e + kd * de) / law[0, k]
-            if k == 0:
-                u_x = value
-            elif k == 1:
-                u_y = value
-            else:
-                u1 = value
+            value = model_free_input(ps[F_HAT + k], ref[10 + k], e, de, kp, kd, law[0, k])
+        ps[KP + k], ps[KD + k] = kp, kd
+        if k == 0:
+            u_x = value
+        elif k == 1:
+            u_y = value
+        else:
+            u1 = value
+    if kind == FUZZY_PID:
+        u1 = collective_thrust(p[P_MASS], p[P_GRAVITY], u1, roll_m, pitch_m)
     ps[COMMANDED], ps[COMMANDED + 1], ps[COMMANDED + 2] = u_x, u_y, u1
-    # _attitude: model (12) for small angles with the measured yaw, within the tilt limit
-    g = p[P_GRAVITY]
-    c, s = math.cos(yaw_m), math.sin(yaw_m)
-    tilt_max = p[P_MAX_TILT]
-    pitch_wanted, roll_wanted = (u_x * c + u_y * s) / g, (u_x * s - u_y * c) / g
-    pitch = clip(pitch_wanted, -tilt_max, tilt_max)
-    roll = clip(roll_wanted, -tilt_max, tilt_max)
-    if pitch == pitch_wanted and roll == roll_wanted:
-        ux_applied, uy_applied = u_x, u_y
-    else:
-        ux_applied, uy_applied = g * (pitch * c + roll * s), g * (pitch * s - roll * c)
+    roll, pitch, ux_applied, uy_applied = tilt_command(u_x, u_y, yaw_m, p[P_GRAVITY],
+                                                       p[P_MAX_TILT])
     airborne = odom[2] > contact + p[P_MARGIN]
     thrust = clip(u1, p[P_MIN_AIRBORNE] if airborne else 0.0, p[P_MAX_THRUST])
     ps[APPLIED], ps[APPLIED + 1], ps[APPLIED + 2] = ux_applied, uy_applied, thrust
-    rate_max = p[P_YAW_MAX]
-    rate = clip(p[P_YAW_GAIN] * wrap_angle(yaw_ref - yaw_m) + ref[13], -rate_max, rate_max)
+    rate = yaw_rate_command(p[P_YAW_GAIN], yaw_ref, yaw_m, ref[13], p[P_YAW_MAX])
     out[0], out[1], out[2], out[3], out[4] = roll, pitch, yaw_ref, thrust, rate
     ps[LAST_YAW], ps[LAST_THRUST] = yaw_ref, thrust
     return True
 
 
-# -- the attitude PID and the mixer ---------------------------------------------------------
-
-@njit(cache=True)
-def mixer_speeds(thrust_n, t0, t1, t2, inverse, cf, top, boost_n, speeds):
-    """``Mixer.rotor_speeds_rad_s`` into ``speeds``."""
-    n = inverse.shape[0]
-    thrusts = np.empty(n)
-    for i in range(n):
-        thrusts[i] = (inverse[i, 0] * thrust_n + inverse[i, 1] * t0 + inverse[i, 2] * t1
-                      + inverse[i, 3] * t2)
-    for i in range(n):
-        t = thrusts[i]
-        if not (0.0 <= t and t <= top):
-            _desaturate(thrusts, top, boost_n)
-            break
-    for i in range(n):
-        speeds[i] = math.sqrt(py_min(py_max(thrusts[i], 0.0), top) / cf[i])
-
-
-@njit(cache=True)
-def _desaturate(thrusts, top, boost_n):
-    """``Mixer.desaturate`` in place."""
-    n = thrusts.shape[0]
-    total = 0.0
-    for i in range(n):
-        total += thrusts[i]
-    mean = total / n
-    diff = np.empty(n)
-    for i in range(n):
-        diff[i] = thrusts[i] - mean
-    low, high = diff[0], diff[0]
-    for i in range(1, n):
-        low = py_min(low, diff[i])
-        high = py_max(high, diff[i])
-    span = high - low
-    if span > top:
-        scale = top / span
-        for i in range(n):
-            diff[i] = diff[i] * scale
-        low, high = low * scale, high * scale
-    ceiling = py_max(mean, 0.0) + boost_n / n
-    collective = py_min(py_max(mean, py_min(-low, ceiling)), top - high)
-    if collective + low < 0.0:
-        scale = py_max(collective, 0.0) / -low
-        for i in range(n):
-            diff[i] = diff[i] * scale
-    for i in range(n):
-        thrusts[i] = collective + diff[i]
-
+# -- the inner loops ---------------------------------------------------------------------
 
 PID, MAV_PID = 0, 1
-
-
-@njit(cache=True)
-def mav_pid_speeds(mav, rows, inertia, max_speed, integral, odom, command, speeds):
-    """``MavPidAttitudeController.update`` after its stamp check: ``mav`` holds roll, pitch,
-    roll integral, pitch integral, p, q and r gains and the integrator limit."""
-    roll, pitch, _ = euler_zyx(odom[3], odom[4], odom[5], odom[6])
-    p, q_rate, r = odom[10], odom[11], odom[12]
-    e_roll, e_pitch = command[0] - roll, command[1] - pitch
-    e_yaw_rate = command[4] - r
-    limit = mav[7]
-    i0 = py_max(-limit, py_min(limit, integral[0] + e_roll))
-    i1 = py_max(-limit, py_min(limit, integral[1] + e_pitch))
-    integral[0], integral[1] = i0, i1
-    a0 = mav[0] * e_roll - mav[4] * p + mav[2] * integral[0]
-    a1 = mav[1] * e_pitch - mav[5] * q_rate + mav[3] * integral[1]
-    a2 = mav[6] * e_yaw_rate
-    if command[3] <= 0.0:
-        integral[0] = 0.0
-        integral[1] = 0.0
-        speeds[:] = 0.0
-        return
-    jx, jy, jz = inertia[0], inertia[1], inertia[2]
-    hx, hy, hz = jx * p, jy * q_rate, jz * r
-    u0 = a0 - (q_rate * hz - r * hy) / jx
-    u1 = a1 - (r * hx - p * hz) / jy
-    u2 = a2 - (p * hy - q_rate * hx) / jz
-    u3 = command[3]
-    for i in range(4):
-        w2 = rows[i, 0] * u0 + rows[i, 1] * u1 + rows[i, 2] * u2 + rows[i, 3] * u3
-        speeds[i] = py_min(math.sqrt(py_max(w2, 0.0)), max_speed)
 
 
 @njit(cache=True)
@@ -386,22 +240,13 @@ def attitude_step(akind, gains, integral, an, stamp, odom, command, inverse, cf,
     an[HAS_STAMP] = 1
     an[LAST_STAMP] = stamp
     if akind == MAV_PID:
-        mav_pid_speeds(mav, rows, inertia, max_speed, integral, odom, command, speeds)
-        return True
-    roll, pitch, yaw = euler_zyx(odom[3], odom[4], odom[5], odom[6])
-    e0, e1, e2 = command[0] - roll, command[1] - pitch, wrap_angle(command[2] - yaw)
-    torque = np.empty(3)
-    for k in range(3):
-        error = e0 if k == 0 else (e1 if k == 1 else e2)
-        if dt > 0.0:
-            lim = gains[3, k]
-            integral[k] = py_max(-lim, py_min(lim, integral[k] + error * dt))
-        torque[k] = gains[0, k] * error + gains[1, k] * integral[k] - gains[2, k] * odom[10 + k]
-    if command[3] <= 0.0:
-        integral[:] = 0.0
-        speeds[:] = 0.0
-        return True
-    mixer_speeds(command[3], torque[0], torque[1], torque[2], inverse, cf, top, boost_n, speeds)
+        mav_pid_law(mav, rows, inertia, max_speed, integral, odom[3], odom[4], odom[5], odom[6],
+                    odom[10], odom[11], odom[12], command[0], command[1], command[4], command[3],
+                    speeds)
+    else:
+        pid_law(gains, integral, dt, odom[3], odom[4], odom[5], odom[6], odom[10], odom[11],
+                odom[12], command[0], command[1], command[2], command[3], inverse, cf, top,
+                boost_n, speeds)
     return True
 
 
@@ -411,10 +256,12 @@ def attitude_step(akind, gains, integral, an, stamp, odom, command, inverse, cf,
 def measure(x, noisy, rng, sigma, half_width, odom):
     """Ground truth of the plant state ``x`` (``Quadrotor.ground_truth``) and, with noise,
     the sensor's reading of it (``OdometrySensor.measure``) into ``odom``."""
-    r = rotation_matrix(x[6], x[7], x[8], x[9])
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_entries(x[6], x[7], x[8], x[9])
+    odom[7] = r00 * x[3] + r10 * x[4] + r20 * x[5]
+    odom[8] = r01 * x[3] + r11 * x[4] + r21 * x[5]
+    odom[9] = r02 * x[3] + r12 * x[4] + r22 * x[5]
     for k in range(3):
         odom[k] = x[k]
-        odom[7 + k] = r[0, k] * x[3] + r[1, k] * x[4] + r[2, k] * x[5]
         odom[10 + k] = x[10 + k]
     for k in range(4):
         odom[3 + k] = x[6 + k]
@@ -648,7 +495,7 @@ def prepare(engine) -> Prepared:
             history = np.zeros((3, max(lengths)))
             for k, f in enumerate(filters):
                 weights[k, :lengths[k]] = f._weights
-                history[k, :lengths[k]] = list(f._history)
+                history[k, :lengths[k]] = f._history
         if kind == IPD:
             law[4] = controller._kp_fixed
             law[5] = controller._kd_fixed
@@ -680,7 +527,7 @@ def prepare(engine) -> Prepared:
     heads = np.ones((2, 3), dtype=np.int64)
     if estimator == ALGEBRAIC:
         heads[1] = lengths
-        heads[0] = heads[1] - 1
+        heads[0] = [f._head for f in filters]
 
     attitude = engine.attitude.controller
     an = np.zeros(2, dtype=np.int64)
@@ -688,20 +535,14 @@ def prepare(engine) -> Prepared:
     integral[:len(attitude.integral)] = attitude.integral
     if type(attitude) is MavPidAttitudeController:
         akind = MAV_PID
-        g = attitude.gains
-        mav = np.array([g.roll_gain, g.pitch_gain, g.roll_int_gain, g.pitch_int_gain, g.p_gain,
-                        g.q_gain, g.r_gain, g.max_integrator_error], dtype=np.float64)
-        rows = np.array(attitude._rows, dtype=np.float64)
-        inertia = np.array(attitude.inertia_kg_m2, dtype=np.float64)
-        mav_max_speed = float(attitude._max_speed)
+        mav, rows, inertia = attitude._gain_vector, attitude._rows_array, attitude._inertia_array
+        mav_max_speed = attitude._max_speed
         gains, inverse, cf, top, boost = np.zeros((4, 3)), np.zeros((4, 4)), np.ones(4), 0.0, 0.0
     else:
         akind = PID
-        g = attitude.gains
-        gains = np.array([g.kp, g.ki, g.kd, g.integral_limit_rad_s], dtype=np.float64)
+        gains = attitude._gain_rows
         mixer = attitude.mixer
-        inverse = np.array(mixer._inverse_rows, dtype=np.float64)
-        cf = np.array(mixer._cf, dtype=np.float64)
+        inverse, cf = mixer._inverse_rows, mixer._cf
         top, boost = float(mixer._max_thrust), float(mixer.max_collective_boost_n)
         mav, rows, inertia, mav_max_speed = np.zeros(8), np.zeros((4, 4)), np.ones(3), 0.0
     safety = plant_loop.config.safety

@@ -12,7 +12,15 @@ from __future__ import annotations
 import numpy as np
 
 from fmfc_ros.model import rotation
+from fmfc_ros.control.attitude import pid_law
+from fmfc_ros.control.estimators import lowpass_update, raw_estimate, window_update
 from fmfc_ros.control.fuzzy import UNIT_SCALING, FuzzyGainScheduler
+from fmfc_ros.control.fuzzy_pid import (axis_acceleration, bumpless_integral, collective_thrust,
+                                        integral_step)
+from fmfc_ros.control.mav_attitude import mav_pid_law
+from fmfc_ros.control.model_free import model_free_input
+from fmfc_ros.control.position import tilt_command, yaw_rate_command
+from fmfc_ros.model.scalar import clip
 from sim_node import dynamics
 from sim_node.config import SimConfig
 
@@ -33,6 +41,25 @@ def warm_up(sim_config: SimConfig) -> None:
     rotation.quaternion_from_rotation_vector(0.0, 0.0, 0.0)
     rotation.yaw_quaternion(0.0)
     rotation.yaw_of_quaternion(1.0, 0.0, 0.0, 0.0)
+    rotation.wrap_angle(0.5)
+    # The outer loops' laws (what the position controllers call).
+    clip(0.5, 0.0, 1.0)
+    tilt_command(0.1, 0.2, 0.3, 9.81, 0.5)
+    yaw_rate_command(1.8, 0.1, 0.0, 0.0, 1.5)
+    model_free_input(0.1, 0.0, 0.1, 0.1, 1.0, 1.0, 1.0)
+    raw_estimate(0.1, 0.0, 0.01, 1.0, 0.1)
+    lowpass_update(np.zeros(1), 0.1, 0.01, 0.1)
+    window_update(np.ones(3) / 3.0, np.zeros(3), 2, 0.1)
+    integral_step(0.0, 0.1, 0.01, False, 0.1, 0.1, 1.0)
+    axis_acceleration(0.0, 0.1, 0.1, 0.0, 1.0, 1.0, 1.0)
+    collective_thrust(0.7, 9.81, 0.1, 0.0, 0.0)
+    bumpless_integral(0.1, 2, 9.81, 0.7, 1.0, 1.0)
+    # The inner loops' laws (what AttitudeController and MavPidAttitudeController call).
+    rows, speeds = np.eye(4), np.zeros(4)
+    pid_law(np.ones((4, 3)), np.zeros(3), 0.01, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.01, 0.01,
+            0.01, 7.0, rows, np.ones(4), 10.0, 1.0, speeds)
+    mav_pid_law(np.ones(8), rows, np.ones(3), 800.0, np.zeros(2), 1.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                0.0, 0.01, 0.01, 0.01, 7.0, speeds)
     plant = sim_config.build_plant()   # the NamedTuple entry point, for other callers
     zeros = np.zeros((1, 3, 3))
     dynamics.advance(plant._x.copy(), plant._rotor_speed.copy(), plant.landed,

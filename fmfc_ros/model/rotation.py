@@ -94,8 +94,9 @@ def yaw_of_quaternion(qw: float, qx: float, qy: float, qz: float) -> float:
     return math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
 
+@njit(cache=True)
 def wrap_angle(angle_rad: float) -> float:
-    """Angle wrapped to [-pi, pi)."""
+    """Angle wrapped to [-pi, pi) (numba's float % is Python's: the divisor's sign)."""
     return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
 
 
