@@ -89,6 +89,17 @@ def _engine(f: dict) -> list[tuple[str, str, str]]:
     else:
         rows.append(('engine vs rotorpy (`bench_engine.py`)', 'not run (no rotorpy venv given)',
                      f'{t.text}: not measured'))
+    issue_29 = f.get('issue_29')
+    if issue_29:
+        commit = (f.get('old_vs_new') or {}).get('commit', '-')
+        units = {'engine_x_29': 'x', 'engine_over_rotorpy_29': 'x', 'tuning_grid_s': ' s',
+                 'report_s': ' s'}
+        for key, v in issue_29.items():
+            target = TARGETS[key]
+            today = f"{v['today']:.1f}{units[key]}" if v['today'] is not None else 'not run'
+            rows.append((f'issue 29: {target.text.split(" (issue")[0]} (`bench_engine.py`)',
+                         f"new {v['new']:.1f}{units[key]}, today ({commit}, the same run) {today}",
+                         target.said(v['new'])))
     return rows
 
 

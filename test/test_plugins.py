@@ -66,10 +66,16 @@ def test_a_plugin_controller_flies_the_square_in_the_engine(with_plugin):
     result = simulate(RunSpec(controller='pd'))
     assert result.names['controller'] == 'pd' and result.end_reason is None
     assert result.metrics.ise < 1.0
+    # A plugin's law is Python: the run takes the loop cores, and its summary says so.
+    summary = result.summary().as_dict()
+    assert summary['engine_path'] == 'python'
+    assert summary['engine_path_reason'] == "position controller 'pd' is not compiled"
     inner = simulate(RunSpec(duration_s=20.0, overrides={
         'attitude_controller': {'controller_type': 'pd_attitude'}}))
     assert inner.names['attitude_controller'] == 'pd_attitude' and inner.end_reason is None
     assert inner.metrics.ise < 1.0
+    assert inner.engine_path == 'python'
+    assert inner.engine_path_reason == "attitude controller 'pd_attitude' is not compiled"
 
 
 def test_an_unknown_controller_lists_the_built_ins_and_the_plugins(with_plugin):

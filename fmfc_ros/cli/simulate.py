@@ -102,6 +102,9 @@ def format_summary(s: dict[str, Any]) -> str:
     ]
     if s.get('rejected_inputs'):
         lines.append(f"rejected inputs        {s['rejected_inputs']}")
+    if s.get('engine_path'):
+        reason = s.get('engine_path_reason')
+        lines.append(f"engine loop            {s['engine_path']}" + (f' ({reason})' if reason else ''))
     return '\n'.join(lines)
 
 
