@@ -13,12 +13,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fmfc_ros.model.rotation import rotation_matrix
+from numba import njit
+
+from fmfc_ros.model.rotation import rotation_entries
 from fmfc_ros.model.samples import NS_PER_S, OdometrySample
 from fmfc_ros.model.vehicle import VehicleParams, World
 from sim_node.dynamics import STATE_SIZE, advance_plain, plant_constants
 from sim_node.motors import motor_lag
 from sim_node.wind import Wind
+
+
+@njit(cache=True)
+def body_velocity(qw, qx, qy, qz, vx, vy, vz):
+    """R(q)^T v: a world velocity in the body frame."""
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_entries(qw, qx, qy, qz)
+    return (r00 * vx + r10 * vy + r20 * vz, r01 * vx + r11 * vy + r21 * vz,
+            r02 * vx + r12 * vy + r22 * vz)
 
 
 @dataclass(frozen=True)
@@ -34,8 +44,9 @@ class PlantState:
     landed: bool
 
     def velocity_body_m_s(self) -> np.ndarray:
-        r = rotation_matrix(*self.orientation_wxyz)
-        return r.T @ self.velocity_world_m_s
+        q, v = self.orientation_wxyz, self.velocity_world_m_s
+        return np.array(body_velocity(float(q[0]), float(q[1]), float(q[2]), float(q[3]),
+                                      float(v[0]), float(v[1]), float(v[2])))
 
     def ground_truth(self) -> OdometrySample:
         """The odometry a perfect sensor reports (twist in the body frame)."""
@@ -154,15 +165,12 @@ class Quadrotor:
 
     def ground_truth(self) -> OdometrySample:
         """``state().ground_truth()`` without the state's copies (once per instant in a run)."""
-        x = self._x
-        values = x.tolist()
-        r = rotation_matrix(values[6], values[7], values[8], values[9])
-        # The same product as PlantState.velocity_body_m_s, on a fresh copy as there: numpy's
-        # matrix-vector product does not round as the written-out sum does.
-        body_velocity = (r.T @ x[3:6].copy()).tolist()
+        values = self._x.tolist()
+        # The same kernel as PlantState.velocity_body_m_s and the compiled loop.
+        v = body_velocity(values[6], values[7], values[8], values[9], values[3], values[4],
+                          values[5])
         return OdometrySample(self.stamp_ns, (values[0], values[1], values[2]),
-                              (values[6], values[7], values[8], values[9]),
-                              (body_velocity[0], body_velocity[1], body_velocity[2]),
+                              (values[6], values[7], values[8], values[9]), v,
                               (values[10], values[11], values[12]))
 
     def state(self) -> PlantState:

@@ -11,6 +11,9 @@ import math
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
+from numba import njit
+
+from fmfc_ros.model.scalar import py_max, py_min
 from fmfc_ros.params.files import ParameterError
 from fmfc_ros.params.spec import Spec, read_params
 
@@ -22,6 +25,24 @@ SAFETY_SPECS = (
     Spec('safety.max_tilt_rad', 'float', 'largest angle between the body z axis and the '
          'vertical', 'rad', low=0.0, low_open=True, high=math.pi),
 )
+
+
+@njit(cache=True)
+def tilt_rad(w, x, y, z):
+    """Angle between the body z axis and the vertical (inf for a non-finite quaternion)."""
+    cos_tilt = 1.0 - 2.0 * (x * x + y * y)   # R[2, 2]: body z against world z
+    if math.isfinite(w) and math.isfinite(x) and math.isfinite(y) and math.isfinite(z):
+        return math.acos(py_max(-1.0, py_min(1.0, cos_tilt)))
+    return math.inf
+
+
+@njit(cache=True)
+def outside(px, py, pz, w, x, y, z, fence_min, fence_max, max_tilt_rad):
+    """The state is outside the geofence or tilted past the limit (NaN is outside)."""
+    if not (fence_min[0] <= px and px <= fence_max[0] and fence_min[1] <= py
+            and py <= fence_max[1] and fence_min[2] <= pz and pz <= fence_max[2]):
+        return True
+    return not tilt_rad(w, x, y, z) <= max_tilt_rad
 
 
 @dataclass(frozen=True)
@@ -46,10 +67,7 @@ class SafetyLimits:
                 return (f'left the geofence: {axis} = {p:.3f} m outside [{low:g}, {high:g}] m '
                         '(safety.geofence_min_m / safety.geofence_max_m)')
         w, x, y, z = orientation_wxyz
-        cos_tilt = 1.0 - 2.0 * (x * x + y * y)   # R[2, 2]: body z against world z
-        # A finite sum has finite terms; only a non-finite one needs the terms one by one.
-        finite = math.isfinite(w + x + y + z) or all(math.isfinite(c) for c in (w, x, y, z))
-        tilt = math.acos(max(-1.0, min(1.0, cos_tilt))) if finite else math.inf
+        tilt = tilt_rad(float(w), float(x), float(y), float(z))
         if not tilt <= self.max_tilt_rad:
             return (f'tilted {tilt:.3f} rad past the limit {self.max_tilt_rad:g} rad '
                     '(safety.max_tilt_rad)')

@@ -9,10 +9,13 @@ truth and draws nothing.
 """
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 from typing import Any, Mapping
 
 import numpy as np
+from numba import njit
 
 from fmfc_ros.model.rotation import quaternion_from_rotation_vector, quaternion_multiply
 from fmfc_ros.model.samples import OdometrySample
@@ -57,6 +60,25 @@ class OdometryNoise:
         return cls(**read_params(NOISE_SPECS, params, where, prefix))
 
 
+@njit(cache=True)
+def add_noise(odom, rng, sigma, half_width):
+    """One reading's noise into ``odom`` (position 3, orientation wxyz 4, linear and angular
+    velocity 3 each), in place: Gaussian plus uniform draws in a fixed order, the orientation
+    turned by a small rotation in the body frame and normalised. The sensor and the
+    compiled loop (``fmfc_ros.engine.compiled``) both call this."""
+    noise = rng.standard_normal((4, 3)) * sigma + rng.uniform(-1.0, 1.0, (4, 3)) * half_width
+    for k in range(3):
+        odom[k] = odom[k] + noise[0, k]
+    dq = quaternion_from_rotation_vector(noise[1, 0], noise[1, 1], noise[1, 2])
+    q = quaternion_multiply(odom[3], odom[4], odom[5], odom[6], dq[0], dq[1], dq[2], dq[3])
+    norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    for k in range(4):
+        odom[3 + k] = q[k] / norm
+    for k in range(3):
+        odom[7 + k] = odom[7 + k] + noise[2, k]
+        odom[10 + k] = odom[10 + k] + noise[3, k]
+
+
 class OdometrySensor:
     """Turns the true state into an odometry measurement."""
 
@@ -74,13 +96,10 @@ class OdometrySensor:
     def measure(self, truth: OdometrySample) -> OdometrySample:
         if self._noise is None:
             return truth
-        noise = (self._rng.standard_normal((4, 3)) * self._sigma
-                 + self._rng.uniform(-1.0, 1.0, (4, 3)) * self._half_width)
-        position = tuple(float(p + d) for p, d in zip(truth.position_m, noise[0]))
-        dq = quaternion_from_rotation_vector(noise[1, 0], noise[1, 1], noise[1, 2])
-        q = quaternion_multiply(*truth.orientation_wxyz, *dq)
-        norm = float(np.sqrt(sum(c * c for c in q)))
-        orientation = tuple(float(c / norm) for c in q)
-        linear = tuple(float(v + d) for v, d in zip(truth.linear_velocity_body_m_s, noise[2]))
-        angular = tuple(float(w + d) for w, d in zip(truth.angular_velocity_body_rad_s, noise[3]))
-        return OdometrySample(truth.stamp_ns, position, orientation, linear, angular)
+        odom = np.array((*truth.position_m, *truth.orientation_wxyz,
+                         *truth.linear_velocity_body_m_s, *truth.angular_velocity_body_rad_s),
+                        dtype=np.float64)
+        add_noise(odom, self._rng, self._sigma, self._half_width)
+        v = odom.tolist()
+        return OdometrySample(truth.stamp_ns, (v[0], v[1], v[2]), (v[3], v[4], v[5], v[6]),
+                              (v[7], v[8], v[9]), (v[10], v[11], v[12]))

@@ -44,11 +44,14 @@ from fmfc_ros.control.fuzzy_pid import (FuzzyPidController, axis_acceleration, b
 from fmfc_ros.control.mav_attitude import MavPidAttitudeController, mav_pid_law
 from fmfc_ros.control.model_free import FipdController, IpdController, model_free_input
 from fmfc_ros.control.position import tilt_command, yaw_rate_command
-from fmfc_ros.model.rotation import euler_zyx, quaternion_from_rotation_vector, \
-    quaternion_multiply, rotation_entries, yaw_of_quaternion
-from fmfc_ros.model.scalar import clip, py_max, py_min
+from fmfc_ros.model.rotation import euler_zyx, rotation_entries, yaw_of_quaternion
+from fmfc_ros.model.scalar import clip
+from fmfc_ros.model.metrics import add_sample
 from fmfc_ros.model.samples import NS_PER_S
 from sim_node.dynamics import advance_plain
+from sim_node.plant import body_velocity
+from sim_node.safety import outside
+from sim_node.sensors import add_noise
 from sim_node.wind import AirVelocityWind, RotorsForceWind, Wind
 
 # Position law kinds and estimator kinds of the compiled loop.
@@ -256,43 +259,14 @@ def attitude_step(akind, gains, integral, an, stamp, odom, command, inverse, cf,
 def measure(x, noisy, rng, sigma, half_width, odom):
     """Ground truth of the plant state ``x`` (``Quadrotor.ground_truth``) and, with noise,
     the sensor's reading of it (``OdometrySensor.measure``) into ``odom``."""
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_entries(x[6], x[7], x[8], x[9])
-    odom[7] = r00 * x[3] + r10 * x[4] + r20 * x[5]
-    odom[8] = r01 * x[3] + r11 * x[4] + r21 * x[5]
-    odom[9] = r02 * x[3] + r12 * x[4] + r22 * x[5]
     for k in range(3):
         odom[k] = x[k]
         odom[10 + k] = x[10 + k]
     for k in range(4):
         odom[3 + k] = x[6 + k]
-    if not noisy:
-        return
-    noise = rng.standard_normal((4, 3)) * sigma + rng.uniform(-1.0, 1.0, (4, 3)) * half_width
-    for k in range(3):
-        odom[k] = odom[k] + noise[0, k]
-    dq = quaternion_from_rotation_vector(noise[1, 0], noise[1, 1], noise[1, 2])
-    q = quaternion_multiply(odom[3], odom[4], odom[5], odom[6], dq[0], dq[1], dq[2], dq[3])
-    norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-    for k in range(4):
-        odom[3 + k] = q[k] / norm
-    for k in range(3):
-        odom[7 + k] = odom[7 + k] + noise[2, k]
-        odom[10 + k] = odom[10 + k] + noise[3, k]
-
-
-@njit(cache=True)
-def violates(x, fence_min, fence_max, max_tilt):
-    """``SafetyLimits.violation(...) is not None`` for the state ``x``."""
-    for k in range(3):
-        if not (fence_min[k] <= x[k] and x[k] <= fence_max[k]):
-            return True
-    w, qx, qy, qz = x[6], x[7], x[8], x[9]
-    cos_tilt = 1.0 - 2.0 * (qx * qx + qy * qy)
-    if math.isfinite(w) and math.isfinite(qx) and math.isfinite(qy) and math.isfinite(qz):
-        tilt = math.acos(py_max(-1.0, py_min(1.0, cos_tilt)))
-    else:
-        tilt = math.inf
-    return not tilt <= max_tilt
+    odom[7], odom[8], odom[9] = body_velocity(x[6], x[7], x[8], x[9], x[3], x[4], x[5])
+    if noisy:
+        add_noise(odom, rng, sigma, half_width)
 
 
 @njit(cache=True, nogil=True)
@@ -336,13 +310,7 @@ def fly(steps, period_ns, x, rotor_speed, landed, dt, lag, constants, max_speed,
         else:
             sums[10] += 1.0
             speeds[:] = last_speeds
-        # TrackingMetrics.add
-        for j in range(3):
-            e = (truth0 if j == 0 else (truth1 if j == 1 else truth2)) - ref[j]
-            sums[j] += e * e
-            if abs(e) > sums[3 + j]:
-                sums[3 + j] = abs(e)
-        sums[6] += thrust * thrust
+        add_sample(sums, truth0, truth1, truth2, ref[0], ref[1], ref[2], thrust)   # TrackingMetrics.add
         sums[7] += 1.0
         # Quadrotor._clipped_command, then the plant held on it for the period
         total = 0.0
@@ -359,7 +327,7 @@ def fly(steps, period_ns, x, rotor_speed, landed, dt, lag, constants, max_speed,
             start = k * sub_steps
             landed = advance_plain(x, rotor_speed, landed, held, air[start:start + sub_steps],
                                    force[start:start + sub_steps], dt, lag, constants)
-        if violates(x, fence_min, fence_max, max_tilt):
+        if outside(x[0], x[1], x[2], x[6], x[7], x[8], x[9], fence_min, fence_max, max_tilt):
             return LIMIT, k + 1, landed
     return DONE, steps, landed
 
@@ -568,9 +536,7 @@ def finish(engine, prepared: Prepared, status: int, flown: int, landed: bool) ->
     quad.stamp_ns = flown * engine.period_ns
     sums = prepared.sums
     metrics = engine.metrics
-    metrics._sum_sq = [float(sums[0]), float(sums[1]), float(sums[2])]
-    metrics._max_abs = [float(sums[3]), float(sums[4]), float(sums[5])]
-    metrics._sum_u1_sq = float(sums[6])
+    metrics.sums[:] = sums[0:7]
     metrics._n = int(sums[7])
     metrics._last_stamp_ns = (metrics._n - 1) * engine.period_ns if metrics._n else None
     engine.compiled_refused = int(sums[10])

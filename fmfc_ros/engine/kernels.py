@@ -20,7 +20,9 @@ from fmfc_ros.control.fuzzy_pid import (axis_acceleration, bumpless_integral, co
 from fmfc_ros.control.mav_attitude import mav_pid_law
 from fmfc_ros.control.model_free import model_free_input
 from fmfc_ros.control.position import tilt_command, yaw_rate_command
+from fmfc_ros.model.metrics import add_sample
 from fmfc_ros.model.scalar import clip
+from sim_node.safety import tilt_rad
 from sim_node import dynamics
 from sim_node.config import SimConfig
 
@@ -42,6 +44,8 @@ def warm_up(sim_config: SimConfig) -> None:
     rotation.yaw_quaternion(0.0)
     rotation.yaw_of_quaternion(1.0, 0.0, 0.0, 0.0)
     rotation.wrap_angle(0.5)
+    add_sample(np.zeros(7), 0.0, 0.0, 1.0, 0.0, 0.0, 1.1, 7.0)
+    tilt_rad(1.0, 0.0, 0.0, 0.0)
     # The outer loops' laws (what the position controllers call).
     clip(0.5, 0.0, 1.0)
     tilt_command(0.1, 0.2, 0.3, 9.81, 0.5)

@@ -16,7 +16,9 @@ KERNEL_MODULES = ('fmfc_ros.model.rotation', 'fmfc_ros.control.fuzzy', 'sim_node
                   'fmfc_ros.engine.compiled', 'fmfc_ros.control.mixer', 'fmfc_ros.control.attitude',
                   'fmfc_ros.control.mav_attitude', 'fmfc_ros.control.position',
                   'fmfc_ros.control.model_free', 'fmfc_ros.control.estimators',
-                  'fmfc_ros.control.fuzzy_pid', 'fmfc_ros.model.scalar', 'sim_node.aerodynamics', 'sim_node.ground', 'sim_node.motors')
+                  'fmfc_ros.control.fuzzy_pid', 'fmfc_ros.model.scalar', 'fmfc_ros.model.metrics',
+                  'sim_node.plant', 'sim_node.safety', 'sim_node.sensors', 'sim_node.aerodynamics',
+                  'sim_node.ground', 'sim_node.motors')
 
 
 def jitted_functions() -> dict[str, object]:

@@ -14,6 +14,22 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def add_sample(sums, px, py, pz, rx, ry, rz, thrust_n):
+    """One control sample into ``sums``: squared error per axis (0-2), largest |error| per
+    axis (3-5), squared thrust (6). The engine's both loops and the recorder add through
+    this."""
+    for k in range(3):
+        e = (px if k == 0 else (py if k == 1 else pz)) - (rx if k == 0 else (ry if k == 1 else rz))
+        sums[k] += e * e
+        if abs(e) > sums[3 + k]:
+            sums[3 + k] = abs(e)
+    sums[6] += thrust_n * thrust_n
+
 
 @dataclass(frozen=True)
 class MetricsResult:
@@ -38,9 +54,7 @@ class TrackingMetrics:
         if not (period_s > 0.0 and math.isfinite(period_s)):
             raise ValueError(f'metrics period_s = {period_s!r} must be a positive finite number')
         self.period_s = float(period_s)
-        self._sum_sq = [0.0, 0.0, 0.0]
-        self._max_abs = [0.0, 0.0, 0.0]
-        self._sum_u1_sq = 0.0
+        self.sums = np.zeros(7)   # see add_sample
         self._n = 0
         self._last_stamp_ns: int | None = None
 
@@ -48,12 +62,9 @@ class TrackingMetrics:
         """One control sample; stamps must increase (a repeated stamp is a caller's bug)."""
         if self._last_stamp_ns is not None and stamp_ns <= self._last_stamp_ns:
             raise ValueError(f'metrics sample at {stamp_ns} ns is not after {self._last_stamp_ns} ns')
-        for k in range(3):
-            e = position_m[k] - reference_m[k]
-            self._sum_sq[k] += e * e
-            if abs(e) > self._max_abs[k]:
-                self._max_abs[k] = abs(e)
-        self._sum_u1_sq += thrust_n * thrust_n
+        add_sample(self.sums, float(position_m[0]), float(position_m[1]), float(position_m[2]),
+                   float(reference_m[0]), float(reference_m[1]), float(reference_m[2]),
+                   float(thrust_n))
         self._n += 1
         self._last_stamp_ns = stamp_ns
 
@@ -64,12 +75,13 @@ class TrackingMetrics:
     def result(self) -> MetricsResult:
         dt = self.period_s
         n = max(self._n, 1)
-        ise = (self._sum_sq[0] + self._sum_sq[1] + self._sum_sq[2]) * dt
+        sum_sq, max_abs, sum_u1_sq = self.sums[0:3].tolist(), self.sums[3:6].tolist(), float(self.sums[6])
+        ise = (sum_sq[0] + sum_sq[1] + sum_sq[2]) * dt
         return MetricsResult(
             ise=ise,
-            isci=self._sum_u1_sq * dt,
-            rms_error_m=tuple(math.sqrt(s / n) for s in self._sum_sq),
-            max_abs_error_m=tuple(self._max_abs),
+            isci=sum_u1_sq * dt,
+            rms_error_m=tuple(math.sqrt(s / n) for s in sum_sq),
+            max_abs_error_m=tuple(max_abs),
             samples=self._n,
             duration_s=self._n * dt,
             last_stamp_ns=self._last_stamp_ns if self._last_stamp_ns is not None else -1,
