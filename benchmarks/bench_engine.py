@@ -146,6 +146,8 @@ def commands_old_vs_new(commit: str, which: Sequence[str]) -> dict:
                     args = ['tune', '--controllers', 'fipd', '--jobs', '2', '--out', str(where),
                             '--force']
                 else:
+                    # The report rewrites README's headline: a copy of the tree's takes it.
+                    (where / 'README.md').write_text((tree / 'README.md').read_text())
                     args = ['report', '--jobs', '2', '--out', str(where / 'results.md'),
                             '--runs', str(where / 'runs'), '--readme', str(where / 'README.md')]
                 out[name][label] = _command_wall_s(tree, args, timeout=7200)
