@@ -38,7 +38,12 @@ class FleetEngine:
         """Every vehicle's engine built (ParameterError on a bad fleet, before any flies)."""
         self.fleet = fleet
         self.specs = check_fleet(fleet, base)
-        self.engines = [Engine(spec) for spec in self.specs]
+        # Stepped side by side (the world's rules after every period): the loop cores'
+        # path, which each vehicle's summary says (engine_path, engine_path_reason).
+        self.engines = [Engine(spec, path='python') for spec in self.specs]
+        for engine in self.engines:
+            engine.path_reason = ('a fleet steps its vehicles side by side (separation, one '
+                                  'end for all): the loop cores')
         periods = {e.period_ns for e in self.engines}
         if len(periods) != 1:
             raise ValueError(f'{fleet.source}: the vehicles have different control periods')

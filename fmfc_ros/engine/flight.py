@@ -37,6 +37,7 @@ from fmfc_ros.model.metrics import MetricsResult, TrackingMetrics
 from fmfc_ros.model.rotation import euler_zyx
 from fmfc_ros.model.samples import NS_PER_S, seconds
 from fmfc_ros.model.summary import RunSummary
+from fmfc_ros.engine import compiled
 from fmfc_ros.engine.kernels import warm_up
 from sim_node.config import SimConfig
 
@@ -65,6 +66,10 @@ class RunResult:
     internal_names: tuple[str, ...] = ()
     #: Why the run ended before its duration (sim_node/safety.py), or None.
     end_reason: str | None = None
+    #: Which loop flew it: 'compiled' (``engine.compiled``) or 'python' (the loop cores
+    #: step by step), and why not compiled.
+    engine_path: str = 'python'
+    engine_path_reason: str | None = None
 
     def summary(self) -> RunSummary:
         """What ``fmfc simulate --json`` prints (``.as_dict()``)."""
@@ -73,15 +78,26 @@ class RunResult:
                           max_abs_error_m=m.max_abs_error_m, samples=m.samples,
                           sim_s=self.sim_s, wall_s=self.wall_s,
                           rejected_inputs=self.rejected_inputs, end_reason=self.end_reason,
-                          **self.names)
+                          engine_path=self.engine_path,
+                          engine_path_reason=self.engine_path_reason, **self.names)
+
+
+#: ``Engine(path=...)``: which loop ``run`` flies.
+ENGINE_PATHS = ('auto', 'compiled', 'python')
 
 
 class Engine:
     """The graph's five nodes as one loop; the per-step behaviour is the loop cores'."""
 
-    def __init__(self, spec: RunSpec, warm: bool = True) -> None:
+    def __init__(self, spec: RunSpec, warm: bool = True, path: str = 'auto') -> None:
         """Every node's core built from ``spec`` (a bad parameter raises here); ``warm``:
-        load the kernels now (else at the start of ``run``, before its clock starts)."""
+        load the kernels now (else at the start of ``run``, before its clock starts).
+        ``path``: 'auto' flies ``run`` on the compiled loop when it can fly the run
+        (``engine.compiled.plan``), else on the Python loop; 'python' always on the
+        latter; 'compiled' raises ValueError when the compiled loop cannot fly it.
+        ``step`` is always the Python loop."""
+        if path not in ENGINE_PATHS:
+            raise ValueError(f'engine path {path!r}: one of {", ".join(ENGINE_PATHS)}')
         self.spec = spec
         self._warm = warm
         if spec.external_reference:
@@ -106,8 +122,18 @@ class Engine:
         self.metrics = TrackingMetrics(seconds(self.period_ns))
         self.command_delay_ns = self._delay_ns(spec.command_delay_s)
         self._outages = self._outage_windows(spec.odometry_outages)
+        self.compiled_refused = 0
+        self.path_reason = compiled.plan(self) if path != 'python' else 'asked for (path python)'
+        if path == 'compiled' and self.path_reason is not None:
+            raise ValueError(f'the compiled loop cannot fly this run: {self.path_reason}')
+        self.engine_path = 'compiled' if self.path_reason is None else 'python'
         if warm:
-            warm_up(self.sim_config)   # compile or load the kernels now, not inside wall_s
+            self._warm_up()   # compile or load the kernels now, not inside wall_s
+
+    def _warm_up(self) -> None:
+        warm_up(self.sim_config)
+        if self.engine_path == 'compiled':
+            compiled.warm_up(self)
 
     def _delay_ns(self, delay_s: float) -> int:
         physics_ns = self.plant.physics_period_ns
@@ -140,7 +166,7 @@ class Engine:
         self.end_reason: str | None = None
         self.steps_flown = 0
         if not self._warm:
-            warm_up(self.sim_config)
+            self._warm_up()
             self._warm = True
 
     def step(self, k: int) -> bool:
@@ -178,17 +204,36 @@ class Engine:
         series = None
         if self._rows is not None:
             series = dict(zip(self.series_columns(), np.array(self._rows, dtype=np.float64).T))
-        rejected = self.position.events.refused + self.attitude.events.refused
+        rejected = (self.position.events.refused + self.attitude.events.refused
+                    + self.compiled_refused)
         return RunResult(self.spec, self.names, self.metrics.result(), wall_s,
                          self.steps_flown * seconds(self.period_ns), rejected, series,
-                         self._internal_names, self.end_reason)
+                         self._internal_names, self.end_reason, self.engine_path,
+                         self.path_reason)
 
     def run(self) -> RunResult:
+        """The whole run: on the compiled loop (``engine_path`` 'compiled') or step by
+        step; the same numbers either way (test/test_compiled_engine.py)."""
         self.start()
+        if self.engine_path == 'compiled':
+            return self._run_compiled()
         start = time.perf_counter()
         for k in range(self.steps):
             if not self.step(k):
                 break
+        return self.result(time.perf_counter() - start)
+
+    def _run_compiled(self) -> RunResult:
+        start = time.perf_counter()
+        prepared = compiled.prepare(self)
+        status, flown, landed = compiled.fly_prepared(prepared)
+        if status == compiled.RAISES:
+            # Where the Python loop raises (a NaN rotor command): fly it there, to raise
+            # the same error with its message.
+            engine = Engine(self.spec, path='python')
+            engine.path_reason = 'the compiled loop met what the Python loop raises on'
+            return engine.run()
+        compiled.finish(self, prepared, status, flown, landed)
         return self.result(time.perf_counter() - start)
 
     def series_columns(self) -> tuple[str, ...]:
@@ -214,3 +259,24 @@ class Engine:
 
 def simulate(spec: RunSpec) -> RunResult:
     return Engine(spec).run()
+
+
+def simulate_many(specs, threads: int = 1) -> list[RunResult]:
+    """Every spec flown, results in order: the compiled runs on ``threads`` threads side by
+    side (the compiled loop releases the GIL), the others on the Python loop. The same
+    numbers as ``simulate`` one by one: runs share nothing."""
+    engines = [Engine(spec) for spec in specs]
+    results: list[RunResult | None] = [None] * len(engines)
+    if threads > 1:
+        from concurrent.futures import ThreadPoolExecutor
+        with ThreadPoolExecutor(max_workers=threads) as pool:
+            futures = {i: pool.submit(engine.run) for i, engine in enumerate(engines)
+                       if engine.engine_path == 'compiled'}
+            for i, engine in enumerate(engines):
+                if i not in futures:
+                    results[i] = engine.run()
+            for i, future in futures.items():
+                results[i] = future.result()
+    else:
+        results = [engine.run() for engine in engines]
+    return results  # type: ignore[return-value]
