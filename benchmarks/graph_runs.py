@@ -45,6 +45,28 @@ def baseline_tree(rev: str, repo: Path) -> Path:
     return tree
 
 
+def shadow_distribution(tree: Path) -> Path:
+    """A directory whose ``fmfc_ros`` distribution metadata stands, for ``tree``, in front of
+    the installed one: its entry points are the installed package's whose module ``tree``
+    has. An older tree run with the installed metadata met entry points of controllers it
+    does not have (lee) and refused to start."""
+    import importlib.metadata as md
+    shadow = tree.parent / f'{tree.name}-dist'
+    info = shadow / 'fmfc_ros-0.0.0.dist-info'
+    if not (info / 'entry_points.txt').is_file():
+        info.mkdir(parents=True, exist_ok=True)
+        (info / 'METADATA').write_text('Metadata-Version: 2.1\nName: fmfc_ros\nVersion: 0.0.0\n')
+        groups: dict[str, list[str]] = {}
+        for entry in md.distribution('fmfc_ros').entry_points:
+            module = entry.value.split(':', 1)[0]
+            if (tree / (module.replace('.', '/') + '.py')).is_file():
+                groups.setdefault(entry.group, []).append(f'{entry.name} = {entry.value}')
+        (info / 'entry_points.txt').write_text(''.join(
+            f'[{group}]\n' + ''.join(line + '\n' for line in lines) + '\n'
+            for group, lines in groups.items()))
+    return shadow
+
+
 def _children() -> dict[int, list[int]]:
     kids: dict[int, list[int]] = {}
     for entry in os.listdir('/proc'):
@@ -97,7 +119,7 @@ def launch(*args: str, env: dict[str, str] | None = None, timeout: float = 900.0
     environment['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     environment.setdefault('ROS_DOMAIN_ID', str(process_domain_id()))
     if source is not None:
-        environment['PYTHONPATH'] = str(source)
+        environment['PYTHONPATH'] = f'{source}{os.pathsep}{shadow_distribution(Path(source))}'
         environment.pop('FMFC_CONFIG_DIR', None)
     command = [sys.executable, '-m', 'fmfc_ros.cli', 'launch', '--out', str(out), '--json',
                '--quiet', *args]
