@@ -277,7 +277,8 @@ def test_a_lockstep_start_that_times_out_says_which_participants_are_not_in_the_
         waiting.close()
     assert sim.returncode == 1, err
     assert ('no ready announcement from ghost (not in the graph), silent (in the graph, no '
-            'report received), waiting (in the graph, waiting for a publisher of '
+            'report received; no report publisher of it is discovered), waiting (in the graph, '
+            'waiting for a publisher of '
             '/hummingbird/relay/odometry) within 3 s') in err, err
 
 

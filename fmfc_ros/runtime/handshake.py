@@ -75,12 +75,19 @@ def waiting_for(unseen_inputs: list[str], own_check: str | None) -> tuple[str, .
     return tuple([f'a publisher of {t}' for t in unseen_inputs] + ([own_check] if own_check else []))
 
 
-def describe_missing(name: str, report: Report | None, in_graph: bool) -> str:
+def describe_missing(name: str, report: Report | None, in_graph: bool,
+                     publishing: bool | None = None) -> str:
     """One participant the start is still waiting for, for the simulator's time-out
-    message: whether it is in the graph and, from its last report, what it waits for."""
+    message: whether it is in the graph and, from its last report, what it waits for
+    (``publishing``: whether discovery shows its report's publisher)."""
     where = 'in the graph' if in_graph else 'not in the graph'
     if report is None:
-        return f'{name} ({where}, no report received)' if in_graph else f'{name} ({where})'
+        if not in_graph:
+            return f'{name} ({where})'
+        seen = ('' if publishing is None else
+                '; its report publisher is discovered' if publishing else
+                '; no report publisher of it is discovered')
+        return f'{name} ({where}, no report received{seen})'
     if report.waiting_for:
         return f'{name} ({where}, waiting for {"; ".join(report.waiting_for)})'
     return f'{name} ({where})'

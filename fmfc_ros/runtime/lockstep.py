@@ -28,6 +28,8 @@ from sim_node.stepping import LockstepSettings
 
 #: How often a participant looks at its inputs and writers until the run starts.
 REPORT_PERIOD_S = 0.02
+#: A participant sends its report again this often (wall time) until the run starts.
+REPORT_AGAIN_S = 1.0
 #: How often (wall time) the simulator looks for another publisher of /clock in a run.
 CLOCK_CHECK_PERIOD_S = 1.0
 
@@ -63,6 +65,7 @@ class LockstepParticipant:
         self._also_name = also_name or 'its own start check'
         self._publisher = node.latched_publisher(String, 'lockstep_ready')
         self._last = ''
+        self._last_sent_s = 0.0
         self._timer = node.create_timer(REPORT_PERIOD_S, self._check, clock=rclpy.clock.Clock(
             clock_type=rclpy.clock.ClockType.STEADY_TIME))
 
@@ -75,8 +78,12 @@ class LockstepParticipant:
         own_check = None if self._also is None or self._also() else self._also_name
         text = handshake_report(node, not unseen and own_check is None,
                                 waiting_for(unseen, own_check)).to_json()
-        if text != self._last:
-            self._last = text
+        now = time.monotonic()
+        if text != self._last or now - self._last_sent_s >= REPORT_AGAIN_S:
+            # Again every REPORT_AGAIN_S, changed or not: a start once timed out with a
+            # participant in the graph whose report never reached the simulator (cause not
+            # found; the report is latched and re-sent on a match), which this covers.
+            self._last, self._last_sent_s = text, now
             self._publisher.publish(String(data=text))
 
 
@@ -140,12 +147,20 @@ class LockstepCoordinator:
                 # (stuck starting, crashed) from one whose handshake did not complete, and
                 # its last report what it waits for.
                 absent = self._absent_after_a_span(missing)
-                named = [describe_missing(n, self._report_of(n), n not in absent) for n in missing]
+                named = [describe_missing(n, self._report_of(n), n not in absent,
+                                          self._reports_from(n)) for n in missing]
                 raise NodeFailure(f'lockstep start: no ready announcement from '
                                   f'{", ".join(named)} within {timeout:g} s')
             raise NodeFailure(f'lockstep start: within {timeout:g} s these publishers did not '
                               f'match their subscribers: {"; ".join(self._blocked(participants))}')
         self._node.get_logger().info(f'participants ready: {", ".join(participants) or "(none)"}')
+
+    def _reports_from(self, name: str) -> bool:
+        """Whether discovery shows ``name`` publishing on the start handshake's topic (for
+        the time-out message: a report sent but not received, or never sent)."""
+        topic = self._node.resolve_topic_name(self._node.topic('lockstep_ready'))
+        return any(name in (info.node_name, f'{info.node_namespace.rstrip("/")}/{info.node_name}')
+                   for info in self._node.get_publishers_info_by_topic(topic))
 
     def refuse_another_clock(self) -> None:
         """One world has one clock: NodeFailure naming any other node that publishes
