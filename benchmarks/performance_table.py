@@ -316,7 +316,11 @@ def render(results: dict[str, Any]) -> str:
              f"machine: load average {meta['load_start']:.1f} at the start, "
              f"{meta['load_end']:.1f} at the end. Old-against-new ratios ran both trees in "
              f"that run (old: {ISSUE_15_BASELINE}, the commit issue 15 measured). Figures "
-             'from other runs do not compare: speed moves from hour to hour here.', '']
+             'from other runs do not compare: speed moves from hour to hour here.'
+             + (' The rows marked "run on its own" were run later, each alone '
+                '(`run_all.py --only`): their figures, and the summary\'s taken from them, are '
+                'those runs\', with their own commit and load.' if meta.get('run_alone') else ''),
+             '']
     lines += _issue_15_rows(results)
     lines += ['', '| benchmark | measured | target |', '|---|---|---|']
     for name, render_one in RENDERERS.items():
