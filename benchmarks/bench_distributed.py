@@ -33,7 +33,7 @@ sys.path.insert(0, str(REPO / 'test'))    # the two stand-in hosts the test flie
 
 from graph_runs import launch  # noqa: E402
 from fmfc_ros.runtime.domains import process_domain_id  # noqa: E402
-from two_hosts import TwoHosts, cannot_run, stop  # noqa: E402
+from two_hosts import TwoHosts, cannot_run, stop, wait_for_simulator  # noqa: E402
 
 
 def _figures(stats: dict) -> dict:
@@ -53,10 +53,11 @@ def _one_host(args: Sequence[str]) -> dict:
 def _two_hosts(hosts: TwoHosts, args: Sequence[str]) -> dict:
     env = hosts.environment(process_domain_id())
     out = Path(tempfile.mkdtemp(prefix='fmfc-bench-distributed-'))
-    # Host a first (docs/distributed.md, "Discovery").
+    # Host a first, host b once its simulator is up (docs/distributed.md, "Discovery").
     a = subprocess.Popen(hosts.launch('a', out / 'a', '--json', *args, '--rt-priority', '0'),
                          env=env, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                          text=True)
+    wait_for_simulator(out / 'a', a)
     b = subprocess.Popen(hosts.launch('b', out / 'b', *args, '--rt-priority', '0'), env=env,
                          cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:

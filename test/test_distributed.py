@@ -30,7 +30,8 @@ from fmfc_ros.graph.run_spec import RunSpec
 from fmfc_ros.messages.types import decoded
 from fmfc_ros.messages.wire import from_time
 from fmfc_ros.offline.analysis import time_series
-from two_hosts import ADDRESSES, PREFIX_LENGTH, REPO, TwoHosts, cannot_run, stop
+from two_hosts import (ADDRESSES, PREFIX_LENGTH, REPO, TwoHosts, cannot_run, stop,
+                       wait_for_simulator)
 
 WHY_NOT = cannot_run()
 #: The flights need two network namespaces: where they cannot be made, they skip saying why.
@@ -70,7 +71,8 @@ def hosts(ros_domain):
 
 
 def _fly(hosts, domain, tmp_path, *args, during=None, timeout_s=300.0):
-    """Host a's share started first, then host b's (docs/distributed.md, "Discovery": a
+    """Host a's share started first, host b's once host a's simulator is up
+    (docs/distributed.md, "Discovery": a
     plain rclpy process on host b started well before any on host a never found it, the
     other way round always did); ``during(hosts, env)`` runs while they fly. Host a's JSON
     report, and both hosts' output directories (host b stopped by SIGINT once host a is
@@ -80,6 +82,7 @@ def _fly(hosts, domain, tmp_path, *args, during=None, timeout_s=300.0):
     a = subprocess.Popen(hosts.launch('a', out_a, '--json', *args), env=env,
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
+        wait_for_simulator(out_a, a)
         b = subprocess.Popen(hosts.launch('b', out_b, *args), env=env, stdout=subprocess.PIPE,
                              stderr=subprocess.PIPE, text=True)
         try:

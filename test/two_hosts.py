@@ -131,3 +131,26 @@ def stop(process: subprocess.Popen, timeout_s: float = 60.0) -> int:
             process.kill()
             process.wait()
     return process.returncode
+
+
+#: Wall time host a's simulator may take to say its first line (its participant is up).
+SIMULATOR_UP_TIMEOUT_S = 120.0
+
+
+def wait_for_simulator(out: Path, process, timeout_s: float = SIMULATOR_UP_TIMEOUT_S) -> None:
+    """Until host a's simulator has printed its first line (``<out>/launch.log``): its
+    participant and the recorder's are up, so host b's start after them, the order
+    docs/distributed.md gives (a process on host b whose participant came up before any of
+    host a's never exchanged a sample with it; starting host a's command first was not
+    enough: a suite run had host b's controllers up 1.2 s before host a's simulator, and
+    two of the three were never discovered). RuntimeError if it exits or times out."""
+    log = Path(out) / 'launch.log'
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if log.is_file() and any(line.startswith('[sim_node] ')
+                                 for line in log.read_text(errors='replace').splitlines()):
+            return
+        if process.poll() is not None:
+            raise RuntimeError(f'host a exited ({process.returncode}) before its simulator started')
+        time.sleep(0.05)
+    raise RuntimeError(f'host a\'s simulator printed nothing within {timeout_s:g} s')
