@@ -89,6 +89,19 @@ def rb_named(msg, name: str) -> float:
     return float(msg.position[list(msg.name).index(name)])
 
 
+def kill_in_lockstep(processes, probe, key: str):
+    """SIGKILL the node ``key`` of a lockstep run, wait for the simulator to stop and close
+    ``probe``; the run's LaunchResult and the simulator's 'gone from the graph' lines."""
+    try:
+        os.killpg(processes.nodes[key].process.pid, signal.SIGKILL)
+        assert probe.spin_until(lambda: processes.required().process.poll() is not None, 60.0)
+    finally:
+        probe.close()
+        result = processes.wait(timeout_s=60.0)
+    assert result.exit_codes['sim_node'] == 1
+    return result, lines_of(processes, 'sim_node', 'gone from the graph')
+
+
 def wait_for_clock(probe, clock, t_s: float, timeout_s: float) -> bool:
     return probe.spin_until(lambda: clock and clock[-1].clock.sec + clock[-1].clock.nanosec * 1e-9 >= t_s,
                             timeout_s)
@@ -260,14 +273,12 @@ def test_killed_controller_in_lockstep_stops_the_run_naming_it_and_the_bag_is_in
         truth = probe.subscribe(Odometry, f'{NS}/ground_truth/odometry')
         assert probe.spin_until(lambda: truth and stamp_s(truth[-1]) >= 5.0, 120.0), \
             processes.lines[-20:]
-        os.killpg(processes.nodes['position_controller'].process.pid, signal.SIGKILL)
-        t_kill = stamp_s(truth[-1])
-        assert probe.spin_until(lambda: processes.required().process.poll() is not None, 60.0)
-    finally:
+    except BaseException:
         probe.close()
-        result = processes.wait(timeout_s=60.0)
-    assert result.exit_codes['sim_node'] == 1
-    errors = lines_of(processes, 'sim_node', 'gone from the graph')
+        processes.wait(timeout_s=60.0)
+        raise
+    t_kill = stamp_s(truth[-1])
+    result, errors = kill_in_lockstep(processes, probe, 'position_controller')
     # The killed node alone: a live one named too was a stall of Fast DDS's shared memory
     # (config/fastdds.xml says why the nodes listen over UDP only).
     assert errors and errors[-1].rsplit(': ', 1)[-1] == 'position_controller', \

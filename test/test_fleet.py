@@ -271,7 +271,7 @@ def test_real_time_a_vehicle_whose_controller_dies_descends_and_the_rest_fly_on(
 
 def test_lockstep_a_vehicle_whose_controller_dies_stops_the_run_naming_it(ros_domain, tmp_path):
     from rosgraph_msgs.msg import Clock
-    from test_failsafe_graph import graph_run, lines_of, wait_for_clock
+    from test_failsafe_graph import graph_run, kill_in_lockstep, wait_for_clock
     from graph_helpers import Probe
     run = graph_run(tmp_path / 'run', '--vehicles', '2', '--trajectory', 'square')
     processes = run.processes
@@ -279,13 +279,11 @@ def test_lockstep_a_vehicle_whose_controller_dies_stops_the_run_naming_it(ros_do
     try:
         clock = probe.subscribe(Clock, '/clock', depth=10)
         assert wait_for_clock(probe, clock, 3.0, 120.0), processes.lines[-20:]
-        os.killpg(processes.nodes['hummingbird_1/position_controller'].process.pid, signal.SIGKILL)
-        assert probe.spin_until(lambda: processes.required().process.poll() is not None, 60.0)
-    finally:
+    except BaseException:
         probe.close()
-        result = processes.wait(timeout_s=60.0)
-    assert result.exit_codes['sim_node'] == 1
-    errors = lines_of(processes, 'sim_node', 'gone from the graph')
+        processes.wait(timeout_s=60.0)
+        raise
+    _, errors = kill_in_lockstep(processes, probe, 'hummingbird_1/position_controller')
     assert errors and errors[-1].rsplit(': ', 1)[-1] == '/hummingbird_1/position_controller', \
         processes.lines[-10:]
 

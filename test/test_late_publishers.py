@@ -56,10 +56,11 @@ def test_a_late_volatile_publisher_is_recorded_and_listed(ros_domain, tmp_path):
     try:
         # Join once the run is under way: the recorder has subscribed the odometry
         # transient-local, as the simulator (its only publisher) offers.
-        deadline = time.monotonic() + 120.0
+        # (A graph that never gets there ends at the test's own time limit.)
         while not (out / 'launch.log').is_file() or 'participants ready' not in (
                 out / 'launch.log').read_text():
-            assert time.monotonic() < deadline and graph.poll() is None
+            if graph.poll() is not None:
+                pytest.fail(f'the graph ended before its run started: {graph.stderr.read()[-2000:]}')
             time.sleep(0.2)
         time.sleep(2.0)
         newcomer = subprocess.run([sys.executable, '-c', NEWCOMER], capture_output=True,

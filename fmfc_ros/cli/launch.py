@@ -161,40 +161,25 @@ def _cmd_launch(args: argparse.Namespace) -> int:
         print(f'fmfc launch: {exc}', file=sys.stderr)
         return 1
     report = summary.as_dict()
-    if fleet is not None:
-        return _report_fleet(summary, args.json, out)
-    if report['dropped']:
-        print(f'fmfc launch: warning: the recorder missed messages the simulator published: '
-              f'{report["dropped"]}', file=sys.stderr)
-    if args.json:
-        print(json.dumps(report))
-    else:
-        print(f"{summary.controller} on {summary.trajectory}, scenario {summary.scenario} "
-              f"(node graph, {summary.mode}): {summary.sim_s:.2f} s in {summary.wall_s:.1f} s wall")
-        print(f"ISE   {summary.ise:.4f} m^2 s")
-        print(f"ISCI  {summary.isci:.1f} N^2 s")
-        print(f'outputs in {out}' + (f'; bag {summary.bag}' if summary.bag else ''))
-    if summary.end_reason:
-        print(f"fmfc launch: the run ended early: {summary.end_reason}; the figures above "
-              'cover the run up to then', file=sys.stderr)
-        return 3
-    return 0
-
-
-def _report_fleet(summary, as_json: bool, out: Path) -> int:
-    """A fleet's figures, one line per vehicle (exit 3 when the run ended early)."""
-    report = summary.as_dict()
-    dropped = {t: n for s in report['vehicles'].values() for t, n in s['dropped'].items()}
+    # One vehicle's summary, or a fleet's (each vehicle's figures and drops).
+    dropped = (report['dropped'] if fleet is None else
+               {t: n for s in report['vehicles'].values() for t, n in s['dropped'].items()})
     if dropped:
         print(f'fmfc launch: warning: the recorder missed messages the simulator published: '
               f'{dropped}', file=sys.stderr)
-    if as_json:
+    if args.json:
         print(json.dumps(report))
     else:
-        print(format_fleet(report, f'node graph, {summary.mode}'))
+        if fleet is not None:
+            print(format_fleet(report, f'node graph, {summary.mode}'))
+        else:
+            print(f"{summary.controller} on {summary.trajectory}, scenario {summary.scenario} "
+                  f"(node graph, {summary.mode}): {summary.sim_s:.2f} s in {summary.wall_s:.1f} s wall")
+            print(f"ISE   {summary.ise:.4f} m^2 s")
+            print(f"ISCI  {summary.isci:.1f} N^2 s")
         print(f'outputs in {out}' + (f'; bag {summary.bag}' if summary.bag else ''))
     if summary.end_reason:
-        print(f'fmfc launch: the run ended early: {summary.end_reason}; the figures above '
+        print(f"fmfc launch: the run ended early: {summary.end_reason}; the figures above "
               'cover the run up to then', file=sys.stderr)
         return 3
     return 0

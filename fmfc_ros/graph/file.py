@@ -25,7 +25,7 @@ from typing import Any, Mapping
 import yaml
 
 from fmfc_ros.params.files import (ParameterError, config_dir, config_path, params_for_node,
-                               safe_load_yaml)
+                               read_yaml_file)
 
 _SUBSTITUTION = re.compile(r'\$\(([a-z-]+)\s*([^)]*)\)')
 
@@ -198,12 +198,7 @@ def _substitute(text: Any, args: Mapping[str, str], where: str) -> Any:
 def load_graph(path: str | Path | None = None, args: Mapping[str, Any] | None = None) -> Graph:
     """Read a graph file; ``args`` override the file's ``arg`` defaults."""
     path = Path(path) if path else config_path('graph.yaml')
-    try:
-        doc = safe_load_yaml(path.read_text())
-    except OSError as exc:
-        raise ParameterError(f'cannot read graph file {path}: {exc.strerror}') from exc
-    except yaml.YAMLError as exc:
-        raise ParameterError(f'{path}: malformed YAML: {exc}') from exc
+    doc = read_yaml_file(path, 'graph file', str(path))
     if not isinstance(doc, Mapping) or not isinstance(doc.get('launch'), list):
         raise ParameterError(f'{path}: expected a top-level "launch:" list')
     given = {k: str(v) for k, v in (args or {}).items()}

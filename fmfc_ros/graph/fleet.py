@@ -31,12 +31,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-import yaml
 
 from fmfc_ros.graph.composition import VEHICLE_EXECUTABLES
 from fmfc_ros.graph.file import Graph
 from fmfc_ros.graph.run_spec import RunSpec, check_rotor_counts, node_parameters
-from fmfc_ros.params.files import ParameterError, config_path, params_for_node, safe_load_yaml
+from fmfc_ros.params.files import ParameterError, config_path, params_for_node, read_yaml_file
 from fmfc_ros.params.spec import Spec, read_params
 
 #: The nodes each vehicle has of its own (``VEHICLE_EXECUTABLES``); the others (simulator,
@@ -151,13 +150,8 @@ def _vehicle(source: str, i: int, entry: Any) -> FleetVehicle:
 def load_fleet(path: str | Path) -> Fleet:
     """A fleet file (see the module docstring); ParameterError naming the file and entry."""
     path = Path(path)
-    try:
-        doc = safe_load_yaml(path.read_text())
-    except OSError as exc:
-        raise ParameterError(f'cannot read fleet file {path}: {exc.strerror}') from exc
-    except yaml.YAMLError as exc:
-        raise ParameterError(f'fleet file {path}: malformed YAML: {exc}') from exc
     source = f'fleet file {path}'
+    doc = read_yaml_file(path, 'fleet file', source)
     vehicles = doc.get('fleet', {}).get('vehicles') if isinstance(doc, Mapping) and isinstance(
         doc.get('fleet'), Mapping) else None
     if not isinstance(vehicles, list) or not vehicles:
@@ -169,9 +163,8 @@ def load_fleet(path: str | Path) -> Fleet:
 def shorthand_fleet(count: int, airframe: str | None, files: Sequence[Path] | None = None) -> Fleet:
     """``--vehicles N``: N vehicles of the run's airframe named ``<airframe>_<i>`` (RotorS's
     ``mav_name`` style), on a grid ``fleet.spacing_m`` apart (config/fleet.yaml)."""
-    from fmfc_ros.params.files import config_path as _config
     VEHICLES_SPEC.check(count, '--vehicles')
-    files = list(files) if files else [_config('fleet.yaml')]
+    files = list(files) if files else [config_path('fleet.yaml')]
     spacing = read_params(SHORTHAND_SPECS, params_for_node(files, '/fleet'),
                           ', '.join(map(str, files)), allow_unknown=True)['fleet.spacing_m']
     prefix = Path(airframe).stem if airframe else default_airframe()

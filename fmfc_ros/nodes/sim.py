@@ -75,8 +75,8 @@ class VehicleSlot:
         vehicle = config.plant_vehicle()
         self.max_speed = vehicle.max_rotor_speed_rad_s
         self.rotor_count = vehicle.rotor_count
-        self.motor_topic = prefix + node.topic('motor_speed') if prefix else node.topic('motor_speed')
-        self._topic(node, prefix, 'motor_speed')   # refused when absolute in a fleet
+        self.motor_topic = self._topic(node, prefix, 'motor_speed') if prefix else \
+            node.topic('motor_speed')
         # The odometry topics carry odometry_rate_multiplier messages per control period:
         # their histories scale with it, so they cover the same time as the others (the
         # recorder's lockstep window is in time).

@@ -32,6 +32,17 @@ class ParameterError(ValueError):
     """A parameter is missing, of the wrong type or out of its accepted range."""
 
 
+def read_yaml_file(path: Path, what: str, where: str) -> Any:
+    """A YAML file's content; ParameterError saying ``cannot read <what> <path>`` or
+    ``<where>: malformed YAML``."""
+    try:
+        return safe_load_yaml(Path(path).read_text())
+    except OSError as exc:
+        raise ParameterError(f'cannot read {what} {path}: {exc.strerror}') from exc
+    except yaml.YAMLError as exc:
+        raise ParameterError(f'{where}: malformed YAML: {exc}') from exc
+
+
 def config_dir() -> Path:
     """Directory holding the package's parameter files.
 

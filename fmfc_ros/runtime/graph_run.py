@@ -153,6 +153,11 @@ class GraphRun:
         self.vehicle_specs = ({'': spec} if fleet is None
                               else dict(zip(fleet.names, check_fleet(fleet, spec))))
         self.graph: Graph = single if fleet is None else fleet_graph(single, fleet)
+        #: A fleet vehicle's own plant parameters (its vehicle file), by its name.
+        self._vehicle_sim = {} if fleet is None else {
+            name: {k: v for k, v in node_parameters(vspec)['sim_node'].items()
+                   if is_vehicle_sim_parameter(k)}
+            for name, vspec in self.vehicle_specs.items()}
         self.extra = self._run_values()
         self.parameters = {node.key: node.run_parameters(self.extra.get(node.key))
                            for node in self.graph.nodes}
@@ -186,14 +191,8 @@ class GraphRun:
                 out[node.executable] = self.parameters[node.key]
             elif node.executable == 'sim_node':
                 out[node.executable] = vehicle_sim_parameters(
-                    self.parameters[node.key], self._vehicle_sim_values(vehicle), vehicle)
+                    self.parameters[node.key], self._vehicle_sim[vehicle], vehicle)
         return out
-
-    def _vehicle_sim_values(self, vehicle: str) -> dict[str, Any]:
-        """A fleet vehicle's own plant parameters (its vehicle file): those of its run's
-        simulator that are a vehicle's."""
-        params = node_parameters(self.vehicle_specs[vehicle])['sim_node']
-        return {k: v for k, v in params.items() if is_vehicle_sim_parameter(k)}
 
     def _write_vehicle_files(self) -> list[str]:
         """A fleet: each vehicle's file of ``fleet.vehicle_files`` (``<out>/vehicles/``)."""
@@ -203,7 +202,7 @@ class GraphRun:
         paths = []
         for vehicle in self.vehicle_specs:
             path = directory / f'{vehicle}.sim.yaml'
-            body = {'/**/sim_node': {'ros__parameters': self._vehicle_sim_values(vehicle)}}
+            body = {'/**/sim_node': {'ros__parameters': self._vehicle_sim[vehicle]}}
             path.write_text(yaml.safe_dump(body, default_flow_style=None, sort_keys=False))
             paths.append(str(path.resolve()))
         return paths
@@ -233,7 +232,7 @@ class GraphRun:
                 bridge = self.graph.node_by_executable('foxglove_bridge')
                 extra[bridge.key].update({
                     'fleet.vehicles': list(self.fleet.names),
-                    'fleet.airframes': [self._vehicle_sim_values(v)['vehicle_name']
+                    'fleet.airframes': [self._vehicle_sim[v]['vehicle_name']
                                         for v in self.fleet.names]})
         if options.foxglove is not None:
             bridge = self.graph.node_by_executable('foxglove_bridge')
